@@ -1,0 +1,4 @@
+"""fswlog command line (installed as ``fswlog.cli``)."""
+from .main import main
+
+__all__ = ["main"]

@@ -1,0 +1,88 @@
+"""Shared pieces of the command layer: error mapping, warnings, common options.
+
+The command layer parses, calls the library, prints and maps fswlog's own errors to one
+line on stderr and an exit code. It holds no algorithm.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import sys
+import warnings
+from collections.abc import Callable
+from typing import Any
+
+import click
+
+#: Exit codes: 0 ok, 1 bad input or parameters, 2 usage error (click),
+#: 3 verification failed, 70 internal error (a bug: please report it).
+EXIT_INTERNAL = 70
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):  # noqa: ARG001
+    from fswlog.errors import FswlogWarning
+
+    if issubclass(category, FswlogWarning):
+        click.echo(f"warning: {message}", err=True)
+    else:  # a third-party warning: one line, not a stack
+        click.echo(f"warning: {category.__name__}: {message}", err=True)
+
+
+def handle_errors(func: Callable[..., Any]) -> Callable[..., Any]:
+    """Run a command; turn FswlogError into one stderr line and its exit code."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        from fswlog.errors import FswlogError
+
+        warnings.showwarning = _show_warning
+        warnings.simplefilter("default")
+        try:
+            return func(*args, **kwargs)
+        except FswlogError as err:
+            click.echo(f"error: {err}", err=True)
+            sys.exit(err.exit_code)
+        except KeyboardInterrupt:
+            click.echo("error: interrupted", err=True)
+            sys.exit(130)
+        except click.exceptions.Exit:
+            raise
+        except click.ClickException:
+            raise
+        except Exception as err:  # noqa: BLE001 - last line of defence, no traceback
+            if os.environ.get("FSWLOG_DEBUG"):
+                raise
+            click.echo(f"error: internal error: {type(err).__name__}: {err} "
+                       "(set FSWLOG_DEBUG=1 for a traceback, and please report it)", err=True)
+            sys.exit(EXIT_INTERNAL)
+
+    return wrapper
+
+
+def set_option(func: Callable[..., Any]) -> Callable[..., Any]:
+    return click.option(
+        "--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE",
+        help="Override one parameter of the experiment file, e.g. --set twin.K_i=800 or "
+             "--set material.mu=0.45 (repeatable).")(func)
+
+
+def meta_option(func: Callable[..., Any]) -> Callable[..., Any]:
+    return click.option(
+        "--meta", type=click.Path(dir_okay=False), metavar="EXP.toml",
+        help="Experiment file with the weld's parameters. Default: the parameters stored "
+             "in the MCAP file, or EXP.toml next to a raw log (same stem).")(func)
+
+
+def force_option(func: Callable[..., Any]) -> Callable[..., Any]:
+    return click.option("--force", is_flag=True,
+                        help="Overwrite the output file if it exists.")(func)
+
+
+def echo(text: str = "") -> None:
+    click.echo(text)
+
+
+def note(text: str) -> None:
+    """Progress and notes go to stderr so stdout stays machine-readable."""
+    click.echo(text, err=True)

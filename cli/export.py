@@ -1,0 +1,30 @@
+"""``fswlog export``."""
+
+from __future__ import annotations
+
+import click
+
+from ._common import echo, force_option, handle_errors
+
+
+@click.command()
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
+              metavar="OUT.csv|OUT.parquet", help="Table to write (format from the extension).")
+@force_option
+@handle_errors
+def export(file, output, force):
+    """Export every channel of FILE (MCAP, or a raw log) on the base clock to CSV or
+    Parquet, with canonical column names and the replay outputs when present.
+
+    Multi-rate signals are put on the base clock by zero-order hold (the value a
+    real-time system would have seen); the number of held rows is reported.
+    """
+    from fswlog.dataset import load
+    from fswlog.export import export as run
+
+    log = load(file)
+    held = run(log, output, force=force)
+    echo(f"wrote {output}: {log.n_rows} rows")
+    for name, n in held.items():
+        echo(f"  {name}: {n} rows held (zero-order hold)")

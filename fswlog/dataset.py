@@ -1,0 +1,385 @@
+"""The in-memory weld log and its path into and out of MCAP.
+
+A :class:`WeldLog` holds one weld on its *base clock* (the rows of the source log):
+
+- ``signals``: canonical signals that have a value on every row (dense);
+- ``sparse``: multi-rate signals with their native samples only (a thermocouple sent at
+  10 Hz over WLAN, with dropouts, arrives as empty cells between its samples);
+- ``extra``: source columns that map to no canonical signal (kept, never dropped);
+- ``replay``: replay outputs, one value per row, when the log has been replayed;
+- ``experiment`` and ``metadata``: the parameters and provenance that travel with it.
+
+Wherever signals are put on the base clock (export, replay) the rule is zero-order hold —
+the value a real-time system would have seen — and the number of held samples is
+reported (:meth:`WeldLog.on_base_clock`).
+
+MCAP layout (one message per sample per channel, protobuf, see :mod:`fswlog.schema`):
+``/weld`` (dense signals, ``fswlog.WeldSample``), ``/weld/<signal>`` (one channel per
+multi-rate signal, same schema), ``/weld/extra`` and ``/weld/extra_text`` (unmapped
+columns), ``/replay`` (``fswlog.ReplaySample``). Metadata records ``experiment``,
+``tool``, ``material``, ``twin``, ``controller`` (and ``plant``) hold the parameters as
+TOML literals; ``provenance`` the source file; ``replay`` the replay's settings.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from . import params as params_mod
+from .errors import InputError, McapError
+from .signals import LOG_BY_NAME, LOG_SIGNALS, REPLAY_BY_NAME, REPLAY_SIGNALS
+
+BASE_TOPIC = "/weld"
+EXTRA_TOPIC = "/weld/extra"
+EXTRA_TEXT_TOPIC = "/weld/extra_text"
+REPLAY_TOPIC = "/replay"
+PARAM_RECORDS = ("experiment", "tool", "material", "twin", "controller", "plant")
+
+
+@dataclass
+class WeldLog:
+    """One weld log on its base clock. Arrays are float64 in canonical units."""
+
+    time_s: np.ndarray
+    signals: dict[str, np.ndarray] = field(default_factory=dict)
+    sparse: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
+    extra_text: dict[str, list[str]] = field(default_factory=dict)
+    replay: dict[str, np.ndarray] | None = None
+    experiment: params_mod.Experiment | None = None
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    path: str | None = None
+    truncated_at: int | None = None
+
+    @property
+    def n_rows(self) -> int:
+        return int(len(self.time_s))
+
+    def has(self, name: str) -> bool:
+        """True if the log holds canonical signal *name* (dense or multi-rate)."""
+        return name == "time_s" or name in self.signals or name in self.sparse
+
+    def signal(self, name: str) -> tuple[np.ndarray, int]:
+        """Signal *name* on the base clock and the number of rows whose value is held
+        from an earlier sample (zero-order hold). NaN before a signal's first sample."""
+        if name == "time_s":
+            return self.time_s, 0
+        if name in self.signals:
+            return self.signals[name], 0
+        if name in self.sparse:
+            return zero_order_hold(self.time_s, *self.sparse[name])
+        raise KeyError(name)
+
+    def on_base_clock(self, *, include_replay: bool = True,
+                      include_extra: bool = True) -> tuple[dict[str, np.ndarray], dict[str, int]]:
+        """Every channel on the base clock: canonical log signals in data-model order,
+        then extra columns, then replay outputs. Returns (columns, held counts)."""
+        out: dict[str, np.ndarray] = {"time_s": self.time_s}
+        held: dict[str, int] = {}
+        for s in LOG_SIGNALS[1:]:
+            if self.has(s.name):
+                out[s.name], h = self.signal(s.name)
+                if h:
+                    held[s.name] = h
+        if include_extra:
+            for k, v in self.extra.items():
+                out[k] = v
+            for k, v in self.extra_text.items():
+                out[k] = np.asarray(v, dtype=object)
+        if include_replay and self.replay:
+            for s in REPLAY_SIGNALS[1:]:
+                if s.name in self.replay:
+                    out[s.name] = self.replay[s.name]
+        return out, held
+
+    def sample_period_s(self) -> float:
+        """Nominal sample period: ``[experiment] sample_period_s`` or the median step."""
+        if self.experiment is not None and self.experiment.experiment.sample_period_s:
+            return float(self.experiment.experiment.sample_period_s)
+        if self.n_rows < 2:
+            raise InputError("needs at least two samples to know its sample period",
+                             path=self.path)
+        return float(np.median(np.diff(self.time_s)))
+
+
+def zero_order_hold(base_t: np.ndarray, t: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, int]:
+    """Put native samples (t, v) on the clock *base_t* by zero-order hold.
+
+    Returns the values (NaN before the first sample) and the number of base rows that
+    carry a held value (no native sample at exactly that time).
+    """
+    if len(t) == 0:
+        return np.full(len(base_t), np.nan), 0
+    idx = np.searchsorted(t, base_t, side="right") - 1
+    out = np.where(idx >= 0, v[np.clip(idx, 0, None)], np.nan)
+    exact = (idx >= 0) & (t[np.clip(idx, 0, None)] == base_t)
+    held = int(np.count_nonzero((idx >= 0) & ~exact))
+    return out, held
+
+
+# --- from a raw table ---------------------------------------------------------------
+
+
+def file_provenance(path: str, *, fmt: str, notes: list[str] | None = None,
+                    units: dict[str, str] | None = None,
+                    mapping: str | None = None) -> dict[str, str]:
+    """The provenance record of a source file (name, size, SHA-256, fswlog version)."""
+    h = hashlib.sha256()
+    size = 0
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+            size += len(block)
+    rec = {
+        "source_file": os.path.basename(path),
+        "source_size_bytes": str(size),
+        "source_sha256": h.hexdigest(),
+        "source_format": fmt,
+        "fswlog_version": __version__,
+    }
+    if notes:
+        rec["notes"] = "\n".join(notes)
+    if units:
+        rec["source_units"] = json.dumps(units, ensure_ascii=False, sort_keys=True)
+    if mapping:
+        rec["mapping_file"] = os.path.basename(mapping)
+    return rec
+
+
+def from_raw(raw: Any, experiment: params_mod.Experiment | None = None) -> WeldLog:
+    """Build a :class:`WeldLog` from a :class:`fswlog.io.tabular.RawTable`.
+
+    A canonical signal with a value on every row is dense; one with empty cells is
+    multi-rate and keeps only its native samples.
+    """
+    t = np.asarray(raw.columns["time_s"], dtype=np.float64)
+    log = WeldLog(time_s=t, experiment=experiment, path=raw.path)
+    for s in LOG_SIGNALS[1:]:
+        if s.name not in raw.columns:
+            continue
+        v = np.asarray(raw.columns[s.name], dtype=np.float64)
+        present = np.asarray(raw.present[s.name], dtype=bool)
+        if present.all():
+            log.signals[s.name] = v
+        else:
+            log.sparse[s.name] = (t[present], v[present])
+    for name, col in raw.extra.items():
+        if col.dtype == object:
+            log.extra_text[name] = [str(x) for x in col]
+        else:
+            log.extra[name] = np.asarray(col, dtype=np.float64)
+    log.metadata["provenance"] = file_provenance(
+        raw.path, fmt=raw.source_format, notes=list(raw.notes), units=dict(raw.units))
+    return log
+
+
+# --- MCAP ----------------------------------------------------------------------------
+
+
+def _log_times(t: np.ndarray, origin: float) -> np.ndarray:
+    return np.round((t - origin) * 1e9).astype(np.uint64)
+
+
+def write_mcap(log: WeldLog, stream: Any, *, attachments: list[tuple[str, bytes, str]] = (),
+               extra_metadata: dict[str, dict[str, str]] | None = None,
+               replay_channel_metadata: dict[str, str] | None = None) -> None:
+    """Write *log* to an open binary stream as MCAP (deterministic bytes)."""
+    from . import mcapio, schema
+
+    w = mcapio.Writer(stream, library=f"fswlog {__version__}")
+    fds = schema.file_descriptor_set()
+    sid = w.add_schema(schema.WELD, fds)
+    origin = min(0.0, float(log.time_s[0])) if log.n_rows else 0.0
+    lt = _log_times(log.time_s, origin)
+    base_names = ["time_s"] + [s.name for s in LOG_SIGNALS[1:] if s.name in log.signals]
+    units = {n: LOG_BY_NAME[n].unit for n in base_names}
+    meta = {"fswlog.role": "base", "fields": ",".join(base_names),
+            "units": json.dumps(units, ensure_ascii=False)}
+    if origin:
+        meta["log_time_origin_s"] = repr(origin)
+    cid = w.add_channel(BASE_TOPIC, sid, metadata=meta)
+    cols = [("time_s", 1, log.time_s)] + [
+        (n, LOG_BY_NAME[n].field_number, log.signals[n]) for n in base_names[1:]]
+    w.write_columns(cid, lt, cols)
+    for name, (ts, vs) in log.sparse.items():
+        sc = w.add_channel(f"{BASE_TOPIC}/{name}", sid, metadata={
+            "fswlog.role": "multi_rate", "fields": f"time_s,{name}",
+            "units": json.dumps({name: LOG_BY_NAME[name].unit}, ensure_ascii=False)})
+        w.write_columns(sc, _log_times(ts, origin),
+                        [("time_s", 1, ts), (name, LOG_BY_NAME[name].field_number, vs)])
+    if log.extra:
+        esid = w.add_schema(schema.EXTRA, fds)
+        names = list(log.extra)
+        ec = w.add_channel(EXTRA_TOPIC, esid, metadata={
+            "fswlog.role": "extra", "columns": json.dumps(names, ensure_ascii=False)})
+        table = np.column_stack([log.extra[n] for n in names])
+        w.write_columns(ec, lt, [("time_s", 1, log.time_s), ("values", 2, table)])
+    if log.extra_text:
+        tsid = w.add_schema(schema.EXTRA_TEXT, fds)
+        names = list(log.extra_text)
+        tc = w.add_channel(EXTRA_TEXT_TOPIC, tsid, metadata={
+            "fswlog.role": "extra_text", "columns": json.dumps(names, ensure_ascii=False)})
+        cls = schema.message_class(schema.EXTRA_TEXT)
+        payloads = [cls(time_s=float(log.time_s[i]),
+                        values=[log.extra_text[n][i] for n in names]).SerializeToString(
+                            deterministic=True) for i in range(log.n_rows)]
+        w.write_messages(tc, [int(x) for x in lt], payloads)
+    if log.replay:
+        rsid = w.add_schema(schema.REPLAY, fds)
+        rnames = ["time_s"] + [s.name for s in REPLAY_SIGNALS[1:] if s.name in log.replay]
+        rmeta = {"fswlog.role": "replay", "fields": ",".join(rnames),
+                 "units": json.dumps({n: REPLAY_BY_NAME[n].unit for n in rnames},
+                                     ensure_ascii=False)}
+        rmeta.update(replay_channel_metadata or {})
+        rc = w.add_channel(REPLAY_TOPIC, rsid, metadata=rmeta)
+        w.write_columns(rc, lt, [("time_s", 1, log.time_s)] + [
+            (n, REPLAY_BY_NAME[n].field_number, log.replay[n]) for n in rnames[1:]])
+    records = dict(log.metadata)
+    if log.experiment is not None:
+        records.update(params_mod.to_metadata(log.experiment))
+    records.update(extra_metadata or {})
+    for name in sorted(records):
+        w.add_metadata(name, records[name])
+    for name, data, media in attachments:
+        w.add_attachment(name, data, media_type=media)
+    w.finish()
+
+
+def read_mcap(path: str | os.PathLike[str]) -> WeldLog:
+    """Read an MCAP file fswlog wrote (or any file with its schemas) into a WeldLog.
+
+    Raises
+    ------
+    McapError
+        Corrupt or not an fswlog weld log (no ``/weld`` channel).
+    """
+    from . import mcapio
+
+    p = os.fspath(path)
+    c = mcapio.read(p)
+    if BASE_TOPIC not in c.columns:
+        found = ", ".join(sorted(ch.topic for ch in c.channels.values())) or "none"
+        raise McapError(f"has no {BASE_TOPIC} channel with schema fswlog.WeldSample "
+                        f"(channels found: {found})", path=p)
+    base = c.columns[BASE_TOPIC]
+    if "time_s" not in base:
+        raise McapError(f"channel {BASE_TOPIC} has no time_s field", path=p)
+    log = WeldLog(time_s=base["time_s"], path=p, truncated_at=c.truncated_at)
+    for s in LOG_SIGNALS[1:]:
+        if s.name in base:
+            log.signals[s.name] = base[s.name]
+        topic = f"{BASE_TOPIC}/{s.name}"
+        if topic in c.columns and s.name in c.columns[topic]:
+            cols = c.columns[topic]
+            log.sparse[s.name] = (cols["time_s"], cols[s.name])
+    chan_meta = {ch.topic: ch.metadata for ch in c.channels.values()}
+    if EXTRA_TOPIC in c.columns:
+        names = json.loads(chan_meta[EXTRA_TOPIC].get("columns", "[]"))
+        vals = c.columns[EXTRA_TOPIC]["values"]
+        n = min(len(vals), log.n_rows)
+        for i, name in enumerate(names):
+            log.extra[name] = vals[:n, i]
+    if EXTRA_TEXT_TOPIC in c.text_columns:
+        names = json.loads(chan_meta[EXTRA_TEXT_TOPIC].get("columns", "[]"))
+        rows = c.text_columns[EXTRA_TEXT_TOPIC]
+        for i, name in enumerate(names):
+            log.extra_text[name] = [r[i] if i < len(r) else "" for r in rows]
+    if REPLAY_TOPIC in c.columns:
+        rep = c.columns[REPLAY_TOPIC]
+        log.replay = {k: v for k, v in rep.items() if k not in ("log_time_ns", "time_s")}
+    if c.truncated_at is not None:
+        # Keep the rows every dense channel still has (chunks end at different rows).
+        n = log.n_rows
+        for v in log.signals.values():
+            n = min(n, len(v))
+        if log.replay:
+            n = min(n, *(len(v) for v in log.replay.values()))
+        _truncate(log, n)
+    log.metadata = {k: v for k, v in c.metadata.items() if k not in PARAM_RECORDS}
+    param_records = {k: v for k, v in c.metadata.items() if k in PARAM_RECORDS}
+    if param_records:
+        log.experiment = params_mod.from_metadata(param_records, path=p)
+    log.metadata["_unknown_channels"] = {k: str(v) for k, v in c.unknown.items()}
+    return log
+
+
+def _truncate(log: WeldLog, n: int) -> None:
+    log.time_s = log.time_s[:n]
+    log.signals = {k: v[:n] for k, v in log.signals.items()}
+    log.extra = {k: v[:n] for k, v in log.extra.items()}
+    log.extra_text = {k: v[:n] for k, v in log.extra_text.items()}
+    if log.replay:
+        log.replay = {k: v[:n] for k, v in log.replay.items()}
+
+
+def load(path: str | os.PathLike[str], *, meta: str | None = None, mapping: str | None = None,
+         overrides: list[str] | tuple[str, ...] = ()) -> WeldLog:
+    """Load a weld log from MCAP or a raw file (CSV, Parquet, MAT, MF4).
+
+    For a raw file, the experiment file is *meta*, else a ``.toml`` next to it with the
+    same stem (``exp01.csv.gz`` → ``exp01.toml``), else the defaults. For MCAP, *meta*
+    replaces the stored parameters. *overrides* (``section.key=value``) apply last.
+    """
+    p = os.fspath(path)
+    exp = params_mod.load(meta) if meta else None
+    if p.lower().endswith(".mcap"):
+        log = read_mcap(p)
+        if exp is not None:
+            log.experiment = exp
+    else:
+        from .io.tabular import read_table
+
+        if exp is None:
+            side = sidecar_toml(p)
+            if side:
+                exp = params_mod.load(side)
+        mp = None
+        if mapping:
+            from .io.mapping import load_mapping
+
+            mp = load_mapping(mapping)
+        raw = read_table(p, mapping=mp)
+        log = from_raw(raw, exp)
+        if mapping:
+            log.metadata["provenance"]["mapping_file"] = os.path.basename(mapping)
+    if log.experiment is None:
+        log.experiment = params_mod.Experiment()
+    if overrides:
+        log.experiment = params_mod.with_overrides(log.experiment, list(overrides))
+    return log
+
+
+def sidecar_toml(path: str) -> str | None:
+    """The experiment file next to a raw log: same stem, ``.toml``."""
+    d, name = os.path.split(path)
+    stem = name
+    for ext in (".csv.gz", ".csv", ".tsv", ".txt", ".parquet", ".mat", ".mf4", ".mdf"):
+        if stem.lower().endswith(ext):
+            stem = stem[: -len(ext)]
+            break
+    cand = os.path.join(d, stem + ".toml")
+    return cand if os.path.isfile(cand) else None
+
+
+def to_dataframe(log: WeldLog):
+    """The log on its base clock as a pandas DataFrame (canonical column names)."""
+    import pandas as pd
+
+    cols, _held = log.on_base_clock()
+    return pd.DataFrame(cols)
+
+
+def read(path: str | os.PathLike[str], **kwargs: Any):
+    """``fswlog.read``: (DataFrame on the base clock, metadata dict)."""
+    log = load(path, **kwargs)
+    meta: dict[str, Any] = {k: v for k, v in log.metadata.items() if not k.startswith("_")}
+    if log.experiment is not None:
+        meta["parameters"] = params_mod.to_dict(log.experiment)
+    return to_dataframe(log), meta

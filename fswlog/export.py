@@ -1,0 +1,66 @@
+"""Export a weld log to CSV or Parquet: every channel on the base clock (zero-order
+hold), canonical column names, replay outputs included.
+
+Floats are written in their shortest round-trip form, so a CSV that was ingested comes
+back bit for bit. A multi-rate signal's rows before its first sample are empty cells.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from .dataset import WeldLog
+from .errors import InputError
+from .mcapio import atomic_output
+
+FORMATS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
+
+
+def export_format(path: str) -> str:
+    """``"csv"`` or ``"parquet"`` from the output file's extension."""
+    ext = os.path.splitext(path)[1].lower()
+    if ext not in FORMATS:
+        raise InputError(f"unknown export format {ext or '(none)'!r}; use .csv or .parquet",
+                         path=path)
+    return FORMATS[ext]
+
+
+def table(log: WeldLog):
+    """The base-clock table as a pyarrow Table and the held-sample counts."""
+    import pyarrow as pa
+
+    cols, held = log.on_base_clock()
+    arrays = {}
+    for name, v in cols.items():
+        if v.dtype == object:
+            arrays[name] = pa.array(list(v), type=pa.string())
+        elif name in log.sparse:
+            # rows before the signal's first sample: empty, not NaN
+            first = log.sparse[name][0]
+            mask = log.time_s < first[0] if len(first) else np.ones(len(v), dtype=bool)
+            arrays[name] = pa.array(v, mask=mask, type=pa.float64())
+        else:
+            arrays[name] = pa.array(v, type=pa.float64())
+    return pa.table(arrays), held
+
+
+def export(log: WeldLog, path: str | os.PathLike[str], *, force: bool = False) -> dict[str, int]:
+    """Write *log* to *path* (``.csv`` or ``.parquet``) atomically.
+
+    Returns the number of held (zero-order-hold) rows per multi-rate signal.
+    """
+    p = os.fspath(path)
+    fmt = export_format(p)
+    tbl, held = table(log)
+    with atomic_output(p, force=force) as f:
+        if fmt == "csv":
+            import pyarrow.csv as pcsv
+
+            pcsv.write_csv(tbl, f, write_options=pcsv.WriteOptions(quoting_style="needed"))
+        else:
+            import pyarrow.parquet as pq
+
+            pq.write_table(tbl, f, compression="zstd")
+    return held

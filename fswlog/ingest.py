@@ -1,0 +1,71 @@
+"""Ingest: a raw weld log (CSV, Parquet, MAT, MF4) into an fswlog MCAP file."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+from . import params as params_mod
+from .dataset import WeldLog, from_raw, sidecar_toml, write_mcap
+from .errors import InputError
+from .mcapio import atomic_output
+
+
+@dataclass
+class IngestResult:
+    """What ``ingest`` wrote."""
+
+    output: str
+    log: WeldLog
+    experiment_file: str | None
+    notes: list[str] = field(default_factory=list)
+
+    def summary_lines(self) -> list[str]:
+        log = self.log
+        dur = float(log.time_s[-1] - log.time_s[0]) if log.n_rows else 0.0
+        lines = [f"wrote {self.output}: {log.n_rows} rows over {dur:.3f} s"]
+        lines.append("  /weld: " + ", ".join(["time_s", *log.signals]))
+        for name, (t, _v) in log.sparse.items():
+            lines.append(f"  /weld/{name}: {len(t)} native samples (multi-rate; "
+                         f"zero-order hold on the base clock)")
+        if log.extra or log.extra_text:
+            lines.append("  /weld/extra (unmapped, kept): "
+                         + ", ".join([*log.extra, *log.extra_text]))
+        lines.append("  parameters: " + (self.experiment_file or "defaults (no experiment file)"))
+        lines += [f"  note: {n}" for n in self.notes]
+        return lines
+
+
+def ingest(raw_path: str, output: str, *, meta: str | None = None, mapping: str | None = None,
+           delimiter: str | None = None, decimal: str | None = None,
+           overrides: list[str] | tuple[str, ...] = (), attach_source: bool = False,
+           force: bool = False) -> IngestResult:
+    """Read *raw_path* and write it to *output* as MCAP.
+
+    The experiment file is *meta*, else ``<stem>.toml`` next to the raw file, else the
+    defaults. Parameters and provenance (source name, size, SHA-256, fswlog version)
+    travel as metadata records; *attach_source* stores the raw file as an attachment.
+    """
+    from .io.mapping import load_mapping
+    from .io.tabular import read_table
+
+    if os.path.abspath(raw_path) == os.path.abspath(output):
+        raise InputError("output would overwrite the input", path=output)
+    exp_file = meta or sidecar_toml(raw_path)
+    exp = params_mod.load(exp_file) if exp_file else params_mod.Experiment()
+    if overrides:
+        exp = params_mod.with_overrides(exp, list(overrides))
+    mp = load_mapping(mapping) if mapping else None
+    raw = read_table(raw_path, mapping=mp, delimiter=delimiter, decimal=decimal)
+    log = from_raw(raw, exp)
+    if mapping:
+        log.metadata["provenance"]["mapping_file"] = os.path.basename(mapping)
+    if exp_file:
+        log.metadata["provenance"]["experiment_file"] = os.path.basename(exp_file)
+    attachments = []
+    if attach_source:
+        with open(raw_path, "rb") as f:
+            attachments.append((os.path.basename(raw_path), f.read(), "application/octet-stream"))
+    with atomic_output(output, force=force) as f:
+        write_mcap(log, f, attachments=attachments)
+    return IngestResult(output=output, log=log, experiment_file=exp_file, notes=list(raw.notes))
