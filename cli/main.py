@@ -14,6 +14,9 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "ingest": ("ingest", "ingest", "Convert a raw weld log (CSV, Parquet, MAT, MF4) to MCAP."),
     "info": ("info", "info", "Show channels, sample counts, rates, gaps and metadata."),
     "export": ("export", "export", "Export every channel on the base clock to CSV/Parquet."),
+    "replay": ("replay", "replay", "Replay the twin and the controller step-exact over a log."),
+    "report": ("report", "report", "RMSPE, error statistics, step response, control performance."),
+    "simulate": ("simulate", "simulate", "Simulate welds (the paper's 14 experiments) as raw logs."),
 }
 
 

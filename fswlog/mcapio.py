@@ -187,6 +187,9 @@ class Writer:
                     message_encoding: str = "protobuf") -> int:
         from mcap.records import Channel
 
+        for k, v in (metadata or {}).items():
+            if not isinstance(k, str) or not isinstance(v, str):
+                raise TypeError(f"channel {topic!r} metadata must map str to str, got {k!r}: {v!r}")
         cid = len(self._channels) + 1
         rec = Channel(id=cid, topic=topic, message_encoding=message_encoding,
                       metadata=dict(metadata or {}), schema_id=schema_id)
@@ -209,7 +212,8 @@ class Writer:
             kinds.append("f8" if vals.ndim == 1 else f"p{vals.shape[1]}")
         layout = _Layout([c[0] for c in columns], [c[1] for c in columns], kinds)
         prev = self._layouts.get(channel_id)
-        if prev is not None and prev.dtype != layout.dtype:
+        if prev is not None and (prev.dtype != layout.dtype or prev.numbers != layout.numbers
+                                 or prev.names != layout.names or prev.kinds != layout.kinds):
             raise ValueError("all messages of a channel must share one layout")
         self._layouts[channel_id] = layout
         rows_per_chunk = max(1, self._chunk_bytes // layout.dtype.itemsize)
@@ -544,7 +548,11 @@ class _ChannelDecoder:
                 else:  # a field absent from some messages: NaN there
                     shape = (n,) if k != "values" else (n, 0)
                     parts.append(np.full(shape, np.nan))
-            out[k] = np.concatenate(parts) if len(parts) > 1 else parts[0]
+            try:
+                out[k] = np.concatenate(parts) if len(parts) > 1 else parts[0]
+            except ValueError as err:
+                raise McapError(f"channel {self.info.topic!r}: field {k!r} has a different "
+                                f"number of values in different messages") from err
         lt = out["log_time_ns"]
         if len(lt) > 1 and np.any(lt[1:] < lt[:-1]):
             order = np.argsort(lt, kind="stable")
@@ -553,7 +561,8 @@ class _ChannelDecoder:
 
 
 def _decode_chunk_records(data: bytes, decoders: dict[int, _ChannelDecoder],
-                          unknown: dict[int, int]) -> None:
+                          unknown: dict[int, int], on_record: Any = None,
+                          skipped: frozenset[int] | set[int] = frozenset()) -> None:
     buf = np.frombuffer(data, dtype=np.uint8)
     n = len(data)
     pos = 0
@@ -566,12 +575,15 @@ def _decode_chunk_records(data: bytes, decoders: dict[int, _ChannelDecoder],
         if pos + rec_size > n:
             raise McapError(f"chunk record at chunk byte {pos} runs past the chunk end")
         if op != OP_MESSAGE:
+            if on_record is not None and op in (OP_SCHEMA, OP_CHANNEL):
+                on_record(op, data[pos + 9: pos + rec_size])
             pos += rec_size
             continue
         (ch,) = struct.unpack_from("<H", data, pos + 9)
         dec = decoders.get(ch)
         if dec is None or not dec.known:
-            unknown[ch] = unknown.get(ch, 0) + 1
+            if dec is None and ch not in skipped:
+                unknown[ch] = unknown.get(ch, 0) + 1
             pos += rec_size
             continue
         payload = data[pos + _MSG_HEADER: pos + rec_size]
@@ -634,6 +646,7 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None) -> McapContents:
     channels: dict[int, ChannelInfo] = {}
     decoders: dict[int, _ChannelDecoder] = {}
     unknown_counts: dict[int, int] = {}
+    skipped: set[int] = set()
     metadata: dict[str, dict[str, str]] = {}
     attachments: list[tuple[str, str, int]] = []
     pos = 8
@@ -646,11 +659,22 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None) -> McapContents:
     from mcap.data_stream import ReadDataStream
     from mcap.records import Attachment, Channel, Metadata, Schema
 
+    def on_record(op: int, body: bytes) -> None:
+        if op == OP_SCHEMA:
+            sch = Schema.read(ReadDataStream(_BytesIO(body)))
+            schemas.setdefault(sch.id, (sch.name, sch.encoding))
+        else:
+            ch = Channel.read(ReadDataStream(_BytesIO(body)))
+            if ch.id not in channels:
+                register_channel(ch)
+
     def register_channel(ch: Channel) -> None:
         sname, senc = schemas.get(ch.schema_id, ("", ""))
         info = ChannelInfo(ch.id, ch.topic, sname, senc, ch.message_encoding, dict(ch.metadata))
         channels[ch.id] = info
-        if topics is None or ch.topic in topics:
+        if topics is not None and ch.topic not in topics:
+            skipped.add(ch.id)
+        else:
             if (sname in FSWLOG_SCHEMAS and info.message_encoding == "protobuf"
                     and senc == "protobuf"):
                 decoders[ch.id] = _ChannelDecoder(info)
@@ -679,12 +703,8 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None) -> McapContents:
             crc = zlib.crc32(body, zlib.crc32(hdr, crc))
         where = f"record at byte {pos}"
         try:
-            if op == OP_SCHEMA:
-                s = Schema.read(ReadDataStream(_BytesIO(body)))
-                schemas[s.id] = (s.name, s.encoding)
-            elif op == OP_CHANNEL:
-                if not in_summary:
-                    register_channel(Channel.read(ReadDataStream(_BytesIO(body))))
+            if op in (OP_SCHEMA, OP_CHANNEL):
+                on_record(op, body)
             elif op == OP_CHUNK:
                 t0, t1, usize, ucrc = struct.unpack_from("<QQQI", body, 0)
                 (clen,) = struct.unpack_from("<I", body, 28)
@@ -694,14 +714,15 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None) -> McapContents:
                 data = _decompress(comp, raw, usize, where)
                 if ucrc != 0 and zlib.crc32(data) != ucrc:
                     raise McapError("chunk CRC mismatch: the file is corrupt", where=where)
-                _decode_chunk_records(data, decoders, unknown_counts)
+                _decode_chunk_records(data, decoders, unknown_counts, on_record, skipped)
                 nchunks += 1
                 last_good_time = t1 if last_good_time is None else max(last_good_time, t1)
             elif op == OP_MESSAGE and not in_summary:
                 (ch,) = struct.unpack_from("<H", body, 0)
                 dec = decoders.get(ch)
                 if dec is None:
-                    unknown_counts[ch] = unknown_counts.get(ch, 0) + 1
+                    if ch not in skipped:
+                        unknown_counts[ch] = unknown_counts.get(ch, 0) + 1
                 else:
                     (lt,) = struct.unpack_from("<Q", body, 6)
                     dec.add_slow(lt, body[_MSG_HEADER - 9:])
@@ -727,10 +748,19 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None) -> McapContents:
         if saw_footer:
             tail = f.read(8)
             if tail != MAGIC:
-                raise McapError("footer is not followed by the closing magic bytes",
-                                where=f"byte {pos}")
+                if MAGIC.startswith(tail):
+                    truncated_at = pos + len(tail)
+                    warn(f"truncated at byte {pos + len(tail)}: the closing magic bytes are "
+                         "incomplete; all records were read", path=p)
+                else:
+                    raise McapError("footer is not followed by the closing magic bytes",
+                                    where=f"byte {pos}")
             break
-    if truncated_at is not None or not saw_footer:
+    if (truncated_at is not None or not saw_footer) and nchunks == 0 and not any(
+            d.blocks or d.text_rows for d in decoders.values()):
+        raise McapError(f"is truncated at byte {truncated_at if truncated_at is not None else pos}"
+                        " before any complete data (no chunk, no message)")
+    if (truncated_at is not None or not saw_footer) and not saw_footer:
         lost = "" if last_good_time is None else (
             f"; data after log time {last_good_time / 1e9:.6f} s is lost")
         warn(f"truncated at byte {truncated_at if truncated_at is not None else pos} "

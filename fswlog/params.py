@@ -193,7 +193,10 @@ def _coerce(value: Any, kind: str, section: str, key: str, path: str | None) -> 
     if base == "float":
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise bad("a number")
-        v = float(value)
+        try:
+            v = float(value)
+        except OverflowError:
+            v = math.inf
         if not math.isfinite(v):
             raise ParameterError(f"must be finite, got {value!r}", path=path,
                                  where=_where(section, key))
@@ -216,7 +219,12 @@ def _coerce(value: Any, kind: str, section: str, key: str, path: str | None) -> 
                 raise ParameterError(
                     f"entry {i} must be a pair of numbers [rpm, N·m], got {row!r}",
                     path=path, where=_where(section, key))
-            rows.append((float(row[0]), float(row[1])))
+            try:
+                pair = (float(row[0]), float(row[1]))
+            except OverflowError:
+                raise ParameterError("values must be finite", path=path,
+                                     where=_where(section, key)) from None
+            rows.append(pair)
         return tuple(rows)
     raise AssertionError(kind)  # pragma: no cover
 
@@ -400,6 +408,9 @@ def with_overrides(exp: Experiment, assignments: list[str] | tuple[str, ...]) ->
             raise ParameterError(
                 f"--set {text!r}: unknown key {key!r} in [{section}]; known keys are "
                 f"{', '.join(_TYPES[section])}")
+        if (section != "plant" and _TYPES[section][key].rstrip("?") == "str"
+                and not isinstance(value, str)):
+            value = text.split("=", 1)[1].strip()  # e.g. --set experiment.id=42
         data.setdefault(section, {})[key] = value
         if section == "experiment" and key == "alloy":
             alloy_changed = True
@@ -447,7 +458,8 @@ def toml_literal(value: Any) -> str:
     if isinstance(value, str):
         import json
 
-        return json.dumps(value, ensure_ascii=False)
+        # JSON string escapes are valid TOML basic-string escapes; DEL must be escaped too
+        return json.dumps(value, ensure_ascii=False).replace("\x7f", "\\u007f")
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(toml_literal(v) for v in value) + "]"
     raise TypeError(f"cannot write {type(value).__name__} to TOML")

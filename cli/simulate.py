@@ -1,0 +1,85 @@
+"""``fswlog simulate``."""
+
+from __future__ import annotations
+
+import os
+
+import click
+
+from ._common import echo, handle_errors, note, set_option
+
+
+def _numbers(spec: str) -> list[int]:
+    if spec == "all":
+        return list(range(1, 15))
+    out: list[int] = []
+    for part in spec.split(","):
+        part = part.strip()
+        if "-" in part:
+            a, b = part.split("-", 1)
+            out.extend(range(int(a), int(b) + 1))
+        elif part:
+            out.append(int(part))
+    bad = [n for n in out if not 1 <= n <= 14]
+    if bad:
+        raise click.BadParameter(f"the paper has experiments 1–14, not {bad}", param_hint="--paper")
+    return out
+
+
+@click.command()
+@click.option("--paper", "paper", metavar="N|N-M|all",
+              help="Experiment number(s) of the paper: 1–10 step-response welds (Table 1), "
+                   "11–14 closed-loop welds (Table 2), e.g. --paper 11 or --paper all.")
+@click.option("--experiment", "exp_file", type=click.Path(dir_okay=False), metavar="EXP.toml",
+              help="A custom experiment file instead of a paper experiment.")
+@click.option("-o", "--output", "out_dir", required=True, type=click.Path(file_okay=False),
+              metavar="DIR", help="Output folder (created if missing).")
+@click.option("--duration", type=float, help="Duration of the weld [s] (default: per experiment).")
+@click.option("--sample-period", type=float, default=0.001, show_default=True,
+              help="Sample period of the simulated real-time system [s].")
+@click.option("--seed", type=int, help="Random seed (default: per experiment, so the sample "
+                                       "logs are reproducible).")
+@click.option("--mcap", "write_mcap", is_flag=True, help="Also write an MCAP file per weld.")
+@set_option
+@click.option("--force", is_flag=True, help="Overwrite existing files in the output folder.")
+@handle_errors
+def simulate(paper, exp_file, out_dir, duration, sample_period, seed, write_mcap, overrides, force):
+    """Simulate friction stir welds with a plant model that is NOT the twin, so the twin
+    shows realistic errors; closed-loop welds run the same twin and controller code as
+    replay, so `fswlog replay --verify` of them is bit-exact.
+
+    Writes per weld a raw CSV (.csv.gz, marked as simulated) and its experiment file
+    (.toml), and with --mcap an ingested .mcap. `fswlog simulate --paper all -o
+    sample_logs --force` regenerates the shipped sample campaign.
+    """
+    from fswlog import params
+    from fswlog import simulate as sim
+
+    if bool(paper) == bool(exp_file):
+        raise click.UsageError("give exactly one of --paper N or --experiment EXP.toml")
+    os.makedirs(out_dir, exist_ok=True)
+    jobs: list[tuple[str, object]] = []
+    if paper:
+        for n in _numbers(paper):
+            jobs.append((f"exp{n:02d}", n))
+    else:
+        exp = params.load(exp_file)
+        stem = os.path.splitext(os.path.basename(exp_file))[0]
+        jobs.append((stem, exp))
+    for i, (stem, what) in enumerate(jobs, 1):
+        if len(jobs) > 1:
+            note(f"[{i}/{len(jobs)}] simulating {stem} …")
+        if overrides:
+            what = params.with_overrides(
+                sim.paper_experiment(what) if isinstance(what, int) else what, list(overrides))
+        res = sim.simulate(what, duration_s=duration, sample_period_s=sample_period, seed=seed)
+        paths = sim.write_raw(res, out_dir, stem=stem, force=force)
+        if write_mcap:
+            from fswlog.ingest import ingest
+
+            csv = next(str(p) for p in paths if str(p).endswith(".csv.gz"))
+            toml = next(str(p) for p in paths if str(p).endswith(".toml"))
+            ingest(csv, os.path.join(out_dir, stem + ".mcap"), meta=toml, force=force)
+            paths.append(os.path.join(out_dir, stem + ".mcap"))
+        for p in paths:
+            echo(f"wrote {p}")

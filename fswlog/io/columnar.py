@@ -1,0 +1,370 @@
+"""Column-oriented raw logs: Parquet (pyarrow), MATLAB ``.mat`` (scipy.io) and ASAM MF4
+(asammdf, an optional extra: ``pip install 'fswlog[mf4]'``).
+
+Each reader turns the file into named source columns and hands them to
+:func:`fswlog.io.tabular.assemble`, so header units, MAP files, sign folding, the clock
+checks and the plausibility warnings work exactly as for CSV. Places in these files are
+0-based row indices (``"row index 11"``).
+
+- Parquet: column names are the headers; a field metadata key ``unit`` wins over a unit
+  written in the name. Nulls are "no sample"; NaN is a sample that is not finite.
+  Integer, float, decimal and boolean columns are numbers; a string column is parsed like
+  CSV cells.
+- MAT (v4 to v7; v7.3/HDF5 is refused): every top-level vector is a column named by its
+  variable; the fields of a struct are ``struct.field`` (or bare field names when the
+  file holds nothing but that one struct). A MAT file has no empty cells, so every value
+  is present (a NaN is present but not finite). Scalars, matrices and vectors of another
+  length than ``time_s`` are listed in the notes.
+- MF4/MDF: channel names are the headers and channel units their units. The group with
+  the most samples is the base clock; its master channel is ``time_s`` unless a channel
+  is mapped to it. Channels of slower groups are placed on the base row nearest to each
+  of their samples (within half a base period) and are "no sample" elsewhere.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from .mapping import Mapping
+from .tabular import (
+    BadCell,
+    RawTable,
+    assemble,
+    check_time,
+    extra_column,
+    resolve_columns,
+    strings_to_float,
+)
+
+
+def _row(i: int) -> str:
+    return f"row index {i}"
+
+
+def _text_error(path: str, header: str, bad: BadCell) -> InputError:
+    text = bad.text if len(bad.text) <= 60 else bad.text[:60] + "..."
+    return InputError(f"text {text!r} in a number column", path=path,
+                      where=f"{_row(bad.index)}, column {header!r}")
+
+
+def _unnamed_note(i: int) -> str:
+    return f"column {i + 1} has no name: ignored"
+
+
+# --- Parquet ------------------------------------------------------------------------------------
+
+
+def _arrow_numbers(col: Any, header: str, path: str) -> tuple[np.ndarray, np.ndarray]:
+    """A pyarrow column as (float64 values with NaN for null, present mask)."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+
+    t = col.type
+    if pa.types.is_dictionary(t):
+        col = col.cast(t.value_type)
+        t = t.value_type
+    if pa.types.is_string(t) or pa.types.is_large_string(t):
+        try:
+            return strings_to_float(col)
+        except BadCell as bad:
+            raise _text_error(path, header, bad) from None
+    if pa.types.is_null(t):
+        n = len(col)
+        return np.full(n, np.nan), np.zeros(n, dtype=bool)
+    if not (pa.types.is_integer(t) or pa.types.is_floating(t) or pa.types.is_decimal(t)
+            or pa.types.is_boolean(t)):
+        raise InputError(f"column has type {t}; a number column is expected", path=path,
+                         where=f"column {header!r}")
+    values = pc.cast(col, pa.float64(), safe=False).to_numpy()
+    present = np.asarray(pc.is_valid(col).to_numpy(), dtype=bool)
+    return np.array(values, dtype=np.float64), present
+
+
+def _arrow_extra(col: Any) -> np.ndarray:
+    import pyarrow as pa
+
+    t = col.type
+    if pa.types.is_dictionary(t):
+        col = col.cast(t.value_type)
+        t = t.value_type
+    if pa.types.is_string(t) or pa.types.is_large_string(t):
+        return extra_column(col)
+    if (pa.types.is_integer(t) or pa.types.is_floating(t) or pa.types.is_decimal(t)
+            or pa.types.is_boolean(t) or pa.types.is_null(t)):
+        return _arrow_numbers(col, "", "")[0]
+    return np.asarray(["" if v is None else str(v) for v in col.to_pylist()], dtype=object)
+
+
+def read_parquet(path: str, *, mapping: Mapping | None = None,
+                 required: Sequence[str] = ("time_s",)) -> RawTable:
+    """Read a Parquet weld log. See :func:`fswlog.io.tabular.read_table`."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        table = pq.read_table(path)
+    except (pa.ArrowException, OSError, ValueError) as err:
+        raise InputError(f"not a readable Parquet file: {err}", path=path) from err
+    headers = [str(n) for n in table.column_names]
+    units: list[str | None] = []
+    for f in table.schema:
+        meta = f.metadata or {}
+        unit = meta.get(b"unit")
+        units.append(unit.decode("utf-8", errors="replace") if unit is not None else None)
+    res = resolve_columns(headers, path=path, mapping=mapping, required=required,
+                          header_units=units)
+    data = {name: _arrow_numbers(table.column(r.index), r.header, path)
+            for name, r in res.signals.items()}
+    extra = {h: _arrow_extra(table.column(i)) for i, h in res.extras}
+    notes = [_unnamed_note(i) for i in res.unnamed]
+    return assemble(path=path, source_format="parquet", n_rows=table.num_rows, resolution=res,
+                    data=data, extra=extra, notes=notes, locate=_row)
+
+
+# --- MATLAB -------------------------------------------------------------------------------------
+
+
+def _mat_candidates(mat: dict[str, Any]) -> tuple[list[tuple[str, Any]], list[str]]:
+    """(name, value) of every variable and struct field, and notes on what was skipped."""
+    top = {k: v for k, v in mat.items() if not k.startswith("__")}
+    structs = [k for k, v in top.items() if isinstance(v, dict)]
+    bare = len(structs) == 1 and len(top) == 1
+    out: list[tuple[str, Any]] = []
+    notes: list[str] = []
+    for k, v in top.items():
+        if isinstance(v, dict):
+            for f, fv in v.items():
+                name = f if bare else f"{k}.{f}"
+                if isinstance(fv, dict):
+                    notes.append(f"mat: nested struct {k}.{f} not read")
+                else:
+                    out.append((name, fv))
+        else:
+            out.append((k, v))
+    return out, notes
+
+
+def _mat_vector(value: Any) -> np.ndarray | None:
+    """A MAT value as a 1-D numeric or object (text) array, or None if it is no vector."""
+    if isinstance(value, list):
+        if all(isinstance(x, str) for x in value):
+            return np.asarray(value, dtype=object)
+        return None
+    a = np.asarray(value)
+    if a.ndim != 1:
+        return None
+    if a.dtype.kind in "biuf":
+        return a
+    if a.dtype.kind in "OU" and all(isinstance(x, str) for x in a):
+        return a.astype(object)
+    return None
+
+
+def _describe(value: Any) -> str:
+    a = np.asarray(value) if not isinstance(value, list) else None
+    if a is None:
+        return f"cell array of {len(value)}"
+    if a.dtype.kind == "U":
+        return "text"
+    return "x".join(map(str, a.shape)) or "scalar"
+
+
+def read_mat(path: str, *, mapping: Mapping | None = None,
+             required: Sequence[str] = ("time_s",)) -> RawTable:
+    """Read a MATLAB .mat weld log. See :func:`fswlog.io.tabular.read_table`."""
+    import scipy.io
+
+    try:
+        mat = scipy.io.loadmat(path, simplify_cells=True)
+    except NotImplementedError as err:  # scipy's answer to v7.3 (HDF5) files
+        raise InputError("MATLAB v7.3 (HDF5) files are not supported; save with "
+                         "save(..., '-v7')", path=path) from err
+    except Exception as err:  # scipy raises many types on corrupt files
+        raise InputError(f"not a readable MATLAB file: {err}", path=path) from err
+    candidates, notes = _mat_candidates(mat)
+    vectors: list[tuple[str, np.ndarray]] = []
+    for name, value in candidates:
+        vec = _mat_vector(value)
+        if vec is None:
+            notes.append(f"mat: variable {name!r} ({_describe(value)}) is not a column: "
+                         f"not read")
+        else:
+            vectors.append((name, vec))
+    headers = [n for n, _ in vectors]
+    res = resolve_columns(headers, path=path, mapping=mapping, required=required)
+    n_rows = len(vectors[res.signals["time_s"].index][1])
+    data: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for name, r in res.signals.items():
+        vec = vectors[r.index][1]
+        if len(vec) != n_rows:
+            raise InputError(f"variable has {len(vec)} values but time_s has {n_rows}",
+                             path=path, where=f"variable {r.header!r}")
+        if vec.dtype == object:
+            import pyarrow as pa
+
+            try:
+                data[name] = strings_to_float(pa.array(list(vec), type=pa.string()))
+            except BadCell as bad:
+                raise _text_error(path, r.header, bad) from None
+        else:
+            data[name] = (vec.astype(np.float64), np.ones(n_rows, dtype=bool))
+    extra: dict[str, np.ndarray] = {}
+    for i, h in res.extras:
+        vec = vectors[i][1]
+        if len(vec) != n_rows:
+            notes.append(f"mat: variable {h!r} has {len(vec)} values, not {n_rows}: not read")
+        elif vec.dtype == object:
+            import pyarrow as pa
+
+            extra[h] = extra_column(pa.array(list(vec), type=pa.string()))
+        else:
+            extra[h] = vec.astype(np.float64)
+    return assemble(path=path, source_format="mat", n_rows=n_rows, resolution=res, data=data,
+                    extra=extra, notes=notes, locate=_row)
+
+
+# --- MF4 ------------------------------------------------------------------------------------------
+
+
+def _import_mdf() -> Any:
+    try:
+        from asammdf import MDF
+    except ImportError as err:
+        raise InputError("reading MF4 needs the optional dependency asammdf: "
+                         "pip install 'fswlog[mf4]'") from err
+    return MDF
+
+
+def _mdf_samples(samples: np.ndarray) -> np.ndarray:
+    """Channel samples as float64, or an object array of str for anything else."""
+    a = np.asarray(samples)
+    if a.ndim == 1 and a.dtype.kind in "biuf":
+        return a.astype(np.float64)
+    out = []
+    for v in a:
+        if isinstance(v, bytes):
+            out.append(v.decode("utf-8", errors="replace").rstrip("\x00"))
+        else:
+            out.append(str(v))
+    return np.asarray(out, dtype=object)
+
+
+def read_mf4(path: str, *, mapping: Mapping | None = None,
+             required: Sequence[str] = ("time_s",)) -> RawTable:
+    """Read an ASAM MDF (MF4) weld log. See :func:`fswlog.io.tabular.read_table`."""
+    MDF = _import_mdf()
+    with open(path, "rb") as f:
+        magic = f.read(8)
+    if magic not in (b"MDF     ", b"UnFinMF "):
+        raise InputError("not an MF4/MDF file: no MDF identification block", path=path)
+    try:
+        mdf = MDF(path)
+    except Exception as err:  # asammdf raises many types on corrupt files
+        raise InputError(f"not a readable MF4/MDF file: {err}", path=path) from err
+    try:
+        groups: list[tuple[str, np.ndarray, list[tuple[str, str, np.ndarray]]]] = []
+        for gi, grp in enumerate(mdf.groups):
+            master_index = mdf.masters_db.get(gi)
+            master_name = (grp.channels[master_index].name
+                           if master_index is not None else "time")
+            stamps = np.asarray(mdf.get_master(gi), dtype=np.float64)
+            chans = []
+            for ci, ch in enumerate(grp.channels):
+                if ci == master_index:
+                    continue
+                sig = mdf.get(group=gi, index=ci, raw=False)
+                chans.append((sig.name or ch.name, sig.unit or "", np.asarray(sig.samples)))
+            groups.append((master_name, stamps, chans))
+    except InputError:
+        raise
+    except Exception as err:  # as above
+        raise InputError(f"cannot read MF4 channels: {err}", path=path) from err
+    finally:
+        mdf.close()
+
+    if not groups or max(len(g[1]) for g in groups) == 0:
+        raise InputError("MF4 file holds no samples", path=path)
+    base = max(range(len(groups)), key=lambda g: (len(groups[g][1]), -g))
+    base_t = groups[base][1]
+    n_rows = len(base_t)
+
+    names = [c[0] for g in groups for c in g[2]]
+    dupes = {n for n in names if names.count(n) > 1}
+    headers = [groups[base][0]]
+    units: list[str | None] = ["s"]
+    cols: list[tuple[int, np.ndarray]] = [(base, base_t)]
+    for gi, (_, _, chans) in enumerate(groups):
+        for name, unit, samples in chans:
+            headers.append(f"{name}#{gi}" if name in dupes else name)
+            units.append(unit or None)
+            cols.append((gi, samples))
+    notes = [f"mf4: base clock from group {base} ({n_rows} samples)"]
+    if dupes:
+        notes.append(f"mf4: channel names in several groups renamed name#group: "
+                     f"{', '.join(sorted(dupes))}")
+
+    res = resolve_columns(headers, path=path, mapping=mapping, required=required,
+                          header_units=units, time_index=0)
+    t_index = res.signals["time_s"].index
+    if cols[t_index][0] != base:
+        raise InputError(f"time_s must come from the base clock (group {base})", path=path,
+                         where=f"channel {headers[t_index]!r}")
+    t_raw = _mdf_samples(cols[t_index][1])
+    if t_raw.dtype == object:
+        raise InputError("time channel holds text", path=path,
+                         where=f"channel {headers[t_index]!r}")
+    if len(groups) > 1:  # placing slower groups needs a strictly increasing base clock
+        check_time(path, base_t, np.ones(n_rows, dtype=bool), base_t, _row,
+                   f"master channel {groups[base][0]!r} of group {base}")
+    half = float(np.median(np.diff(base_t))) / 2 if n_rows > 1 else np.inf
+
+    def place(i: int) -> tuple[np.ndarray, np.ndarray]:
+        gi, samples = cols[i]
+        vals = _mdf_samples(samples)
+        if gi == base:
+            return vals, np.ones(n_rows, dtype=bool)
+        stamps = groups[gi][1]
+        if n_rows == 1:
+            idx = np.zeros(len(stamps), dtype=np.intp)
+        else:  # nearest base row
+            pos = np.clip(np.searchsorted(base_t, stamps), 1, n_rows - 1)
+            idx = np.where(stamps - base_t[pos - 1] <= base_t[pos] - stamps, pos - 1, pos)
+        off = np.abs(base_t[idx] - stamps) > half
+        where = f"channel {headers[i]!r}"
+        if off.any():
+            k = int(np.argmax(off))
+            raise InputError(f"sample at t = {float(stamps[k])!r} s (group {gi}) is not on "
+                             f"the base clock of group {base}", path=path,
+                             where=f"sample {k}, {where}")
+        if len(np.unique(idx)) != len(idx):
+            raise InputError(f"group {gi} is sampled faster than the base clock (group "
+                             f"{base})", path=path, where=where)
+        pres = np.zeros(n_rows, dtype=bool)
+        pres[idx] = True
+        if vals.dtype == object:
+            full = np.full(n_rows, "", dtype=object)
+        else:
+            full = np.full(n_rows, np.nan)
+        full[idx] = vals
+        return full, pres
+
+    data: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for name, r in res.signals.items():
+        vals, pres = (t_raw, np.ones(n_rows, dtype=bool)) if r.index == t_index else place(
+            r.index)
+        if vals.dtype == object:
+            raise InputError("channel holds text, not numbers", path=path,
+                             where=f"channel {r.header!r}")
+        data[name] = (vals, pres)
+    extra = {h: place(i)[0] for i, h in res.extras}
+    if len(groups) > 1:
+        notes.append(f"mf4: {len(groups) - 1} other group(s) placed on the base clock")
+    return assemble(path=path, source_format="mf4", n_rows=n_rows, resolution=res, data=data,
+                    extra=extra, notes=notes, locate=_row)
+
+
+__all__ = ["read_parquet", "read_mat", "read_mf4"]

@@ -1,0 +1,568 @@
+"""fswlog.io.tabular: RawTable, read_table dispatch, the CSV reader and its errors."""
+
+from __future__ import annotations
+
+import builtins
+import csv
+import gzip
+import hashlib
+import importlib.util
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
+
+from fswlog.errors import FswlogWarning, InputError
+from fswlog.io.mapping import Mapping, load_mapping
+from fswlog.io.tabular import RawTable, read_table, sniff_decimal, sniff_delimiter
+
+RAW = Path(__file__).resolve().parent.parent / "data" / "raw"
+TWIN = "time_s,spindle_torque_nm,spindle_speed_rpm,axial_force_n"
+
+
+def write(tmp_path: Path, text: str | bytes, name: str = "log.csv") -> Path:
+    p = tmp_path / name
+    p.write_bytes(text.encode("utf-8") if isinstance(text, str) else text)
+    return p
+
+
+def rows(n: int = 5, start: float = 0.0) -> str:
+    return "".join(f"{start + k / 100!r},{20 + k},1000,8300\n" for k in range(n))
+
+
+def reference(path: Path, delimiter: str = ",", decimal: str = ".", skip: int = 0):
+    """The fixture parsed independently: header and columns of cell strings."""
+    with open(path, encoding="utf-8", newline="") as f:
+        lines = [ln for ln in csv.reader(f, delimiter=delimiter)][skip:]
+    header, body = lines[0], lines[1:]
+    return header, {h: [r[i] for r in body] for i, h in enumerate(header)}
+
+
+def num(cell: str, decimal: str = ".") -> float:
+    return float(cell.replace(",", ".")) if decimal == "," else float(cell)
+
+
+def bits(a: np.ndarray) -> np.ndarray:
+    return np.asarray(a, dtype=np.float64).view(np.int64)
+
+
+@pytest.fixture(autouse=True)
+def _no_unexpected_warnings():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FswlogWarning)
+        yield
+
+
+# --- fixtures read back -------------------------------------------------------------------------
+
+
+def test_canonical_csv_fixture():
+    path = RAW / "canonical.csv"
+    t = read_table(path)
+    assert isinstance(t, RawTable)
+    assert t.path == str(path) and t.source_format == "csv" and t.n_rows == 20
+    header, ref = reference(path, skip=2)
+    canon = [h for h in header if h not in ("operator_note", "coolant_l_min")]
+    assert list(t.columns) == canon and list(t.present) == canon
+    for name in canon:
+        cells = ref[name]
+        present = np.array([c != "" for c in cells])
+        expected = np.array([num(c) if c else np.nan for c in cells])
+        expected[~np.isfinite(expected)] = np.nan
+        assert np.array_equal(t.present[name], present), name
+        assert np.array_equal(bits(t.columns[name]), bits(expected)), name
+        assert t.columns[name].dtype == np.float64 and t.present[name].dtype == bool
+    # literal nan (row 4) and inf (row 8) are present but not finite; odd rows are empty
+    temp, pres = t.columns["temperature_c"], t.present["temperature_c"]
+    assert pres[4] and pres[8] and np.isnan(temp[4]) and np.isnan(temp[8])
+    assert not pres[1] and np.isnan(temp[1])
+    assert t.units == {"time_s": "s", "spindle_torque_nm": "N·m", "spindle_speed_rpm": "1/min",
+                       "spindle_speed_set_rpm": "1/min", "axial_force_n": "N",
+                       "temperature_c": "°C", "controller_active": "1"}
+    assert t.notes == ["comment: # fswlog canonical CSV fixture", "comment: # 100 Hz, 20 rows"]
+    assert t.extra["operator_note"].dtype == object
+    assert t.extra["operator_note"][:2].tolist() == ["start", ""]
+    assert t.extra["operator_note"][10] == "step n_set"
+    coolant = t.extra["coolant_l_min"]
+    assert coolant.dtype == np.float64 and np.isnan(coolant[3])
+    assert coolant[0] == float(ref["coolant_l_min"][0])
+
+
+def test_gzip_fixture_equals_plain():
+    a = read_table(RAW / "canonical.csv")
+    b = read_table(RAW / "canonical.csv.gz")
+    assert b.notes[0] == "gzip-compressed: decompressed" and b.notes[1:] == a.notes
+    for name in a.columns:
+        assert np.array_equal(bits(a.columns[name]), bits(b.columns[name]))
+        assert np.array_equal(a.present[name], b.present[name])
+
+
+def check_foreign(t: RawTable):
+    path = RAW / "foreign_de.csv"
+    _, ref = reference(path, delimiter=";", skip=2)
+    assert t.n_rows == 200 and t.source_format == "csv"
+    de = [num(c, ",") for c in ref["Zeit [s]"]]
+    assert t.columns["time_s"].tolist() == de
+    assert t.columns["time_s"][-1] == 1.99
+    torque = [abs(num(c, ",")) for c in ref["Drehmoment [Nm]"]]
+    assert t.columns["spindle_torque_nm"].tolist() == torque
+    assert t.columns["spindle_torque_nm"][0] == 25.0 and t.columns["spindle_torque_nm"][36] == 25.36
+    force = [num(c, ",") * 1000 for c in ref["Kraft [kN]"]]
+    assert t.columns["axial_force_n"].tolist() == force
+    assert t.columns["axial_force_n"][:7].tolist() == [8300.0, 8301.0, 8302.0, 8303.0, 8304.0,
+                                                      8305.0, 8306.0]
+    assert t.columns["spindle_speed_rpm"][104:106].tolist() == [1000.0, 990.0]
+    assert t.columns["spindle_speed_set_rpm"][99:101].tolist() == [1000.0, 990.0]
+    temp, pres = t.columns["temperature_c"], t.present["temperature_c"]
+    assert pres.sum() == 20 and np.array_equal(np.flatnonzero(pres), np.arange(0, 200, 10))
+    assert temp[0] == 450.0 and temp[10] == 450.5 and temp[190] == 459.5
+    assert np.isnan(temp[~pres]).all()
+    assert t.columns["controller_active"].tolist() == [0.0] * 100 + [1.0] * 100
+    for name in t.columns:
+        if name != "temperature_c":
+            assert t.present[name].all(), name
+    assert t.units == {"time_s": "s", "spindle_torque_nm": "Nm", "spindle_speed_rpm": "1/min",
+                       "spindle_speed_set_rpm": "1/min", "axial_force_n": "kN",
+                       "temperature_c": "°C", "controller_active": "-"}
+    assert t.extra["Vorschub [mm/min]"].dtype == np.float64
+    assert (t.extra["Vorschub [mm/min]"] == 100.0).all()
+    kommentar = t.extra["Kommentar"]
+    assert kommentar.dtype == object and kommentar[0] == "Start"
+    assert kommentar[100] == "Drehzahlsprung" and kommentar[1] == ""
+    assert t.notes[:2] == ["comment: # Export: Schweißroboter KUKA KR 500-2 MT",
+                           "comment: # Versuch 11; EN AW-6082-T6"]
+    assert "delimiter ';', decimal ','" in t.notes
+    assert "axial_force_n: kN -> N (x1000)" in t.notes
+    assert ("spindle_torque_nm: negative sign convention folded to magnitude "
+            "(200 of 200 values negative)") in t.notes
+
+
+def test_foreign_de_through_map_file():
+    check_foreign(read_table(RAW / "foreign_de.csv", mapping=RAW / "foreign_de.map.toml"))
+
+
+def test_foreign_de_dialect_detected_without_csv_section():
+    m = load_mapping(RAW / "foreign_de.map.toml")
+    bare = Mapping(columns=m.columns)
+    check_foreign(read_table(RAW / "foreign_de.csv", mapping=bare))
+    check_foreign(read_table(RAW / "foreign_de.csv", mapping=bare, delimiter=";", decimal=","))
+
+
+def test_inputs_are_never_modified(tmp_path):
+    files = [RAW / n for n in ("canonical.csv", "canonical.csv.gz", "foreign_de.csv",
+                               "foreign_de.map.toml")]
+    before = [(hashlib.sha256(p.read_bytes()).hexdigest(), os.stat(p).st_mtime_ns) for p in files]
+    read_table(files[0])
+    read_table(files[1])
+    read_table(files[2], mapping=files[3])
+    after = [(hashlib.sha256(p.read_bytes()).hexdigest(), os.stat(p).st_mtime_ns) for p in files]
+    assert before == after
+
+
+def test_text_fixtures_match_their_generator(tmp_path):
+    spec = importlib.util.spec_from_file_location("make_fixtures", RAW / "make_fixtures.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    mod.write_text_fixtures(tmp_path)
+    for name in ("canonical.csv", "canonical.csv.gz", "foreign_de.csv", "foreign_de.map.toml"):
+        assert (tmp_path / name).read_bytes() == (RAW / name).read_bytes(), name
+
+
+# --- round trip --------------------------------------------------------------------------------
+
+finite = st.floats(allow_nan=False, allow_infinity=False)
+anyfloat = st.floats(allow_nan=True, allow_infinity=True)
+
+
+@st.composite
+def tables(draw):
+    n = draw(st.integers(1, 30))
+    times = sorted(draw(st.sets(finite, min_size=n, max_size=n)))  # 0.0 == -0.0: one of them
+    mags = [draw(st.floats(min_value=0.0, allow_nan=False, allow_infinity=False))
+            for _ in range(3 * n)]
+    temps = [draw(anyfloat) for _ in range(n)]
+    return times, mags, temps
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                 HealthCheck.function_scoped_fixture])
+@given(tables())
+@example(([0.0, 0.1, 0.30000000000000004, 1e300], [5e-324, 2.2250738585072014e-308,
+          1.7976931348623157e308, 0.1] * 3, [-0.0, 5e-324, -1e-320, float("nan")]))
+def test_repr_round_trip_is_bit_identical(tmp_path, data):
+    times, mags, temps = data
+    n = len(times)
+    lines = [TWIN + ",temperature_c"]
+    for k in range(n):
+        lines.append(",".join([repr(times[k]), repr(mags[k]), repr(mags[n + k]),
+                               repr(mags[2 * n + k]), repr(temps[k])]))
+    path = write(tmp_path, "\n".join(lines) + "\n", "rt.csv")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FswlogWarning)  # random forces look like kN
+        t = read_table(path)
+    assert np.array_equal(bits(t.columns["time_s"]), bits(times))
+    assert np.array_equal(bits(t.columns["spindle_torque_nm"]), bits(mags[:n]))
+    assert np.array_equal(bits(t.columns["spindle_speed_rpm"]), bits(mags[n:2 * n]))
+    assert np.array_equal(bits(t.columns["axial_force_n"]), bits(mags[2 * n:]))
+    temps_a = np.array(temps)
+    fin = np.isfinite(temps_a)
+    assert np.array_equal(bits(t.columns["temperature_c"][fin]), bits(temps_a[fin]))
+    assert np.isnan(t.columns["temperature_c"][~fin]).all()
+    assert t.present["temperature_c"].all()
+
+
+def test_integers_parse_like_python_float(tmp_path):
+    big = ["1000", "12345678901234567890", "9007199254740993", "-0", "+7", "1e22", "0x"]
+    body = "".join(f"{k},{c},1000,8300\n" for k, c in enumerate(big[:-1]))
+    t = read_table(write(tmp_path, TWIN + "\n" + body), required=())
+    assert np.array_equal(bits(t.columns["spindle_torque_nm"]),
+                          bits([abs(float(c)) for c in big[:-1]]))
+
+
+# --- headers, dialects, units ----------------------------------------------------------------
+
+
+@pytest.mark.parametrize("delim", [",", ";", "\t", "|"])
+def test_delimiter_detected(tmp_path, delim):
+    text = (TWIN + "\n" + rows()).replace(",", delim)
+    t = read_table(write(tmp_path, text))
+    assert t.columns["spindle_torque_nm"].tolist() == [20.0, 21.0, 22.0, 23.0, 24.0]
+    assert (f"delimiter {delim!r}, decimal '.'" in t.notes) == (delim != ",")
+
+
+def test_sniffers():
+    assert sniff_delimiter("a;b;c", ["1,5;2;3"]) == ";"
+    assert sniff_delimiter("a,b", ["1;2"]) == ","
+    assert sniff_delimiter("single", ["1"]) == ","
+    assert sniff_decimal(";", ["1,5;2"]) == ","
+    assert sniff_decimal(";", ["1,5;2.5"]) == "."
+    assert sniff_decimal(",", ["1,5"]) == "."
+    assert sniff_decimal("\t", ["0\t1000"]) == "."
+
+
+def test_bom_whitespace_quotes_crlf_blank_lines(tmp_path):
+    text = ("\ufeff# c1\r\n\r\n \"time_s\" , spindle_torque_nm ,spindle_speed_rpm,axial_force_n\r\n"
+            "0, 20 ,1000,8300\r\n\r\n0.01,\"21\",1000,8300\r\n")
+    t = read_table(write(tmp_path, text))
+    assert t.columns["spindle_torque_nm"].tolist() == [20.0, 21.0]
+    assert t.notes == ["comment: # c1"]
+
+
+def test_header_units_converted_without_mapping_for_canonical_names(tmp_path):
+    text = "time_s [s],spindle_torque_nm (N·m),spindle_speed_rpm [rpm],axial_force_n [N]\n"
+    t = read_table(write(tmp_path, text + rows(2)))
+    assert t.units["spindle_speed_rpm"] == "rpm" and t.units["axial_force_n"] == "N"
+    assert not any("->" in n for n in t.notes)
+
+
+def test_canonical_header_with_contradicting_unit(tmp_path):
+    text = "time_s,spindle_torque_nm,spindle_speed_rpm,axial_force_n [kN]\n" + rows(2)
+    with pytest.raises(InputError, match=r"column 'axial_force_n \[kN\]': header "
+                                         r"'axial_force_n \[kN\]' contradicts the unit of the "
+                                         r"canonical signal axial_force_n \(N\)"):
+        read_table(write(tmp_path, text))
+
+
+def test_mapped_header_units(tmp_path):
+    text = "Zeit [ms];M [N*m];n [1/s];F [daN];T [K]\n0;-10;10;830;773,15\n10;-11;10;830;\n"
+    m = Mapping(columns={"time_s": "Zeit", "spindle_torque_nm": "M", "spindle_speed_rpm": "n",
+                         "axial_force_n": "F", "temperature_c": "T"})
+    t = read_table(write(tmp_path, text), mapping=m)
+    assert t.columns["time_s"].tolist() == [0.0, 0.01]
+    assert t.columns["spindle_torque_nm"].tolist() == [10.0, 11.0]
+    assert t.columns["spindle_speed_rpm"].tolist() == [600.0, 600.0]
+    assert t.columns["axial_force_n"].tolist() == [8300.0, 8300.0]
+    assert t.columns["temperature_c"][0] == 773.15 - 273.15
+    assert t.notes == ["delimiter ';', decimal ','", "time_s: ms -> s (/1000)",
+                       "spindle_torque_nm: negative sign convention folded to magnitude "
+                       "(2 of 2 values negative)",
+                       "spindle_speed_rpm: 1/s -> 1/min (x60)", "axial_force_n: daN -> N (x10)",
+                       "temperature_c: K -> °C (-273.15)"]
+
+
+def test_empty_vs_nan_vs_whitespace_cells(tmp_path):
+    text = (TWIN + ",temperature_c,extra\n0,1,1,8300,,\n1,1,1,8300,nan,x\n2,1,1,8300,  ,\n"
+            "3,1,1,8300,-inf, \n4,1,1,8300,\"\",7\n")
+    t = read_table(write(tmp_path, text))
+    assert t.present["temperature_c"].tolist() == [False, True, False, True, False]
+    assert np.isnan(t.columns["temperature_c"]).all()
+    assert t.extra["extra"].tolist() == ["", "x", "", " ", "7"]
+
+
+def test_numeric_extra_with_decimal_comma_and_nan(tmp_path):
+    text = "time_s;v [mm/min];n\n0;1,5;\n1;nan;3\n"
+    t = read_table(write(tmp_path, text), required=())
+    assert t.extra["v [mm/min]"][0] == 1.5 and np.isnan(t.extra["v [mm/min]"][1])
+    assert np.isnan(t.extra["n"][0]) and t.extra["n"][1] == 3.0
+
+
+def test_trailing_delimiter_column_ignored(tmp_path):
+    text = TWIN + ",\n" + "".join(r.rstrip("\n") + ",\n" for r in rows(3).splitlines(True))
+    t = read_table(write(tmp_path, text))
+    assert t.n_rows == 3 and t.extra == {}
+    assert "column 5 has no header and no values: ignored" in t.notes
+
+
+def test_magnitudes_folded(tmp_path):
+    text = TWIN + ",spindle_speed_set_rpm\n0,-20,-1000,-8300,1000\n1,20,1000,8300,-1000\n"
+    t = read_table(write(tmp_path, text))
+    for name in ("spindle_torque_nm", "spindle_speed_rpm", "axial_force_n",
+                 "spindle_speed_set_rpm"):
+        assert (t.columns[name] > 0).all()
+    assert ("axial_force_n: negative sign convention folded to magnitude "
+            "(1 of 2 values negative)") in t.notes
+
+
+def test_read_table_rejects_non_canonical_required():
+    with pytest.raises(ValueError, match="not a canonical log signal"):
+        read_table(RAW / "canonical.csv", required=("torque",))
+
+
+# --- plausibility warnings (not errors) ---------------------------------------------------------
+
+
+def test_force_in_kn_labelled_n_warns(tmp_path):
+    text = TWIN + "\n" + "".join(f"{k / 100},20,1000,8.3\n" for k in range(10))
+    with pytest.warns(FswlogWarning, match=r"column 'axial_force_n': axial_force_n is labelled "
+                                           r"N but its median non-zero magnitude is 8.3 N: "
+                                           r"looks like kN"):
+        t = read_table(write(tmp_path, text))
+    assert t.columns["axial_force_n"][0] == 8.3
+
+
+def test_standing_spindle_warns_with_time_range(tmp_path):
+    text = TWIN + "\n" + "".join(f"{k / 100},20,0,8300\n" for k in range(100))
+    with pytest.warns(FswlogWarning, match=r"spindle_speed_rpm is 0 in every row "
+                                           r"\(t = 0 s to 0.99 s\): the spindle is standing"):
+        read_table(write(tmp_path, text))
+
+
+def test_lifted_tool_warns_with_time_range(tmp_path):
+    force = ["0"] * 30 + ["8300"] * 40 + ["0"] * 130
+    text = TWIN + "\n" + "".join(f"{k / 100},20,1000,{f}\n" for k, f in enumerate(force))
+    with pytest.warns(FswlogWarning, match=r"t = 0.7 s to 1.99 s, column 'axial_force_n': "
+                                           r"axial_force_n is 0 over t = 0.7 s to 1.99 s: tool "
+                                           r"lifted\?") as rec:
+        t = read_table(write(tmp_path, text))
+    assert len(rec) == 1 and t.n_rows == 200  # the 0.29 s stretch at the start is too short
+
+
+# --- bad inputs: one clear InputError each ------------------------------------------------------
+
+
+def raises(path, match, **kw):
+    with pytest.raises(InputError, match=match) as info:
+        read_table(path, **kw)
+    assert info.value.path is not None
+    return info.value
+
+
+def test_unknown_extension(tmp_path):
+    raises(write(tmp_path, "x", "log.xlsx"), r"log\.xlsx: unknown file type \.xlsx \(fswlog "
+                                             r"reads \.csv, \.txt, \.tsv, \.csv\.gz")
+
+
+def test_missing_file(tmp_path):
+    raises(tmp_path / "nope.csv", r"nope\.csv: no such file")
+
+
+def test_empty_file(tmp_path):
+    raises(write(tmp_path, b""), r"log\.csv: is empty \(0 bytes\)")
+
+
+def test_empty_gzip(tmp_path):
+    raises(write(tmp_path, gzip.compress(b""), "log.csv.gz"), r"is empty \(gzip holding 0 bytes\)")
+
+
+def test_corrupt_gzip(tmp_path):
+    raises(write(tmp_path, gzip.compress(b"time_s\n0\n" * 100)[:30], "log.csv.gz"),
+           r"corrupt gzip data")
+    raises(write(tmp_path, TWIN + "\n" + rows(), "plain.csv.gz"), r"is named \.gz but is not gzip")
+
+
+def test_directory(tmp_path):
+    d = tmp_path / "logs.csv"
+    d.mkdir()
+    raises(d, r"logs\.csv: is a directory, not a data file")
+    raises(tmp_path, r"is a directory, not a data file")
+
+
+@pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0,
+                    reason="as root every file is readable; see the monkeypatched test")
+def test_unreadable_file_chmod(tmp_path):
+    p = write(tmp_path, TWIN + "\n" + rows())
+    p.chmod(0)
+    try:
+        raises(p, r"cannot read: permission denied")
+    finally:
+        p.chmod(0o644)
+
+
+def test_unreadable_file_permission_error_via_monkeypatched_open(tmp_path, monkeypatch):
+    p = write(tmp_path, TWIN + "\n" + rows())
+    real_open = builtins.open
+
+    def fake_open(file, *args, **kwargs):
+        if os.fspath(file) == str(p):
+            raise PermissionError(13, "Permission denied", str(p))
+        return real_open(file, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "open", fake_open)
+    err = raises(p, r"log\.csv: cannot read: permission denied")
+    assert isinstance(err.__cause__, PermissionError)
+
+
+def test_nul_bytes(tmp_path):
+    raises(write(tmp_path, (TWIN + "\n" + rows(3)).encode() + b"1,\x00\x00,3,4\n"),
+           r"log\.csv: line 5: binary data, not a text CSV: NUL byte at byte offset")
+
+
+def test_invalid_utf8(tmp_path):
+    text = "time_s,T [°C]\n0,1\n".encode("latin-1")
+    raises(write(tmp_path, text), r"line 1: not UTF-8 text: invalid byte 0xb0 at byte offset 10")
+
+
+def test_utf16(tmp_path):
+    raises(write(tmp_path, (TWIN + "\n" + rows()).encode("utf-16")), r"is UTF-16 text; save it")
+
+
+def test_huge_single_line(tmp_path):
+    raises(write(tmp_path, b"1," * (1 << 20)),
+           r"line 1: line is longer than 1 MiB without a line break: not a CSV log")
+
+
+def test_huge_data_line(tmp_path):
+    raises(write(tmp_path, (TWIN + "\n").encode() + b"7" * (17 << 20) + b"\n"),
+           r"line 2: line is longer than 1 MiB")
+
+
+def test_text_in_number_column(tmp_path):
+    text = "# comment\n" + TWIN + "\n" + rows(2) + "0.02,20,1000,abc\n"
+    raises(write(tmp_path, text), r"log\.csv: line 5, column 'axial_force_n': text 'abc' in a "
+                                  r"number column")
+
+
+def test_text_in_number_column_hints_decimal_comma(tmp_path):
+    text = "time_s;spindle_torque_nm;spindle_speed_rpm;axial_force_n\n0.5;2;3;4\n1;2;3;4,5\n"
+    raises(write(tmp_path, text), r"line 3, column 'axial_force_n': text '4,5' in a number "
+                                  r"column \(a decimal comma\? pass decimal=','")
+
+
+def test_dot_in_decimal_comma_file(tmp_path):
+    text = "time_s;axial_force_n\n0,5;2\n1,5;4.5\n"
+    raises(write(tmp_path, text), r"line 3, column 'axial_force_n': text '4.5' in a number",
+           required=())
+
+
+def test_wrong_number_of_fields(tmp_path):
+    text = TWIN + "\n" + rows(2) + "0.02,20,1000\n"
+    raises(write(tmp_path, text), r"log\.csv: line 4: 3 fields but the header \(line 1\) has 4")
+
+
+def test_unknown_unit(tmp_path):
+    text = "time_s,Kraft [kN/m]\n0,1\n"
+    raises(write(tmp_path, text), r"column 'Kraft \[kN/m\]': unknown force unit 'kN/m' \(known: "
+                                  r"N, kN, daN, lbf\) for axial_force_n",
+           mapping=Mapping(columns={"axial_force_n": "Kraft [kN/m]"}), required=())
+
+
+def test_missing_required_signal(tmp_path):
+    text = "time_s,Drehmoment [Nm],spindle_speed_rpm\n0,1,2\n"
+    raises(write(tmp_path, text), r"log\.csv: missing required signals spindle_torque_nm, "
+                                  r"axial_force_n; columns found: 'time_s', 'Drehmoment \[Nm\]', "
+                                  r"'spindle_speed_rpm'; map them in a MAP\.toml \[columns\]")
+
+
+def test_time_always_required(tmp_path):
+    raises(write(tmp_path, "t,axial_force_n\n0,1\n"), r"missing required signal time_s;",
+           required=())
+
+
+@pytest.mark.parametrize(
+    ("body", "match"),
+    [
+        ("0,1\n0.01,1\n0.01,1\n", r"line 4, column 'time_s': duplicate time t = 0\.01 s, same as "
+                                  r"on line 3; time_s must be strictly increasing"),
+        ("0,1\n0.02,1\n0.01,1\n", r"line 4, column 'time_s': time goes backwards: t = 0\.01 s "
+                                  r"after t = 0\.02 s on line 3"),
+        ("0,1\n,1\n", r"line 3, column 'time_s': time_s is empty: every row needs a time"),
+        ("0,1\nnan,1\n", r"line 3, column 'time_s': time_s is not a finite number \(nan\)"),
+        ("0,1\ninf,1\n", r"line 3, column 'time_s': time_s is not a finite number \(inf\)"),
+    ],
+)
+def test_bad_clock(tmp_path, body, match):
+    raises(write(tmp_path, "time_s,axial_force_n\n" + body), match, required=())
+
+
+def test_bad_clock_line_counts_comments_blank_lines_and_quotes(tmp_path):
+    text = ("# a\n# b\n\ntime_s,axial_force_n,note\n0,1,\"two\nlines\"\n\n0.01,1,x\n"
+            "0.01,1,y\n")
+    raises(write(tmp_path, text), r"line 9, column 'time_s': duplicate time t = 0\.01 s, same "
+                                  r"as on line 8", required=())
+
+
+def test_bad_clock_in_milliseconds_reports_seconds(tmp_path):
+    text = "Zeit [ms],axial_force_n\n0,1\n20,1\n10,1\n"
+    raises(write(tmp_path, text), r"line 4, column 'Zeit \[ms\]': time goes backwards: "
+                                  r"t = 0\.01 s after t = 0\.02 s on line 3",
+           mapping=Mapping(columns={"time_s": "Zeit [ms]"}), required=())
+
+
+def test_controller_active_must_be_flag(tmp_path):
+    text = "time_s,controller_active\n0,0\n1,1\n2,\n3,2\n"
+    raises(write(tmp_path, text), r"line 5, column 'controller_active': controller_active must "
+                                  r"be 0 or 1, not 2\.0", required=())
+
+
+def test_header_only(tmp_path):
+    raises(write(tmp_path, "# c\n" + TWIN + "\n"), r"no data rows after the header \(line 2\)")
+
+
+def test_only_comments(tmp_path):
+    raises(write(tmp_path, "# c\n\n# d\n"), r"no header line: the file holds only comments")
+
+
+def test_duplicate_header(tmp_path):
+    raises(write(tmp_path, "time_s,x,x\n0,1,2\n"), r"duplicate column header 'x' \(columns 2 "
+                                                   r"and 3\)", required=())
+
+
+def test_signal_from_two_columns(tmp_path):
+    raises(write(tmp_path, "time_s,axial_force_n,axial_force_n [N]\n0,1,2\n"),
+           r"axial_force_n is given by two columns: 'axial_force_n' and 'axial_force_n \[N\]'",
+           required=())
+
+
+def test_unnamed_column_with_values(tmp_path):
+    raises(write(tmp_path, "time_s,,axial_force_n\n0,,1\n1,5,1\n"),
+           r"line 3: column 2 has no header but holds values", required=())
+
+
+def test_delimiter_equals_decimal(tmp_path):
+    raises(write(tmp_path, TWIN + "\n" + rows()), r"delimiter and decimal separator are both ','",
+           decimal=",")
+
+
+def test_bad_delimiter_argument(tmp_path):
+    raises(write(tmp_path, TWIN + "\n" + rows()), r"delimiter must be one of", delimiter=":")
+
+
+@settings(max_examples=80, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.binary(min_size=1, max_size=200))
+@example(b"time_s\n\xff")
+@example(b'time_s\n"0')
+@example(b"time_s\n0\n\r")
+def test_garbage_gives_input_error_or_table(tmp_path, blob):
+    p = write(tmp_path, blob, "fuzz.csv")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FswlogWarning)
+        try:
+            t = read_table(p, required=())
+        except InputError:
+            return
+    assert t.n_rows >= 1 and "time_s" in t.columns
