@@ -317,7 +317,7 @@ MISMATCH_TABLE_NM: dict[str, dict[float, tuple[float, ...]]] = {
         8.3: (-14.2, 25.8, 27.9, 32.0),
     },
     "EN AW-5083-H111": {
-        7.8: (1.0, 5.6, 8.3, 9.2),
+        7.8: (1.0, 7.0, 8.8, 9.6),
     },
 }
 
@@ -429,7 +429,7 @@ def advance(k0, k1, n_set, engagement, v_true, F_set, on_strip, noise, state, pa
     state, par, mat
         State vector (updated), :func:`parameter_vector`, material vector.
     out_*
-        Quantised measurements (torque 0.001 N·m, speed 0.01 1/min, force 0.1 N) and the
+        Quantised measurements (torque 0.01 N·m, speed 0.1 1/min, force 1 N) and the
         true temperature, speed, force and process torque, written at rows k0..k1−1.
     """
     ts = par[P_TS]
@@ -494,9 +494,9 @@ def advance(k0, k1, n_set, engagement, v_true, F_set, on_strip, noise, state, pa
         Fm = F + eng * par[P_VIB_F] * z + noise[k, 4] * (F_set[k] > 0.0) + noise[k, 3]
         nm = n + noise[k, 2]
         # A/D converter: the precision written to the log
-        out_torque[k] = np.rint(max(M, 0.0) * 1000.0) / 1000.0
-        out_speed[k] = np.rint(max(nm, 0.0) * 100.0) / 100.0
-        out_force[k] = np.rint(max(Fm, 0.0) * 10.0) / 10.0
+        out_torque[k] = np.rint(max(M, 0.0) * 100.0) / 100.0
+        out_speed[k] = np.rint(max(nm, 0.0) * 10.0) / 10.0
+        out_force[k] = np.rint(max(Fm, 0.0))
         out_T[k] = T
         out_n_true[k] = n
         out_F_true[k] = F

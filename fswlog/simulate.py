@@ -77,31 +77,32 @@ TABLE_2: dict[int, tuple[float, float, float, float, str]] = {
 #: Experiments that plunged at 1000 1/min and then dropped to the nominal n_set (paper §2).
 LOW_RPM_PLUNGE = frozenset({1, 2, 3, 5, 6, 9, 10})
 
-#: The paper's reported figures, for the comparison tables (T̂ − T mean errors as the
-#: paper quotes them; RMSPE in %; control deviation T − T_set in K).
-PAPER_RESULTS: dict[int, dict[str, Any]] = {
-    1: {"mean_error_k": 15.0}, 2: {"rmspe_pct": 6.55}, 3: {"mean_error_k": -31.0},
-    6: {"rmspe_pct": 6.04}, 9: {"mean_error_k": -17.0}, 10: {"mean_error_k": 5.0},
-    11: {"deviation_k": "< 10", "n_set_rpm": "1000 → ~670"},
-    12: {"deviation_k": "~20", "n_set_rpm": "→ ~1350", "mean_error_k": -10.0},
-    13: {"deviation_k": "~45"},
-    14: {"deviation_k": "→ 0"},
+#: The paper's reported figures, for the comparison tables (its mean errors as quoted,
+#: labelled T̂ − T; see docs/simulator.md on the sign of the closed-loop figures).
+PAPER_RESULTS: dict[int, str] = {
+    1: "mean error +15 K", 2: "RMSPE 6.55 %", 3: "mean error −31 K", 4: "RMSPE < 8 %",
+    5: "RMSPE < 8 %", 6: "RMSPE 6.04 %", 7: "RMSPE < 8 %", 8: "RMSPE < 8 %",
+    9: "mean error −17 K", 10: "mean error +5 K",
+    11: "deviation < 10 K; n_set 1000 → ~670, brief undershoot (n_min 400)",
+    12: "deviation ~20 K; n_set → ~1350; T̂ error \"−10 K\" (†)",
+    13: "deviation ~45 K; no undershoot; \"unexpected positive error\" (†)",
+    14: "T̂ held at 530 °C; deviation → 0; n_set falls on the strip, rises after 89 s",
 }
 
 #: Per-experiment plant settings beyond the tables (documented in docs/simulator.md).
 #: ``torque_offset_nm`` here replaces the value of :func:`fswlog.plant.torque_mismatch_nm`.
 _PLANT_OVERRIDES: dict[int, dict[str, Any]] = {
     # exp. 11: the controller on 3 s after the weld start; 60 s of weld.
-    11: {"weld_s": 60.0},
+    11: {"weld_s": 45.0},
     # exp. 12: another plate batch than exp. 3 (same setting, table: +27.9 N·m, T̂ − T ≈
     # −31 K): the reported deviation of ~20 K with T_corr = −31 K means T̂ − T ≈ +10 K.
-    12: {"torque_offset_nm": -10.5, "weld_s": 50.0},
+    12: {"torque_offset_nm": -10.5, "weld_s": 40.0},
     # exp. 13: a lap weld: two sheets conduct less heat (+12 K) and the interface changes
     # the torque (table +25.8 N·m): the reported deviation of ~45 K with T_corr = −30 K
     # means T̂ − T ≈ −15 K.
-    13: {"torque_offset_nm": 14.0, "joint_temperature_offset_k": 12.0, "weld_s": 60.0},
+    13: {"torque_offset_nm": 14.0, "joint_temperature_offset_k": 12.0, "weld_s": 45.0},
     # exp. 14: narrow 40 mm strip until 89 s, long dwell (the motion starts at 18 s).
-    14: {"plunge_s": 7.0, "dwell_s": 10.0, "weld_s": 97.0, "narrow_until_s": 89.0,
+    14: {"plunge_s": 7.0, "dwell_s": 10.0, "weld_s": 85.0, "narrow_until_s": 89.0,
          "accumulation_max_k": 38.0, "tau_accumulation_s": 30.0, "tau_release_s": 6.0},
 }
 
@@ -331,6 +332,9 @@ def simulate(experiment: int | Experiment, *, duration_s: float | None = None,
         raise ParameterError(f"sample_period_s must be > 0, got {sample_period_s!r}")
     if duration_s is not None and not duration_s > 0:
         raise ParameterError(f"duration_s must be > 0, got {duration_s!r}")
+    if exp.controller.enabled and exp.controller.T_set_c is None:
+        raise ParameterError("a closed-loop simulation needs a set point",
+                             where="[controller] T_set_c")
     plant = dict(exp.plant)
     if "torque_offset_nm" not in plant:
         plant["torque_offset_nm"] = pl.torque_mismatch_nm(
@@ -393,6 +397,8 @@ def simulate(experiment: int | Experiment, *, duration_s: float | None = None,
         f"seed {p.seed}; sample period {ts:g} s; {n} samples.",
         "phases [s]: " + ", ".join(f"{k} {a:g}–{b:g}" for k, (a, b) in sch.phases.items()),
     ]
+    if duration_s is not None and sch.time_s[-1] + ts < sch.phases["air"][1] - 1e-9:
+        notes.append(f"truncated after {n * ts:g} s (duration_s).")
     if number is not None:
         notes.insert(1, f"paper experiment {number} (Sigl et al., Metals 10(7):914, 2020).")
     truth = {"temperature_true_c": out["T"], "spindle_speed_true_rpm": out["n_true"],
@@ -440,8 +446,8 @@ def _closed_loop(exp: Experiment, sch: Schedule, n_set: np.ndarray, args: tuple,
 
 #: Decimals written per signal; controller outputs (None) are written with repr().
 _DECIMALS: dict[str, int | None] = {
-    "time_s": 3, "spindle_torque_nm": 3, "spindle_speed_rpm": 2,
-    "spindle_speed_set_rpm": 2, "axial_force_n": 1, "axial_force_set_n": 1,
+    "time_s": 3, "spindle_torque_nm": 2, "spindle_speed_rpm": 1,
+    "spindle_speed_set_rpm": 2, "axial_force_n": 0, "axial_force_set_n": 1,
     "temperature_c": 1, "temperature_hat_c": None, "temperature_set_c": 3,
     "controller_active": 0, "welding_speed_mm_min": 1, "tool_position_mm": 2,
 }
@@ -503,6 +509,9 @@ def _atomic_write(path: Path, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -625,7 +634,7 @@ def evaluate(result: SimResult, *, settle_s: float = 10.0) -> dict[str, Any]:
             "n_set_start_rpm": float(n_set[on[0] - 1]) if on.size and on[0] > 0 else None,
             "n_set_min_transient_rpm": float(n_set[tr].min()) if tr.any() else None,
             "n_set_steady_rpm": float(np.median(n_set[ev])) if ev.any() else None,
-            "n_set_final_rpm": float(n_set[act][-1]) if on.size else None,
+            "n_set_late_rpm": _late_median(t, n_set, act & (t <= w1), 10.0),
             "replay_bit_exact": bool(
                 np.array_equal(replay["spindle_speed_set_replay_rpm"], n_set)
                 and np.array_equal(T_hat, c["temperature_hat_c"])),
@@ -633,11 +642,23 @@ def evaluate(result: SimResult, *, settle_s: float = 10.0) -> dict[str, Any]:
     return out
 
 
+def _late_median(t: np.ndarray, x: np.ndarray, mask: np.ndarray, span_s: float) -> float | None:
+    """Median of *x* over the last *span_s* seconds of *mask*, the last second left out
+    (the end of the welding motion)."""
+    idx = np.flatnonzero(mask)
+    if not idx.size:
+        return None
+    t_end = float(t[idx[-1]]) - 1.0
+    sel = mask & (t <= t_end) & (t > t_end - span_s)
+    return float(np.median(x[sel])) if sel.any() else None
+
+
 def _fmt(v: Any, spec: str = ".1f") -> str:
     if v is None:
         return "–"
     if isinstance(v, float):
-        return format(v, spec)
+        text = format(v + 0.0, spec)  # no "-0.0"
+        return "+0.0" if text == "-0.0" else text.replace("-", "−")
     return str(v)
 
 
@@ -648,26 +669,23 @@ def figures_table(rows: list[tuple[int, dict[str, Any], list[Path]]]) -> str:
     for number, ev, _ in rows:
         if number not in TABLE_1:
             continue
-        paper = PAPER_RESULTS.get(number, {})
-        ptxt = ", ".join(f"{k.split('_')[0]} {v}" for k, v in paper.items()) or "–"
         lines.append(f"| {number} | {_fmt(ev['T_mean_c'], '.0f')} | {_fmt(ev['rmspe_pct'], '.2f')}"
-                     f" | {_fmt(ev['mean_error_k'])} | {ptxt} |")
+                     f" | {_fmt(ev['mean_error_k'], '+.1f')} | {PAPER_RESULTS[number]} |")
     closed = [r for r in rows if r[0] in TABLE_2]
     if closed:
         lines += ["", "| exp. | RMSPE [%] | mean error T̂ − T [K] | T − T_set [K] | "
-                  "T̂ + T_corr − T_set [K] | n_set: start → min (first 10 s) → steady → end "
-                  "[1/min] | replay bit-exact | paper |",
+                  "T̂ + T_corr − T_set [K] | n_set: start → min (first 10 s) → median → "
+                  "last 10 s [1/min] | replay bit-exact | paper |",
                   "|---|---|---|---|---|---|---|---|"]
         for number, ev, _ in closed:
-            paper = PAPER_RESULTS.get(number, {})
-            ptxt = ", ".join(f"{k.split('_')[0]} {v}" for k, v in paper.items())
             lines.append(
-                f"| {number} | {_fmt(ev['rmspe_pct'], '.2f')} | {_fmt(ev['mean_error_k'])} | "
-                f"{_fmt(ev['control_deviation_k'])} | {_fmt(ev['controlled_deviation_k'])} | "
+                f"| {number} | {_fmt(ev['rmspe_pct'], '.2f')} | {_fmt(ev['mean_error_k'], '+.1f')}"
+                f" | {_fmt(ev['control_deviation_k'], '+.1f')} | "
+                f"{_fmt(ev['controlled_deviation_k'], '+.1f')} | "
                 f"{_fmt(ev['n_set_start_rpm'], '.0f')} → "
                 f"{_fmt(ev['n_set_min_transient_rpm'], '.0f')} → "
-                f"{_fmt(ev['n_set_steady_rpm'], '.0f')} → {_fmt(ev['n_set_final_rpm'], '.0f')}"
-                f" | {'yes' if ev['replay_bit_exact'] else 'NO'} | {ptxt} |")
+                f"{_fmt(ev['n_set_steady_rpm'], '.0f')} → {_fmt(ev['n_set_late_rpm'], '.0f')}"
+                f" | {'yes' if ev['replay_bit_exact'] else 'NO'} | {PAPER_RESULTS[number]} |")
     return "\n".join(lines) + "\n"
 
 
@@ -713,6 +731,10 @@ Error e = T̂ − T at the thermocouple samples inside `[weld_start_s, weld_end_
 from 10 s after switch-on.
 
 {figures_table(rows)}
+(†) With the spec's controlled signal y = T̂ + T_corr, the reported deviations (~20 K with
+T_corr = −31 K, ~45 K with T_corr = −30 K) need T̂ − T ≈ +10 K and ≈ −15 K; the paper's
+quoted closed-loop errors have the opposite sign (they read as T − T̂). The simulator
+reproduces the deviations; see `docs/simulator.md`.
 """
 
 

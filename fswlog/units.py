@@ -147,12 +147,13 @@ class Conversion:
         """Convert *values* (float64) to the canonical unit; returns *values* itself if the
         conversion is the identity."""
         y = values
-        if self.offset != 0.0:
-            y = y + self.offset
-        if self.scale != 1.0:
-            y = y * self.scale
-        if self.divisor != 1.0:
-            y = y / self.divisor
+        with np.errstate(over="ignore"):  # 1e308 kN is inf N, no warning
+            if self.offset != 0.0:
+                y = y + self.offset
+            if self.scale != 1.0:
+                y = y * self.scale
+            if self.divisor != 1.0:
+                y = y / self.divisor
         return y
 
     def describe(self) -> str:

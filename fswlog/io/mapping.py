@@ -44,6 +44,13 @@ CSV_KEYS: tuple[str, ...] = ("delimiter", "decimal")
 #: Accepted CSV delimiters and decimal separators.
 DELIMITERS: tuple[str, ...] = (",", ";", "\t", "|")
 DECIMALS: tuple[str, ...] = (".", ",")
+#: Spellings of the TAB delimiter accepted besides the character itself.
+TAB_ALIASES: tuple[str, ...] = ("tab", "TAB", "\\t")
+
+
+def normalize_delimiter(delimiter: str) -> str:
+    """``"tab"``, ``"TAB"`` and a literal backslash-t mean TAB; anything else unchanged."""
+    return "\t" if delimiter in TAB_ALIASES else delimiter
 
 
 @dataclass(frozen=True)
@@ -137,6 +144,8 @@ def mapping_from_dict(
             raise fail(f"unknown key{_suggest(key, CSV_KEYS)}; [csv] has "
                        f"{', '.join(CSV_KEYS)}", f"[csv] {key}")
     delimiter = csv.get("delimiter")
+    if isinstance(delimiter, str):
+        delimiter = normalize_delimiter(delimiter)
     if delimiter is not None and delimiter not in DELIMITERS:
         raise fail(f"delimiter must be one of {', '.join(map(repr, DELIMITERS))}, "
                    f"not {delimiter!r}", "[csv] delimiter")
@@ -178,5 +187,5 @@ def load_mapping(path: str | os.PathLike[str]) -> Mapping:
     return mapping_from_dict(data, path=p)
 
 
-__all__ = ["Mapping", "load_mapping", "mapping_from_dict", "SECTIONS", "DELIMITERS",
-           "DECIMALS"]
+__all__ = ["Mapping", "load_mapping", "mapping_from_dict", "normalize_delimiter", "SECTIONS",
+           "DELIMITERS", "DECIMALS"]

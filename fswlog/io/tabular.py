@@ -36,7 +36,7 @@ import numpy as np
 from ..errors import InputError, warn
 from ..signals import LOG_BY_NAME, LOG_SIGNALS, MAGNITUDE_SIGNALS, TWIN_REQUIRED
 from ..units import Conversion, conversion, normalize_unit, parse_header
-from .mapping import DECIMALS, DELIMITERS, Mapping, load_mapping
+from .mapping import DECIMALS, DELIMITERS, Mapping, load_mapping, normalize_delimiter
 
 if TYPE_CHECKING:
     import pyarrow as pa
@@ -167,8 +167,9 @@ def read_table(
         A :class:`~fswlog.io.mapping.Mapping` (or the path of a MAP.toml) for logs whose
         headers are not canonical names.
     delimiter, decimal
-        CSV dialect; overrides the mapping's ``[csv]`` section and detection. Ignored
-        (with a note) for the binary formats.
+        CSV dialect; overrides the mapping's ``[csv]`` section and detection. The
+        delimiter is one of ``,`` ``;`` TAB (also ``"tab"``, ``"\\t"``) ``|``; the decimal
+        ``.`` or ``,``. Ignored (with a note) for the binary formats.
     required
         Canonical signals that must be present; ``time_s`` is always required.
 
@@ -184,6 +185,8 @@ def read_table(
     for name in required:
         if name not in LOG_BY_NAME:
             raise ValueError(f"required signal {name!r} is not a canonical log signal")
+    if delimiter is not None:
+        delimiter = normalize_delimiter(delimiter)
     if delimiter is not None and delimiter not in DELIMITERS:
         raise InputError(f"delimiter must be one of {', '.join(map(repr, DELIMITERS))}, "
                          f"not {delimiter!r}", path=p)
@@ -358,9 +361,9 @@ def resolve_columns(
                              where=where) from err
         if origin == "canonical" and not from_map and not conv.is_identity:
             raise InputError(
-                f"header {header!r} contradicts the unit of the canonical signal "
-                f"{sig.name} ({sig.unit}); write the values in {sig.unit}, or rename the "
-                f"column and map it in a MAP file", path=path, where=where)
+                f"unit {unit!r} contradicts the unit of the canonical signal {sig.name} "
+                f"({sig.unit}); write the values in {sig.unit}, or rename the column and "
+                f"map it in a MAP file", path=path, where=where)
         found_unit = unit.strip() if unit is not None and unit.strip() else sig.unit
         signals[sig.name] = Resolved(sig.name, idx, header, found_unit, conv)
     extras = [(i, cleaned[i]) for i in range(len(cleaned)) if i not in used and cleaned[i]]
@@ -407,7 +410,8 @@ def assemble(
     ------
     InputError
         On an empty or non-finite time, a clock that is not strictly increasing, or a
-        ``controller_active`` value other than 0/1.
+        ``controller_active`` value other than 0/1 (an empty cell or a literal NaN is
+        allowed there, as in every signal).
     """
     all_notes = list(notes) + list(resolution.notes)
     columns: dict[str, np.ndarray] = {}
@@ -446,7 +450,7 @@ def assemble(
 
     check_time(path, columns["time_s"], present["time_s"], data["time_s"][0], locate,
                resolution.where("time_s"))
-    _plausibility(path, columns, present, resolution)
+    _plausibility(path, columns, resolution)
     return RawTable(path=path, n_rows=n_rows, columns=columns, present=present, extra=extra,
                     units=units, notes=all_notes, source_format=source_format)
 
@@ -469,12 +473,9 @@ def check_time(path: str, t: np.ndarray, pres: np.ndarray, raw: np.ndarray,
     ok = t[1:] > t[:-1]
     if not ok.all():
         j = int(np.argmin(ok)) + 1
-        if t[j] == t[j - 1]:
-            msg = (f"duplicate time t = {_fmt(t[j])} s, same as on {locate(j - 1)}; "
-                   f"time_s must be strictly increasing")
-        else:
-            msg = (f"time goes backwards: t = {_fmt(t[j])} s after t = {_fmt(t[j - 1])} s "
-                   f"on {locate(j - 1)}; time_s must be strictly increasing")
+        what = "duplicate time" if t[j] == t[j - 1] else "time goes backwards"
+        msg = (f"{what}: t = {_fmt(t[j])} s here after t = {_fmt(t[j - 1])} s on "
+               f"{locate(j - 1)}; time_s must be strictly increasing")
         raise InputError(msg, path=path, where=f"{locate(j)}, {column}")
 
 
@@ -488,9 +489,13 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(starts.tolist(), ends.tolist(), strict=True))
 
 
-def _plausibility(path: str, columns: dict[str, np.ndarray], present: dict[str, np.ndarray],
-                  res: Resolution) -> None:
+def _plausibility(path: str, columns: dict[str, np.ndarray], res: Resolution) -> None:
     """Warn about implausible but possible data (never raises)."""
+    with np.errstate(all="ignore"):  # the median of 1e308 and 1.7e308 overflows
+        _plausibility_checks(path, columns, res)
+
+
+def _plausibility_checks(path: str, columns: dict[str, np.ndarray], res: Resolution) -> None:
     t = columns["time_s"]
     for name in ("axial_force_n", "axial_force_set_n"):
         if name not in columns or res.signals[name].conversion.scale != 1.0:
@@ -655,7 +660,10 @@ def _check_text(path: str, raw: bytes) -> None:
 
 
 def _split(line: str, delimiter: str) -> list[str]:
-    return next(csv.reader([line], delimiter=delimiter), [])
+    try:
+        return next(csv.reader([line], delimiter=delimiter), [])
+    except csv.Error:  # e.g. a lone carriage return inside the line
+        return line.split(delimiter)
 
 
 def sniff_delimiter(header: str, sample: Sequence[str]) -> str:
@@ -805,7 +813,10 @@ def read_csv(
     if decimal is None and mapping is not None:
         decimal = mapping.decimal
     if delimiter is None or decimal is None:
-        sample = bytes(body[: 1 << 16]).decode("utf-8", errors="replace").splitlines()[:SNIFF_LINES]
+        sample = bytes(body[: 1 << 16]).decode("utf-8", errors="replace").splitlines()
+        if len(body) > 1 << 16:
+            sample = sample[:-1]  # cut short
+        sample = sample[:SNIFF_LINES]
         if delimiter is None:
             delimiter = sniff_delimiter(header, sample)
         if decimal is None:
@@ -822,6 +833,7 @@ def read_csv(
     names = [f"c{i}" for i in range(ncols)]
     canon = {r.index: r for r in res.signals.values()}
     as_string = {i for i in range(ncols) if i not in canon}
+    quoted = raw.find(b'"', pos) >= 0  # a quoted value may hold a line break
 
     while True:
         types = {names[i]: (pa.string() if i in as_string else pa.float64())
@@ -830,7 +842,8 @@ def read_csv(
             table = pacsv.read_csv(
                 pa.BufferReader(pa.py_buffer(body)),
                 read_options=pacsv.ReadOptions(column_names=names, block_size=CSV_BLOCK_BYTES),
-                parse_options=pacsv.ParseOptions(delimiter=delimiter),
+                parse_options=pacsv.ParseOptions(delimiter=delimiter,
+                                                 newlines_in_values=quoted),
                 convert_options=pacsv.ConvertOptions(
                     column_types=types, null_values=[""], strings_can_be_null=True,
                     quoted_strings_can_be_null=True, decimal_point=decimal),
@@ -875,12 +888,10 @@ def read_csv(
             data[name] = (values, present)
     extra = {h: extra_column(table.column(i), decimal) for i, h in res.extras}
     for i in res.unnamed:
-        col = table.column(i)
-        if col.null_count != n_rows:
-            vals = extra_column(col, decimal)
-            first = int(np.flatnonzero(~_is_empty(vals))[0])
+        filled = np.flatnonzero(~_is_empty(extra_column(table.column(i), decimal)))
+        if filled.size:
             raise InputError(f"column {i + 1} has no header but holds values",
-                             path=path, where=f"{lines.where(first)}")
+                             path=path, where=lines.where(int(filled[0])))
         notes.append(f"column {i + 1} has no header and no values: ignored")
     del table
     return assemble(path=path, source_format="csv", n_rows=n_rows, resolution=res, data=data,
@@ -896,8 +907,9 @@ def _unquote(header: str) -> str:
 
 
 def _is_empty(vals: np.ndarray) -> np.ndarray:
+    """Cells of an extra column that are empty (NaN also counts: only for ignoring)."""
     if vals.dtype == object:
-        return np.asarray([v == "" for v in vals], dtype=bool)
+        return np.asarray([not v.strip() for v in vals], dtype=bool)
     return np.isnan(vals)
 
 

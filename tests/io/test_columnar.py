@@ -26,6 +26,7 @@ MF4_MAP = Mapping(columns={"spindle_torque_nm": "Drehmoment", "spindle_speed_rpm
 def _no_unexpected_warnings():
     with warnings.catch_warnings():
         warnings.simplefilter("error", FswlogWarning)
+        warnings.simplefilter("error", RuntimeWarning)
         yield
 
 
@@ -105,8 +106,8 @@ def test_parquet_wrong_type(tmp_path):
 def test_parquet_bad_clock_names_row_index(tmp_path):
     p = tmp_path / "dup.parquet"
     pq.write_table(twin_table(5, time_s=[0.0, 0.01, 0.02, 0.02, 0.03]), p)
-    with pytest.raises(InputError, match=r"row index 3, column 'time_s': duplicate time "
-                                         r"t = 0\.02 s, same as on row index 2"):
+    with pytest.raises(InputError, match=r"row index 3, column 'time_s': duplicate time: "
+                                         r"t = 0\.02 s here after t = 0\.02 s on row index 2"):
         read_table(p)
 
 

@@ -43,6 +43,7 @@ def test_units_and_tab_delimiter(tmp_path):
     assert m.columns == {"axial_force_n": "Kraft"}  # stripped
     assert m.units == {"axial_force_n": "kN"}
     assert m.delimiter == "\t" and m.decimal is None
+    assert load_mapping(write(tmp_path, '[csv]\ndelimiter = "tab"\n', "t.toml")).delimiter == "\t"
 
 
 @pytest.mark.parametrize(

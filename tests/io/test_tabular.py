@@ -54,6 +54,7 @@ def bits(a: np.ndarray) -> np.ndarray:
 def _no_unexpected_warnings():
     with warnings.catch_warnings():
         warnings.simplefilter("error", FswlogWarning)
+        warnings.simplefilter("error", RuntimeWarning)
         yield
 
 
@@ -193,6 +194,8 @@ def tables(draw):
 @given(tables())
 @example(([0.0, 0.1, 0.30000000000000004, 1e300], [5e-324, 2.2250738585072014e-308,
           1.7976931348623157e308, 0.1] * 3, [-0.0, 5e-324, -1e-320, float("nan")]))
+@example(([0.0, 1.0], [0.0] * 4 + [9.247154453861564e305, 1.7884459804084542e308],
+          [0.0, 0.0]))  # the median of the forces once overflowed with a RuntimeWarning
 def test_repr_round_trip_is_bit_identical(tmp_path, data):
     times, mags, temps = data
     n = len(times)
@@ -203,6 +206,7 @@ def test_repr_round_trip_is_bit_identical(tmp_path, data):
     path = write(tmp_path, "\n".join(lines) + "\n", "rt.csv")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FswlogWarning)  # random forces look like kN
+        warnings.simplefilter("error", RuntimeWarning)
         t = read_table(path)
     assert np.array_equal(bits(t.columns["time_s"]), bits(times))
     assert np.array_equal(bits(t.columns["spindle_torque_nm"]), bits(mags[:n]))
@@ -216,11 +220,11 @@ def test_repr_round_trip_is_bit_identical(tmp_path, data):
 
 
 def test_integers_parse_like_python_float(tmp_path):
-    big = ["1000", "12345678901234567890", "9007199254740993", "-0", "+7", "1e22", "0x"]
-    body = "".join(f"{k},{c},1000,8300\n" for k, c in enumerate(big[:-1]))
+    big = ["1000", "12345678901234567890", "9007199254740993", "-0", "+7", "1e22", "1E-5"]
+    body = "".join(f"{k},{c},1000,8300\n" for k, c in enumerate(big))
     t = read_table(write(tmp_path, TWIN + "\n" + body), required=())
     assert np.array_equal(bits(t.columns["spindle_torque_nm"]),
-                          bits([abs(float(c)) for c in big[:-1]]))
+                          bits([abs(float(c)) for c in big]))
 
 
 # --- headers, dialects, units ----------------------------------------------------------------
@@ -232,6 +236,12 @@ def test_delimiter_detected(tmp_path, delim):
     t = read_table(write(tmp_path, text))
     assert t.columns["spindle_torque_nm"].tolist() == [20.0, 21.0, 22.0, 23.0, 24.0]
     assert (f"delimiter {delim!r}, decimal '.'" in t.notes) == (delim != ",")
+
+
+def test_tab_delimiter_aliases(tmp_path):
+    p = write(tmp_path, (TWIN + "\n" + rows()).replace(",", "\t"))
+    for alias in ("\t", "tab", "TAB", "\\t"):
+        assert read_table(p, delimiter=alias).n_rows == 5
 
 
 def test_sniffers():
@@ -261,9 +271,9 @@ def test_header_units_converted_without_mapping_for_canonical_names(tmp_path):
 
 def test_canonical_header_with_contradicting_unit(tmp_path):
     text = "time_s,spindle_torque_nm,spindle_speed_rpm,axial_force_n [kN]\n" + rows(2)
-    with pytest.raises(InputError, match=r"column 'axial_force_n \[kN\]': header "
-                                         r"'axial_force_n \[kN\]' contradicts the unit of the "
-                                         r"canonical signal axial_force_n \(N\)"):
+    with pytest.raises(InputError, match=r"column 'axial_force_n \[kN\]': unit 'kN' "
+                                         r"contradicts the unit of the canonical signal "
+                                         r"axial_force_n \(N\)"):
         read_table(write(tmp_path, text))
 
 
@@ -485,10 +495,11 @@ def test_time_always_required(tmp_path):
 @pytest.mark.parametrize(
     ("body", "match"),
     [
-        ("0,1\n0.01,1\n0.01,1\n", r"line 4, column 'time_s': duplicate time t = 0\.01 s, same as "
-                                  r"on line 3; time_s must be strictly increasing"),
+        ("0,1\n0.01,1\n0.01,1\n", r"line 4, column 'time_s': duplicate time: t = 0\.01 s here "
+                                  r"after t = 0\.01 s on line 3; time_s must be strictly "
+                                  r"increasing"),
         ("0,1\n0.02,1\n0.01,1\n", r"line 4, column 'time_s': time goes backwards: t = 0\.01 s "
-                                  r"after t = 0\.02 s on line 3"),
+                                  r"here after t = 0\.02 s on line 3"),
         ("0,1\n,1\n", r"line 3, column 'time_s': time_s is empty: every row needs a time"),
         ("0,1\nnan,1\n", r"line 3, column 'time_s': time_s is not a finite number \(nan\)"),
         ("0,1\ninf,1\n", r"line 3, column 'time_s': time_s is not a finite number \(inf\)"),
@@ -501,14 +512,14 @@ def test_bad_clock(tmp_path, body, match):
 def test_bad_clock_line_counts_comments_blank_lines_and_quotes(tmp_path):
     text = ("# a\n# b\n\ntime_s,axial_force_n,note\n0,1,\"two\nlines\"\n\n0.01,1,x\n"
             "0.01,1,y\n")
-    raises(write(tmp_path, text), r"line 9, column 'time_s': duplicate time t = 0\.01 s, same "
-                                  r"as on line 8", required=())
+    raises(write(tmp_path, text), r"line 9, column 'time_s': duplicate time: t = 0\.01 s here "
+                                  r"after t = 0\.01 s on line 8", required=())
 
 
 def test_bad_clock_in_milliseconds_reports_seconds(tmp_path):
     text = "Zeit [ms],axial_force_n\n0,1\n20,1\n10,1\n"
     raises(write(tmp_path, text), r"line 4, column 'Zeit \[ms\]': time goes backwards: "
-                                  r"t = 0\.01 s after t = 0\.02 s on line 3",
+                                  r"t = 0\.01 s here after t = 0\.02 s on line 3",
            mapping=Mapping(columns={"time_s": "Zeit [ms]"}), required=())
 
 
@@ -551,12 +562,21 @@ def test_bad_delimiter_argument(tmp_path):
     raises(write(tmp_path, TWIN + "\n" + rows()), r"delimiter must be one of", delimiter=":")
 
 
-@settings(max_examples=80, deadline=None,
+CSV_PIECES = st.sampled_from([
+    b"time_s", b"axial_force_n", b"controller_active", b"[kN]", b",", b";", b"\t", b"\n",
+    b"\r\n", b"\r", b'"', b"#", b" ", b"0", b"1", b"2", b".", b"-", b"1e5", b"nan", b"inf",
+    b"x", b"\xff", b"\x00", b"\xef\xbb\xbf",
+])
+
+
+@settings(max_examples=100, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(st.binary(min_size=1, max_size=200))
+@given(st.one_of(st.binary(min_size=1, max_size=200),
+                 st.lists(CSV_PIECES, min_size=1, max_size=60).map(b"".join)))
 @example(b"time_s\n\xff")
 @example(b'time_s\n"0')
 @example(b"time_s\n0\n\r")
+@example(b"\r\x01")  # a lone CR inside the header once leaked a csv.Error
 def test_garbage_gives_input_error_or_table(tmp_path, blob):
     p = write(tmp_path, blob, "fuzz.csv")
     with warnings.catch_warnings():

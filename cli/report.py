@@ -1,0 +1,128 @@
+"""``fswlog report rmspe | steps | control``: parse, call :mod:`fswlog.report`, print."""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable
+from typing import Any
+
+import click
+
+from ._common import echo, handle_errors, note, set_option
+
+
+def _window(ctx: click.Context, param: click.Parameter, value: str | None) -> Any:
+    if value is None:
+        return None
+    from fswlog.errors import ParameterError
+    from fswlog.report import parse_window
+
+    try:
+        return parse_window(value)
+    except ParameterError as err:
+        raise click.BadParameter(err.message) from err
+
+
+def _common_options(func: Callable[..., Any]) -> Callable[..., Any]:
+    func = click.option(
+        "--plot", "plot_dir", type=click.Path(file_okay=False), metavar="DIR",
+        help="Write a PNG per experiment (<id>.png: T, T̂, error, n_set, phases) into DIR "
+             "(created if needed; files of the same name are overwritten).")(func)
+    func = set_option(func)
+    func = click.option(
+        "--window", callback=_window, metavar="START:END",
+        help="Evaluate over START–END seconds instead of the weld phase; either side may "
+             "be empty (20: or :80 = to the log's end / from its start).")(func)
+    func = click.option(
+        "--format", "fmt", type=click.Choice(["table", "csv", "json", "markdown"]),
+        default="table", show_default=True,
+        help="Output on stdout. The phases found go to stderr, except with json.")(func)
+    func = click.argument("paths", nargs=-1, required=True, type=click.Path())(func)
+    return func
+
+
+def _progress(i: int, n: int, path: str) -> None:
+    if n > 1:
+        note(f"[{i}/{n}] {os.path.basename(path)} …")
+
+
+def _finish(rep: Any, fmt: str, plot_dir: str | None) -> None:
+    from fswlog import report as lib
+
+    if plot_dir:
+        for p in lib.write_figures(rep, plot_dir):
+            note(f"wrote {p}")
+    for f in rep.files:
+        if fmt != "json":
+            note(lib.describe_file(f))
+        for text in f.notes:
+            note(f"note: {f.id}: {text}")
+    for s in rep.skipped:
+        note(f"skipped {s.path}: {s.reason}")
+    echo(lib.format_rows(rep, fmt))
+    for e in rep.errors:
+        click.echo(f"error: {e.message}", err=True)
+    if rep.errors:
+        n = len(rep.errors)
+        note(f"{n} file(s) not reported; {len(rep.files)} reported")
+        sys.exit(1)
+
+
+@click.group()
+def report() -> None:
+    """RMSPE and error statistics of the soft sensor, step responses, control performance.
+
+    PATHS are MCAP files, raw logs (with their experiment TOML beside them) or folders of
+    them: a folder yields its *.mcap and the raw logs (.csv, .csv.gz, .parquet, .mat,
+    .mf4) without an .mcap of the same stem, sorted by name. A log without replay
+    channels is replayed on the fly; with --set, a stored replay is recomputed.
+    """
+
+
+@report.command("rmspe")
+@_common_options
+@click.option("--kelvin", is_flag=True,
+              help="RMSPE relative to T + 273.15 K instead of T in °C (eq. A1, the paper).")
+@handle_errors
+def rmspe_cmd(paths, fmt, window, overrides, plot_dir, kelvin):
+    """RMSPE (eq. A1) and the error statistics of T̂ − T per experiment, over the weld
+    phase at the thermocouple's native samples, with a campaign summary."""
+    from fswlog import report as lib
+
+    rep = lib.rmspe(paths, window=window, overrides=overrides, kelvin=kelvin,
+                    plot=bool(plot_dir), progress=_progress)
+    _finish(rep, fmt, plot_dir)
+
+
+@report.command("steps")
+@_common_options
+@handle_errors
+def steps_cmd(paths, fmt, window, overrides, plot_dir):
+    """Step responses of the step-response welds: per n_set step the steady states of T
+    and T̂, the steady-state error, settling times and delays. In a folder,
+    closed-loop welds are skipped."""
+    from fswlog import report as lib
+
+    rep = lib.steps(paths, window=window, overrides=overrides, plot=bool(plot_dir),
+                    progress=_progress)
+    _finish(rep, fmt, plot_dir)
+
+
+@report.command("control")
+@_common_options
+@click.option("--settle", "settle_s", type=click.FloatRange(min=0.0), default=10.0,
+              show_default=True, metavar="SECONDS",
+              help="Time after the controller switches on that the deviations leave out.")
+@handle_errors
+def control_cmd(paths, fmt, window, overrides, plot_dir, settle_s):
+    """Control performance of the closed-loop welds: T − T_set and T̂ − T_set after
+    activation and settling, n_set undershoot, saturation, oscillation, T_corr. Uses the
+    logged n_set and T̂ where logged, else the replay's; an open-loop log with a set
+    point is a shadow replay ("shadow: not applied"). In a folder, welds without a
+    controller are skipped."""
+    from fswlog import report as lib
+
+    rep = lib.control(paths, window=window, overrides=overrides, settle_s=settle_s,
+                      plot=bool(plot_dir), progress=_progress)
+    _finish(rep, fmt, plot_dir)
