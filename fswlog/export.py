@@ -46,6 +46,12 @@ def table(log: WeldLog):
     return pa.table(arrays), held
 
 
+def _csv_field(name: str) -> str:
+    if any(c in name for c in ',"\n\r'):
+        return '"' + name.replace('"', '""') + '"'
+    return name
+
+
 def export(log: WeldLog, path: str | os.PathLike[str], *, force: bool = False) -> dict[str, int]:
     """Write *log* to *path* (``.csv`` or ``.parquet``) atomically.
 
@@ -58,7 +64,9 @@ def export(log: WeldLog, path: str | os.PathLike[str], *, force: bool = False) -
         if fmt == "csv":
             import pyarrow.csv as pcsv
 
-            pcsv.write_csv(tbl, f, write_options=pcsv.WriteOptions(quoting_style="needed"))
+            f.write((",".join(_csv_field(n) for n in tbl.column_names) + "\n").encode("utf-8"))
+            pcsv.write_csv(tbl, f, write_options=pcsv.WriteOptions(
+                include_header=False, quoting_style="needed"))
         else:
             import pyarrow.parquet as pq
 
