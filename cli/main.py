@@ -16,6 +16,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "export": ("export", "export", "Export every channel on the base clock to CSV/Parquet."),
     "replay": ("replay", "replay", "Replay the twin and the controller step-exact over a log."),
     "report": ("report", "report", "RMSPE, error statistics, step response, control performance."),
+    "view": ("view", "view", "Show logs and replays on Rerun timelines with a ready layout."),
     "simulate": ("simulate", "simulate", "Simulate welds (the paper's 14 experiments) as raw logs."),
 }
 

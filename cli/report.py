@@ -47,25 +47,35 @@ def _progress(i: int, n: int, path: str) -> None:
         note(f"[{i}/{n}] {os.path.basename(path)} …")
 
 
+def _on_result(fmt: str) -> Callable[[Any], None]:
+    """Print each file's outcome on stderr as soon as it is known: the window and the
+    phases found (not with json: they are in the document), notes, skips, errors."""
+    from fswlog import report as lib
+
+    def show(r: Any) -> None:
+        if isinstance(r, lib.FileReport):
+            if fmt != "json":
+                note(lib.describe_file(r))
+            for text in r.notes:
+                note(f"note: {r.id}: {text}")
+        elif isinstance(r, lib.Skipped):
+            note(f"skipped {r.path}: {r.reason}")
+        else:
+            click.echo(f"error: {r.message}", err=True)
+
+    return show
+
+
 def _finish(rep: Any, fmt: str, plot_dir: str | None) -> None:
     from fswlog import report as lib
 
     if plot_dir:
         for p in lib.write_figures(rep, plot_dir):
             note(f"wrote {p}")
-    for f in rep.files:
-        if fmt != "json":
-            note(lib.describe_file(f))
-        for text in f.notes:
-            note(f"note: {f.id}: {text}")
-    for s in rep.skipped:
-        note(f"skipped {s.path}: {s.reason}")
     echo(lib.format_rows(rep, fmt))
-    for e in rep.errors:
-        click.echo(f"error: {e.message}", err=True)
     if rep.errors:
-        n = len(rep.errors)
-        note(f"{n} file(s) not reported; {len(rep.files)} reported")
+        note(f"{len(rep.errors)} file(s) failed (see the error lines above); "
+             f"{len(rep.files)} reported")
         sys.exit(1)
 
 
@@ -91,7 +101,7 @@ def rmspe_cmd(paths, fmt, window, overrides, plot_dir, kelvin):
     from fswlog import report as lib
 
     rep = lib.rmspe(paths, window=window, overrides=overrides, kelvin=kelvin,
-                    plot=bool(plot_dir), progress=_progress)
+                    plot=bool(plot_dir), progress=_progress, on_result=_on_result(fmt))
     _finish(rep, fmt, plot_dir)
 
 
@@ -105,7 +115,7 @@ def steps_cmd(paths, fmt, window, overrides, plot_dir):
     from fswlog import report as lib
 
     rep = lib.steps(paths, window=window, overrides=overrides, plot=bool(plot_dir),
-                    progress=_progress)
+                    progress=_progress, on_result=_on_result(fmt))
     _finish(rep, fmt, plot_dir)
 
 
@@ -124,5 +134,5 @@ def control_cmd(paths, fmt, window, overrides, plot_dir, settle_s):
     from fswlog import report as lib
 
     rep = lib.control(paths, window=window, overrides=overrides, settle_s=settle_s,
-                      plot=bool(plot_dir), progress=_progress)
+                      plot=bool(plot_dir), progress=_progress, on_result=_on_result(fmt))
     _finish(rep, fmt, plot_dir)

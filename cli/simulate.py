@@ -58,22 +58,32 @@ def simulate(paper, exp_file, out_dir, duration, sample_period, seed, write_mcap
     if bool(paper) == bool(exp_file):
         raise click.UsageError("give exactly one of --paper N or --experiment EXP.toml")
     os.makedirs(out_dir, exist_ok=True)
-    jobs: list[tuple[str, object]] = []
+    custom = duration is not None or seed is not None or sample_period != 0.001 or overrides
+    if paper == "all" and not custom and not write_mcap:
+        # the shipped sample campaign, with its README of achieved figures
+        if not force and any(n.endswith((".csv.gz", ".toml")) for n in os.listdir(out_dir)):
+            raise click.UsageError(f"{out_dir} already holds logs; add --force to regenerate")
+        note("simulating the paper's 14 experiments (about half a minute) …")
+        for p in sim.write_sample_logs(out_dir):
+            echo(f"wrote {p}")
+        return
+    jobs: list[tuple[str | None, object]] = []
     if paper:
         for n in _numbers(paper):
-            jobs.append((f"exp{n:02d}", n))
+            jobs.append((None, n))
     else:
         exp = params.load(exp_file)
         stem = os.path.splitext(os.path.basename(exp_file))[0]
         jobs.append((stem, exp))
     for i, (stem, what) in enumerate(jobs, 1):
         if len(jobs) > 1:
-            note(f"[{i}/{len(jobs)}] simulating {stem} …")
+            note(f"[{i}/{len(jobs)}] simulating {stem or f'experiment {what}'} …")
         if overrides:
             what = params.with_overrides(
                 sim.paper_experiment(what) if isinstance(what, int) else what, list(overrides))
         res = sim.simulate(what, duration_s=duration, sample_period_s=sample_period, seed=seed)
         paths = sim.write_raw(res, out_dir, stem=stem, force=force)
+        stem = os.path.basename(str(paths[0]))[: -len(".csv.gz")]
         if write_mcap:
             from fswlog.ingest import ingest
 

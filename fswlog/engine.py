@@ -524,7 +524,7 @@ def _run_compiled(inputs: ReplayInputs, exp: Experiment, T_s: float, state: Repl
     v = st.tolist()
     v[6] = v[6] != 0.0  # l1_active_prev
     new_state = ReplayState(state.step + n_steps, *v)
-    outputs = dict(zip(names, out))
+    outputs = dict(zip(names, out, strict=True))
     return ReplayResult(outputs, new_state, int(counts[0]), int(counts[1]))
 
 
@@ -567,7 +567,7 @@ def _run_reference(inputs: ReplayInputs, exp: Experiment, T_s: float, state: Rep
             c = _controller.step(l1, coeffs, exp.controller, o.T_hat_c, r_l[k],
                                  active_l[k], n_set_l[k])
             values += [c.n_set_rpm, c.sigma_hat_rpm, c.y_hat_c, c.u_rpm, float(c.active)]
-        for row, value in zip(rows, values):
+        for row, value in zip(rows, values, strict=True):
             row.append(value)
     out = np.array(rows, dtype=np.float64).reshape(len(names), n_steps)
     new_state = ReplayState(
@@ -576,7 +576,7 @@ def _run_reference(inputs: ReplayInputs, exp: Experiment, T_s: float, state: Rep
         l1_active_prev=l1.active_prev, l1_y_hat_c=l1.y_hat_c,
         l1_sigma_hat_rpm=l1.sigma_hat_rpm, l1_s1=l1.s1, l1_s2=l1.s2,
         n_set_hold_rpm=l1.n_set_hold_rpm)
-    return ReplayResult(dict(zip(names, out)), new_state, held, skipped)
+    return ReplayResult(dict(zip(names, out, strict=True)), new_state, held, skipped)
 
 
 __all__ = [

@@ -160,7 +160,10 @@ def replay_log(log: WeldLog, *, engine: str = "compiled", resample: bool = False
     mode = mode or controller_mode(log, exp)
     if mode not in MODES:
         raise InputError(f"unknown replay mode {mode!r}")
-    cols, zoh_held = log.on_base_clock(include_replay=False, include_extra=False)
+    cols, zoh_all = log.on_base_clock(include_replay=False, include_extra=False)
+    used = set(TWIN_REQUIRED) | ({"spindle_speed_set_rpm", "controller_active",
+                                  "temperature_set_c"} if mode != "off" else set())
+    zoh_held = {k: v for k, v in zoh_all.items() if k in used}
     report_warnings: list[str] = []
     n_set = cols.get("spindle_speed_set_rpm")
     active = None

@@ -56,6 +56,7 @@ PLOT_MAX_POINTS = 20000
 
 Window = tuple[float | None, float | None]
 Progress = Callable[[int, int, str], None]
+OnResult = Callable[[Any], None]
 
 _REPLAY_FLAGS = ("input_held", "step_skipped")
 
@@ -815,9 +816,14 @@ def report_file(source: Source | str, options: ReportOptions) -> FileReport | Fi
 
 
 def run(paths: Iterable[str | os.PathLike[str]], options: ReportOptions, *,
-        progress: Progress | None = None) -> CampaignReport:
+        progress: Progress | None = None,
+        on_result: OnResult | None = None) -> CampaignReport:
     """Report every file of *paths* (see :func:`collect_paths`) with *options*; a file
-    that fails is recorded in ``errors`` and the others are still reported."""
+    that fails is recorded in ``errors`` and the others are still reported.
+
+    *progress* is called as ``progress(i, n, path)`` before file *i* of *n*;
+    *on_result* with each file's result (and each collection error) as it is known.
+    """
     if options.kind not in KINDS:
         raise ParameterError(f"unknown report kind {options.kind!r}; expected one of "
                              f"{', '.join(KINDS)}")
@@ -828,10 +834,15 @@ def run(paths: Iterable[str | os.PathLike[str]], options: ReportOptions, *,
         require_matplotlib()  # fail before the work, not after it
     sources, errors = collect_paths(paths)
     out = CampaignReport(kind=options.kind, options=options, errors=list(errors))
+    for e in errors:
+        if on_result is not None:
+            on_result(e)
     for i, src in enumerate(sources, 1):
         if progress is not None:
             progress(i, len(sources), src.path)
         r = report_file(src, options)
+        if on_result is not None:
+            on_result(r)
         if isinstance(r, FileReport):
             out.files.append(r)
         elif isinstance(r, Skipped):
@@ -846,29 +857,33 @@ def run(paths: Iterable[str | os.PathLike[str]], options: ReportOptions, *,
 
 def rmspe(paths: Iterable[str | os.PathLike[str]], *, window: Window | None = None,
           overrides: Sequence[str] = (), kelvin: bool = False, plot: bool = False,
-          progress: Progress | None = None) -> CampaignReport:
+          progress: Progress | None = None, on_result: OnResult | None = None,
+          ) -> CampaignReport:
     """RMSPE and error statistics of T̂ against the thermocouple, one row per file,
     with the campaign summary (pooled and mean of experiments)."""
     return run(paths, ReportOptions("rmspe", window, tuple(overrides), kelvin, plot=plot),
-               progress=progress)
+               progress=progress, on_result=on_result)
 
 
 def steps(paths: Iterable[str | os.PathLike[str]], *, window: Window | None = None,
           overrides: Sequence[str] = (), plot: bool = False,
-          progress: Progress | None = None) -> CampaignReport:
+          progress: Progress | None = None, on_result: OnResult | None = None,
+          ) -> CampaignReport:
     """Step responses of T and T̂ to the n_set steps of the step-response welds."""
     return run(paths, ReportOptions("steps", window, tuple(overrides), plot=plot),
-               progress=progress)
+               progress=progress, on_result=on_result)
 
 
 def control(paths: Iterable[str | os.PathLike[str]], *, window: Window | None = None,
             overrides: Sequence[str] = (), settle_s: float = 10.0, plot: bool = False,
-            progress: Progress | None = None) -> CampaignReport:
+            progress: Progress | None = None, on_result: OnResult | None = None,
+            ) -> CampaignReport:
     """Control performance of the closed-loop welds (shadow replays labelled)."""
     if not (isinstance(settle_s, (int, float)) and math.isfinite(settle_s) and settle_s >= 0):
         raise ParameterError(f"settle_s must be a finite number ≥ 0, got {settle_s!r}")
     return run(paths, ReportOptions("control", window, tuple(overrides),
-                                    settle_s=float(settle_s), plot=plot), progress=progress)
+                                    settle_s=float(settle_s), plot=plot),
+               progress=progress, on_result=on_result)
 
 
 # --- rows -------------------------------------------------------------------------------

@@ -43,7 +43,7 @@ import numpy as np
 from . import __version__
 from . import params as params_mod
 from . import plant as pl
-from .errors import ParameterError
+from .errors import OutputExistsError, ParameterError
 from .params import Experiment
 
 DEFAULT_SAMPLE_PERIOD_S = 0.001
@@ -139,7 +139,6 @@ def paper_experiment(number: int) -> Experiment:
             1 <= int(number) <= 14):
         raise ParameterError(f"the paper has experiments 1 to 14, got {number!r}")
     number = int(number)
-    base = pl.PlantParams()
     plant: dict[str, Any] = {"seed": 1000 + number}
     controller: dict[str, Any] = {}
     if number in TABLE_1:
@@ -177,7 +176,7 @@ def paper_experiment(number: int) -> Experiment:
                            sample_period_s=DEFAULT_SAMPLE_PERIOD_S,
                            weld_start_s=w0, weld_end_s=w1, notes=notes, simulated=True),
         "controller": controller,
-        "plant": {**pl.plant_dict(base), **pl.plant_dict(p)},
+        "plant": pl.plant_dict(p),
     }
     return params_mod.from_dict(data)
 
@@ -326,8 +325,8 @@ def simulate(experiment: int | Experiment, *, duration_s: float | None = None,
     if isinstance(experiment, Experiment):
         exp = experiment
     else:
+        exp = paper_experiment(experiment)
         number = int(experiment)
-        exp = paper_experiment(number)
     if not sample_period_s > 0:
         raise ParameterError(f"sample_period_s must be > 0, got {sample_period_s!r}")
     if duration_s is not None and not duration_s > 0:
@@ -336,6 +335,8 @@ def simulate(experiment: int | Experiment, *, duration_s: float | None = None,
         raise ParameterError("a closed-loop simulation needs a set point",
                              where="[controller] T_set_c")
     plant = dict(exp.plant)
+    if "heat_index_k" not in plant and exp.experiment.alloy in pl.HEAT_INDEX_K:
+        plant["heat_index_k"] = pl.HEAT_INDEX_K[exp.experiment.alloy]
     if "torque_offset_nm" not in plant:
         plant["torque_offset_nm"] = pl.torque_mismatch_nm(
             float(exp.experiment.welding_speed_mm_min or 0.0),
@@ -529,13 +530,25 @@ def default_stem(result: SimResult) -> str:
 
 
 def write_raw(result: SimResult, out_dir: str | os.PathLike[str], *,
-              stem: str | None = None) -> list[Path]:
+              stem: str | None = None, force: bool = True) -> list[Path]:
     """Write ``<stem>.csv.gz`` and ``<stem>.toml`` into *out_dir* (atomic, deterministic
-    bytes: gzip level 9 with mtime 0 and no file name). Returns the two paths."""
+    bytes: gzip level 9 with mtime 0 and no file name). Returns the two paths.
+
+    *stem* defaults to ``expNN_simulated`` (paper experiments) or the experiment id.
+
+    Raises
+    ------
+    OutputExistsError
+        If *force* is false and one of the two files exists.
+    """
     out = Path(out_dir)
     stem = stem or default_stem(result)
     csv_path = out / f"{stem}.csv.gz"
     toml_path = out / f"{stem}.toml"
+    if not force:
+        for path in (csv_path, toml_path):
+            if path.exists():
+                raise OutputExistsError("exists (use --force to overwrite)", path=path)
     raw = csv_text(result).encode("utf-8")
     buf = io.BytesIO()
     with gzip.GzipFile(filename="", mode="wb", fileobj=buf, compresslevel=9, mtime=0) as gz:

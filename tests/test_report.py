@@ -166,6 +166,20 @@ def test_dense_thermocouple_uses_every_row(tmp_path):
     assert row["thermocouple_dropouts"] == 0
 
 
+def test_native_samples_between_rows_take_the_row_at_or_before(tmp_path):
+    # thermocouple at 0.105, 0.205, …: its T̂ is that of the row 5 ms earlier (510 °C on
+    # rows 0, 10, 20, …; 520 °C on every other row) → bias exactly 10 K.
+    t = np.round(np.arange(301) * 0.01, 10)
+    t_tc = np.round(0.005 + np.arange(1, 29) * 0.1, 10)
+    T_hat = np.where(np.arange(t.size) % 10 == 0, 510.0, 520.0)
+    log = WeldLog(time_s=t, sparse={"temperature_c": (t_tc, np.full(t_tc.size, 500.0))},
+                  replay={"temperature_hat_replay_c": T_hat},
+                  experiment=params.from_dict({"experiment": {"weld_start_s": 0.0,
+                                                              "weld_end_s": 3.0}}))
+    row = report.rows(report.rmspe([write(log, tmp_path / "off.mcap")]))[0]
+    assert row["n_used"] == 28 and row["bias_k"] == pytest.approx(10.0, abs=1e-12)
+
+
 def lag_signal(t):
     """A smooth, non-periodic temperature course [°C]."""
     return 400 + 30 * np.tanh((t - 8.0) / 1.5) + 10 * np.sin(2 * np.pi * t / 7.3)
@@ -473,12 +487,13 @@ def test_steps_skip_closed_loop_welds_in_folders(tmp_path):
 
 @pytest.fixture(scope="module")
 def simulated(tmp_path_factory):
-    """Two simulated welds (exp. 1 step weld, exp. 11 closed loop) as raw logs at 100 Hz."""
+    """Two simulated welds as raw logs at 1 kHz, cut short to keep the tests fast: exp. 1
+    (step weld, the first two n_set steps) and exp. 11 (closed loop)."""
     from fswlog.simulate import simulate, write_raw
 
     d = tmp_path_factory.mktemp("sim")
-    write_raw(simulate(1, sample_period_s=0.01), d, stem="exp01")
-    write_raw(simulate(11, sample_period_s=0.01, duration_s=45.0), d, stem="exp11")
+    write_raw(simulate(1, duration_s=45.0), d, stem="exp01")
+    write_raw(simulate(11, duration_s=40.0), d, stem="exp11")
     return d
 
 
@@ -518,7 +533,7 @@ def test_steps_and_control_on_simulated_welds(simulated):
     assert rep.ok and [f.id for f in rep.files] == ["paper-exp-01-simulated"]
     assert [os.path.basename(s.path) for s in rep.skipped] == ["exp11.csv.gz"]
     levels = [(s.n_before_rpm, s.n_after_rpm) for s in rep.files[0].steps]
-    assert levels[:4] == [(400, 500), (500, 600), (600, 700), (700, 800)]
+    assert levels == [(400, 500), (500, 600)]
     rep = report.control([simulated])
     assert rep.ok and [f.id for f in rep.files] == ["paper-exp-11-simulated"]
     row = report.rows(rep)[0]

@@ -12,7 +12,7 @@ import pytest
 
 from fswlog import engine, params
 from fswlog import simulate as sim
-from fswlog.errors import ParameterError
+from fswlog.errors import OutputExistsError, ParameterError
 from fswlog.signals import LOG_BY_NAME
 
 # short runs keep the suite fast: 16 s covers approach, plunge, dwell, the weld start
@@ -105,6 +105,13 @@ def test_same_seed_same_arrays_and_bytes(open_loop, tmp_path):
     other = sim.simulate(3, duration_s=SHORT_S, seed=99)
     assert not same(open_loop.columns["spindle_torque_nm"], other.columns["spindle_torque_nm"])
     assert other.experiment.plant["seed"] == 99
+
+
+def test_write_raw_refuses_to_overwrite_without_force(open_loop, tmp_path):
+    sim.write_raw(open_loop, tmp_path, stem="x")
+    with pytest.raises(OutputExistsError, match=r"x\.csv\.gz: exists"):
+        sim.write_raw(open_loop, tmp_path, stem="x", force=False)
+    assert len(sim.write_raw(open_loop, tmp_path, stem="x")) == 2  # default: overwrite
 
 
 def test_gzip_header_is_deterministic(open_loop, tmp_path):

@@ -137,7 +137,7 @@ def replay(M_s, n, F_z, n_set_log, active, r, p, idle_x, idle_y, idle_s, state, 
     N = M_s.shape[0]
     T_inf = p[P_T_INF]
     T_m = p[P_T_M]
-    dT_div = p[P_DT]
+    dT = p[P_DT]
     inv_dT = p[P_INV_DT]
     m_exp = p[P_M]
     strength0 = p[P_STRENGTH]
@@ -246,7 +246,7 @@ def replay(M_s, n, F_z, n_set_log, active, r, p, idle_x, idle_y, idle_s, state, 
                     seg += 1
                 M_I = idle_y[seg] + idle_s[seg] * (n_abs - idle_x[seg])
             # step 5: process torque at T̂_{k-1} (spec §3), and |∂M_p/∂T| there
-            u_th = (T_hat - T_inf) / dT_div
+            u_th = (T_hat - T_inf) / dT
             th = 0.0 if u_th < 0.0 else (1.0 if u_th > 1.0 else u_th)
             rate = rate_coef * n_abs
             if not rate > eps0:

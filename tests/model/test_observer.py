@@ -60,7 +60,7 @@ def test_hand_made_hold_and_skip_case_reference():
 
 @pytest.mark.parametrize("engine_name", engine.ENGINES)
 def test_hand_made_hold_and_skip_case_engine(engine_name):
-    cols = list(zip(*HAND))
+    cols = list(zip(*HAND, strict=True))
     res = engine.run(engine.ReplayInputs(*cols), EXP, T_S, engine=engine_name)
     assert res.skipped_steps == 1 and res.held_steps == 3
     out = res.outputs

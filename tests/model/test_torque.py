@@ -137,11 +137,11 @@ def test_scalar_and_array_paths_agree():
     for friction in ("seed", "coulomb"):
         arr = torque.process_torque_nm(T, n, F, M5083, TOOL, friction)
         sc = [torque.process_torque_nm(a, b, c, M5083, TOOL, friction) for a, b, c in
-              zip(T.tolist(), n.tolist(), F.tolist())]
+              zip(T.tolist(), n.tolist(), F.tolist(), strict=True)]
         np.testing.assert_allclose(arr, sc, rtol=1e-13, atol=1e-12)
         sarr = torque.process_torque_sensitivity_nm_per_k(T, n, F, M5083, TOOL, friction)
         ssc = [torque.process_torque_sensitivity_nm_per_k(a, b, c, M5083, TOOL, friction)
-               for a, b, c in zip(T.tolist(), n.tolist(), F.tolist())]
+               for a, b, c in zip(T.tolist(), n.tolist(), F.tolist(), strict=True)]
         np.testing.assert_allclose(sarr, ssc, rtol=1e-9, atol=1e-13)
 
 

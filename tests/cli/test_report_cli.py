@@ -1,0 +1,134 @@
+"""Tests of ``fswlog report`` through click's CliRunner."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import sys
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from fswlog.cli import main
+
+from fswlog import params
+from fswlog.dataset import WeldLog, write_mcap
+
+
+def small_log(exp_id: str, offset_k: float) -> WeldLog:
+    """0–3 s at 100 Hz, a 10 Hz thermocouple at 500 °C, T̂ = T + offset on every row;
+    weld window 0.5–2.5 s from the experiment file (21 native samples)."""
+    t = np.round(np.arange(301) * 0.01, 10)
+    exp = params.from_dict({"experiment": {"id": exp_id, "weld_start_s": 0.5,
+                                           "weld_end_s": 2.5}})
+    return WeldLog(time_s=t, sparse={"temperature_c": (t[::10], np.full(31, 500.0))},
+                   replay={"temperature_hat_replay_c": np.full(t.size, 500.0 + offset_k),
+                           "input_held": np.zeros(t.size), "step_skipped": np.zeros(t.size)},
+                   experiment=exp)
+
+
+@pytest.fixture
+def folder(tmp_path):
+    for name, offset in (("a", 5.0), ("c", -10.0)):
+        with open(tmp_path / f"{name}.mcap", "wb") as f:
+            write_mcap(small_log(f"exp-{name}", offset), f)
+    return tmp_path
+
+
+def run(*args):
+    return CliRunner().invoke(main, ["report", *map(str, args)])
+
+
+def test_table_on_stdout_phases_and_progress_on_stderr(folder):
+    r = run("rmspe", folder)
+    assert r.exit_code == 0, r.output
+    out = r.stdout.splitlines()
+    a = next(ln for ln in out if ln.startswith("exp-a"))
+    # e = +5 K at 21 samples: RMSPE 5/500 = 1 %, bias 5 K
+    assert "1.00" in a.split() and "21" in a.split()
+    assert any(ln.startswith("POOLED") for ln in out)
+    assert "[1/2] a.mcap …" in r.stderr and "[2/2] c.mcap …" in r.stderr
+    assert "exp-a: window 0.50–2.50 s (weld phase); phases: weld 0.50–2.50 s from the " \
+           "experiment file" in r.stderr
+    assert "phases" not in r.stdout
+
+
+def test_json_keeps_stdout_clean(folder):
+    r = run("rmspe", folder, "--format", "json")
+    assert r.exit_code == 0
+    doc = json.loads(r.stdout)
+    assert [e["id"] for e in doc["experiments"]] == ["exp-a", "exp-c"]
+    assert doc["experiments"][1]["bias_k"] == pytest.approx(-10.0)
+    assert doc["campaign"]["mean_of_experiments"]["bias_k"] == pytest.approx(-2.5)
+    assert "phases:" not in r.stderr  # the phases are in the JSON
+    assert doc["experiments"][0]["phases"]["method"] == "experiment"
+
+
+def test_csv_and_markdown(folder):
+    r = run("rmspe", folder, "--format", "csv", "--kelvin")
+    rows = list(csv.DictReader(io.StringIO(r.stdout)))
+    assert [x["id"] for x in rows] == ["exp-a", "exp-c", "POOLED", "MEAN"]
+    assert float(rows[0]["rmspe_percent"]) == pytest.approx(5 / 773.15 * 100)
+    assert rows[0]["rmspe_kelvin"] == "true"
+    md = run("rmspe", folder, "--format", "markdown").stdout.splitlines()
+    head = next(i for i, ln in enumerate(md) if ln.startswith("| id |"))
+    assert md[head + 1].startswith("|---|")
+
+
+def test_one_failing_file_exit_1(folder):
+    (folder / "b.mcap").write_bytes(b"garbage")
+    r = run("rmspe", folder)
+    assert r.exit_code == 1
+    ids = [ln.split()[0] for ln in r.stdout.splitlines() if ln.startswith("exp-")]
+    assert ids == ["exp-a", "exp-c"]
+    errors = [ln for ln in r.stderr.splitlines() if ln.startswith("error:")]
+    assert len(errors) == 1 and "b.mcap" in errors[0]
+
+
+def test_window_option(folder):
+    r = run("rmspe", folder / "a.mcap", "--window", "1:", "--format", "json")
+    e = json.loads(r.stdout)["experiments"][0]
+    assert (e["window_start_s"], e["window_end_s"], e["window_source"]) == (1.0, 3.0,
+                                                                            "option")
+    assert e["n_used"] == 21
+
+
+@pytest.mark.parametrize("value, message", [
+    ("80:20", "END 20 s is not after START 80 s"), ("abc", "expected START:END"),
+])
+def test_bad_window_is_a_usage_error(folder, value, message):
+    r = run("rmspe", folder, "--window", value)
+    assert r.exit_code == 2
+    assert message in r.stderr
+
+
+def test_bad_override_one_line(folder):
+    r = run("rmspe", folder, "--set", "twin.nope=1")
+    assert r.exit_code == 1
+    (line,) = r.stderr.strip().splitlines()
+    assert line.startswith("error: ") and "unknown key 'nope' in [twin]" in line
+
+
+def test_control_on_open_loop_file(folder):
+    r = run("control", folder / "a.mcap")
+    assert r.exit_code == 1 and "not a closed-loop weld" in r.stderr
+    r = run("control", folder)
+    assert r.exit_code == 0 and "skipped" in r.stderr
+
+
+def test_plot_option(folder, tmp_path):
+    figs = tmp_path / "figs"
+    r = run("rmspe", folder, "--plot", figs)
+    assert r.exit_code == 0
+    for name in ("exp-a.png", "exp-c.png", "campaign.png"):
+        assert (figs / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plot_without_matplotlib(folder, tmp_path, monkeypatch):
+    for name in ("matplotlib", "matplotlib.figure", "matplotlib.backends.backend_agg"):
+        monkeypatch.setitem(sys.modules, name, None)
+    r = run("rmspe", folder, "--plot", tmp_path / "figs")
+    assert r.exit_code == 1
+    assert "pip install 'fswlog[plot]'" in r.stderr
+    assert r.stdout == ""
