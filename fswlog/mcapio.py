@@ -386,6 +386,9 @@ def atomic_output(path: str | os.PathLike[str], *, force: bool = False) -> Itera
     if not os.path.isdir(d):
         raise OutputExistsError(f"output folder {d} does not exist", path=p)
     fd, tmp = tempfile.mkstemp(prefix=".fswlog-", suffix=".part", dir=d)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; outputs get the usual mode
     try:
         with os.fdopen(fd, "wb") as f:
             yield f

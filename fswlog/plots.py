@@ -150,12 +150,12 @@ def _values(rows: Sequence[dict[str, Any]], key: str) -> np.ndarray:
 
 
 def plot_campaign(rows: Sequence[dict[str, Any]], path: str | os.PathLike[str], *,
-                  kelvin: bool = False) -> None:
+                  kelvin: bool = False, window_text: str = "weld phase") -> None:
     """RMSPE and mean error T̂ − T (± its standard deviation) per experiment, with the
     mean of the experiments as a line; written as PNG to *path*.
 
     *rows* are :func:`fswlog.report.rows` of an ``rmspe`` report (campaign rows are
-    used for the lines only).
+    used for the lines only); *window_text* names the window in the title.
     """
     Figure, Canvas = require_matplotlib()
     exps = [r for r in rows if r.get("row_type") == "experiment"]
@@ -183,7 +183,7 @@ def plot_campaign(rows: Sequence[dict[str, Any]], path: str | os.PathLike[str], 
         ax.grid(True, axis="y", lw=0.3, alpha=0.6)
     ax_b.set_xticks(x, labels, rotation=45, ha="right", fontsize=7)
     ax_b.set_xlim(-0.75, max(len(exps), 1) - 0.25)
-    fig.suptitle("Soft sensor over the campaign (weld phase)", fontsize=10)
+    fig.suptitle(f"Soft sensor over the campaign ({window_text})", fontsize=10)
     _save(fig, Canvas, os.fspath(path))
 
 

@@ -264,6 +264,8 @@ def folder_logs(folder: str | os.PathLike[str]) -> list[str]:
 
     Every ``*.mcap``, plus every raw log (``.csv``, ``.csv.gz``, ``.parquet``, ``.mat``,
     ``.mf4``) whose stem has no ``<stem>.mcap`` beside it (the MCAP is taken instead).
+    Where ``<stem>.replay.mcap`` (what ``fswlog replay`` / ``campaign`` write) stands
+    beside ``<stem>.mcap``, only the replayed file is taken.
     Hidden files (``.name``) and other files (``*.toml`` experiment files, READMEs) are
     left out. Extensions are matched case-insensitively.
     """
@@ -271,10 +273,16 @@ def folder_logs(folder: str | os.PathLike[str]) -> list[str]:
     names = sorted(n for n in os.listdir(d)
                    if not n.startswith(".") and os.path.isfile(os.path.join(d, n)))
     mcaps = {n.lower() for n in names if n.lower().endswith(".mcap")}
+    for n in list(mcaps):
+        if n.endswith(".replay.mcap"):
+            mcaps.add(n[: -len(".replay.mcap")] + ".mcap")
     out = []
     for n in names:
-        if n.lower().endswith(".mcap"):
-            out.append(n)
+        low = n.lower()
+        if low.endswith(".mcap"):
+            if low.endswith(".replay.mcap") or low[:-5] + ".replay.mcap" not in {
+                    m for m in (x.lower() for x in names)}:
+                out.append(n)
             continue
         stem = _raw_stem(n)
         if stem is not None and f"{stem}.mcap".lower() not in mcaps:
@@ -462,6 +470,10 @@ def _obtain_replay(log: WeldLog, options: ReportOptions, *, mode: str,
                    need: Sequence[str]) -> tuple[WeldLog, dict[str, Any]]:
     """Use the stored replay if it has *need* and no ``--set`` was given; else replay."""
     stored = log.replay or {}
+    short = sorted(k for k, v in stored.items() if len(v) != log.n_rows)
+    if short:
+        raise InputError(f"replay output(s) {', '.join(short)} do not have one value per "
+                         f"row ({log.n_rows} rows)", path=log.path)
     has = all(k in stored for k in need)
     if has and not options.overrides:
         rec = log.metadata.get("replay", {}) if isinstance(log.metadata, dict) else {}
@@ -604,8 +616,6 @@ def _file_rmspe(log: WeldLog, path: str, options: ReportOptions) -> FileReport:
     b = _base(log, path, options)
     rep = log.replay or {}
     T_hat = np.asarray(rep["temperature_hat_replay_c"], dtype=float)
-    if T_hat.size != log.n_rows:
-        raise InputError(f"replay has {T_hat.size} rows, the log {log.n_rows}", path=path)
     excl_rows = _held_rows(rep, log.n_rows)
     if excl_rows is None:
         b["notes"].append("the replay has no input_held/step_skipped flags: no sample "
@@ -753,9 +763,10 @@ def _file_control(log: WeldLog, path: str, options: ReportOptions, mode: str) ->
 
 def report_file(source: Source | str, options: ReportOptions) -> FileReport | FileError | Skipped:
     """Report one file: load it (with ``options.overrides``), replay it if needed, and
-    evaluate it. Never raises a :class:`~fswlog.errors.FswlogError`: a file that cannot
-    be reported comes back as a :class:`FileError`. Warnings become notes of the
-    result. Top-level and with picklable arguments and results, for a process pool.
+    evaluate it. A file that cannot be reported comes back as a :class:`FileError` (no
+    fswlog error escapes, except :class:`~fswlog.errors.ParameterError` for an unknown
+    ``options.kind``). Warnings become notes of the result. Top-level and with
+    picklable arguments and results, for a process pool.
     """
     from .dataset import load
     from .errors import FswlogWarning
@@ -1028,15 +1039,16 @@ def to_dict(report: CampaignReport) -> dict[str, Any]:
             "replay_text": f.replay.get("text"),
             "thermocouple": f.thermocouple,
         }
+        common = _common(f)
         if f.kind == "rmspe":
             row = _rmspe_row(f)
-            e.update({k: row[k] for k in row if k not in _common(f) and k not in
+            e.update({k: row[k] for k in row if k not in common and k not in
                       ("row_type", "n_experiments") and not k.startswith("thermocouple")})
         elif f.kind == "steps":
             e["steps"] = [{"step": i, **s.as_dict()} for i, s in enumerate(f.steps, 1)]
         else:
             row = _control_row(f)
-            e.update({k: row[k] for k in row if k not in _common(f) and k != "row_type"})
+            e.update({k: row[k] for k in row if k not in common and k != "row_type"})
             e["mode_label"] = f.control_info["mode_label"]
         e["notes"] = list(f.notes)
         e["parameters"] = f.parameters
@@ -1347,7 +1359,10 @@ def write_figures(report: CampaignReport, out_dir: str | os.PathLike[str]) -> li
         written.append(p)
     if report.kind == "rmspe" and report.files:
         p = os.path.join(d, "campaign.png")
-        plots.plot_campaign(rows(report), p, kelvin=report.options.kelvin)
+        w = report.options.window
+        text = "weld phase" if w is None else "window " + ":".join(
+            "" if x is None else f"{x:g}" for x in w) + " s"
+        plots.plot_campaign(rows(report), p, kelvin=report.options.kelvin, window_text=text)
         written.append(p)
     report.figures = written
     return written

@@ -24,7 +24,11 @@ from fswlog.model import spindle, torque
 from fswlog.params import ALLOY_TABLE, Controller, Experiment, ExperimentInfo, Material, Twin
 
 REPO = Path(__file__).resolve().parents[1]
-VECTORS = Path(os.environ.get("FSWLOG_VECTORS", REPO.parent / "shared" / "spec" / "vectors.json"))
+SHARED = REPO.parent / "shared" / "spec" / "vectors.json"
+#: A byte-identical gzip copy kept in the repository, so a clone away from shared/ runs
+#: the conformance tests too; test_repo_copy_matches_spec keeps it in sync.
+REPO_COPY = REPO / "tests" / "data" / "spec" / "vectors.json.gz"
+VECTORS = Path(os.environ.get("FSWLOG_VECTORS", SHARED if SHARED.is_file() else REPO_COPY))
 ENGINES = ("compiled", "reference")
 
 
@@ -32,8 +36,23 @@ ENGINES = ("compiled", "reference")
 def _load() -> dict | None:
     if not VECTORS.is_file():
         return None
+    if VECTORS.suffix == ".gz":
+        import gzip
+
+        with gzip.open(VECTORS, "rt", encoding="utf-8") as f:
+            return json.load(f)
     with open(VECTORS, encoding="utf-8") as f:
         return json.load(f)
+
+
+def test_repo_copy_matches_spec():
+    """The repository's copy of the vectors is the spec's file, byte for byte."""
+    import gzip
+
+    assert REPO_COPY.is_file(), f"missing {REPO_COPY}"
+    if SHARED.is_file():
+        assert gzip.decompress(REPO_COPY.read_bytes()) == SHARED.read_bytes(), (
+            f"{REPO_COPY} is out of date: regenerate it from {SHARED}")
 
 
 @pytest.fixture

@@ -401,17 +401,6 @@ def test_directory(tmp_path):
     raises(tmp_path, r"is a directory, not a data file")
 
 
-@pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0,
-                    reason="as root every file is readable; see the monkeypatched test")
-def test_unreadable_file_chmod(tmp_path):
-    p = write(tmp_path, TWIN + "\n" + rows())
-    p.chmod(0)
-    try:
-        raises(p, r"cannot read: permission denied")
-    finally:
-        p.chmod(0o644)
-
-
 def test_unreadable_file_permission_error_via_monkeypatched_open(tmp_path, monkeypatch):
     p = write(tmp_path, TWIN + "\n" + rows())
     real_open = builtins.open
