@@ -29,9 +29,7 @@ strings, so files can be prepared in a process pool and logged in the parent.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import math
 import os
 import re
 from collections.abc import Iterable, Sequence
@@ -751,11 +749,11 @@ def _y_range(panel: Panel, series: Sequence[Series],
         return (-b, b)
     if not v.size:
         return None
-    lo, hi = float(v.min()), float(v.max())
-    pad = 0.05 * (hi - lo) if hi > lo else max(1.0, 0.05 * abs(hi))
-    lo, hi = lo - pad, hi + pad
-    if lo > 0 and (lo - 0) < 0.3 * (hi - lo):
-        lo = 0.0  # start at zero when zero is near: magnitudes read better
+    lo_d, hi_d = float(v.min()), float(v.max())
+    pad = 0.05 * (hi_d - lo_d) if hi_d > lo_d else max(1.0, 0.05 * abs(hi_d))
+    lo, hi = lo_d - pad, hi_d + pad
+    if lo_d >= 0 and lo < 0.3 * (hi - lo):
+        lo = 0.0  # non-negative data starting near zero: start the axis at zero
     return (lo, hi)
 
 
@@ -788,9 +786,8 @@ def experiment_layout(p: PreparedLog) -> rrb.Container:
         side.append(rrb.Vertical(*views["motion"], name="Motion"))
     side.append(rrb.TextDocumentView(origin=f"/{p.root}/parameters", contents="$origin",
                                      name="Parameters"))
-    main = rrb.Vertical(*views["main"], name="Figures") if views["main"] else None
     right = rrb.Tabs(*side, active_tab=0, name="Details")
-    if main is None:
+    if not views["main"]:
         return rrb.Horizontal(right, name=p.title)
     shares = [2.0 if v.name == "Temperature T, T̂ [°C]" else 1.0 for v in views["main"]]
     main = rrb.Vertical(*views["main"], row_shares=shares, name="Figures")
@@ -890,14 +887,6 @@ def serve(paths: Sequence[str | os.PathLike[str]], *, meta: str | None = None,
     if web:
         rr.serve_web_viewer(web_port=web_port, open_browser=open_browser, connect_to=uri)
     return rec, uri
-
-
-def _finite_or_none(x: float) -> float | None:  # pragma: no cover - small helper
-    return x if math.isfinite(x) else None
-
-
-with contextlib.suppress(Exception):  # pragma: no cover
-    pass
 
 
 __all__ = [

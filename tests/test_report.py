@@ -329,15 +329,17 @@ def test_parse_window_errors(text, match):
 
 def test_folder_collection_rules(tmp_path):
     names = ["b.csv", "a.mcap", "a.csv.gz", "c.parquet", "d.mat", "e.mf4", "F.CSV",
-             "a.toml", "notes.txt", ".hidden.mcap", "g.replay.mcap", "g.csv"]
+             "a.toml", "notes.txt", ".hidden.mcap", "g.replay.mcap", "g.csv",
+             "h.mcap", "h.replay.mcap"]
     for n in names:
         (tmp_path / n).write_bytes(b"")
     (tmp_path / "sub").mkdir()
     (tmp_path / "sub" / "x.mcap").write_bytes(b"")
     got = [os.path.basename(p) for p in report.folder_logs(tmp_path)]
-    # a.csv.gz has an a.mcap twin; g.csv has none (g.replay.mcap is another stem)
-    assert got == ["F.CSV", "a.mcap", "b.csv", "c.parquet", "d.mat", "e.mf4", "g.csv",
-                   "g.replay.mcap"]
+    # a.csv.gz has an a.mcap twin; g.csv is replayed in g.replay.mcap; h.mcap is the
+    # ingested input of h.replay.mcap: only the replayed file is taken
+    assert got == ["F.CSV", "a.mcap", "b.csv", "c.parquet", "d.mat", "e.mf4",
+                   "g.replay.mcap", "h.replay.mcap"]
 
 
 def test_collect_paths_dedupes_and_keeps_explicit_files(tmp_path):
