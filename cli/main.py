@@ -17,6 +17,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "replay": ("replay", "replay", "Replay the twin and the controller step-exact over a log."),
     "report": ("report", "report", "RMSPE, error statistics, step response, control performance."),
     "view": ("view", "view", "Show logs and replays on Rerun timelines with a ready layout."),
+    "campaign": ("campaign", "campaign", "Ingest, replay, report and view a whole folder of welds."),
     "simulate": ("simulate", "simulate", "Simulate welds (the paper's 14 experiments) as raw logs."),
 }
 

@@ -29,6 +29,7 @@ strings, so files can be prepared in a process pool and logged in the parent.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import re
@@ -40,7 +41,7 @@ import numpy as np
 
 from . import params as params_mod
 from .dataset import WeldLog
-from .errors import FswlogError, InputError, ParameterError, warn
+from .errors import FswlogError, InputError, OutputExistsError, ParameterError, warn
 from .signals import LOG_SIGNALS, REPLAY_SIGNALS, Signal
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -590,7 +591,8 @@ def prepare(log: WeldLog, *, overrides: Sequence[str] = (),
         vrep, _src, _m, vnotes = _obtain_replay(vlog, recompute=True, mode=mode or rmode,
                                                 engine=engine, explicit=True)
         out.notes += [f"{var.assignment}: {n}" for n in vnotes]
-        out.series += _replay_series(log, vrep or {}, var, i)
+        out.series += [s for s in _replay_series(log, vrep or {}, var, i)
+                       if PANEL_BY_KEY[s.panel].place == "main"]
     phases = _detect_phases(log) if log.n_rows >= 2 else None
     if phases is not None:
         out.weld_window = (float(phases.weld[0]), float(phases.weld[1]))
@@ -705,6 +707,16 @@ def build_recording(logs: Iterable[WeldLog | PreparedLog], *,
     ``rec.serve_grpc()``), which receives the buffer; nothing is shown or written before.
     Experiments with the same root get ``_2``, ``_3`` ... appended.
     """
+    rec, _prepared = _build(logs, compare=compare, overrides=overrides, mode=mode,
+                            engine=engine, recording_id=recording_id,
+                            send_blueprint=send_blueprint)
+    return rec
+
+
+def _build(logs: Iterable[WeldLog | PreparedLog], *, compare: Any = None,
+           overrides: Sequence[str] = (), mode: str | None = None, engine: str = "compiled",
+           recording_id: str | None = None,
+           send_blueprint: bool = True) -> tuple[rr.RecordingStream, list[PreparedLog]]:
     import rerun as rr
 
     prepared = [x if isinstance(x, PreparedLog) else
@@ -713,15 +725,14 @@ def build_recording(logs: Iterable[WeldLog | PreparedLog], *,
     if not prepared:
         raise InputError("no weld log to show")
     prepared = _unique_roots(prepared)
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id, send_properties=True)
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
     rec.set_log_time_enabled(False)
     rec.send_recording_name("fswlog view: " + ", ".join(p.title for p in prepared))
     for p in prepared:
         log_prepared(rec, p)
     if send_blueprint:
         rec.send_blueprint(blueprint(prepared), make_active=True, make_default=True)
-    rec.prepared = prepared  # type: ignore[attr-defined]
-    return rec
+    return rec, prepared
 
 
 # --- the blueprint ----------------------------------------------------------------------
@@ -820,17 +831,33 @@ def write_rrd(rec: rr.RecordingStream, out: str | os.PathLike[str], *,
     OutputExistsError
         *out* exists and not *force*, or its folder does not exist.
     """
-    from .mcapio import atomic_output
+    import uuid
 
-    with atomic_output(out, force=force) as f:
-        rec.save(f.name)
+    p = os.fspath(out)
+    if os.path.isdir(p):
+        raise OutputExistsError("is a directory", path=p)
+    if os.path.exists(p) and not force:
+        raise OutputExistsError("exists; use --force to overwrite it", path=p)
+    d = os.path.dirname(os.path.abspath(p))
+    if not os.path.isdir(d):
+        raise OutputExistsError(f"output folder {d} does not exist", path=p)
+    # rerun creates the file itself (umask permissions); a unique name, renamed at the end
+    tmp = os.path.join(d, f".fswlog-{uuid.uuid4().hex}.rrd.part")
+    try:
+        rec.save(tmp)
         rec.flush()
         rec.disconnect()
+        os.replace(tmp, p)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
 
 
 def _open(paths: Sequence[str | os.PathLike[str]], *, meta: str | None,
           overrides: Sequence[str], compare: Any, mode: str | None,
-          engine: str, recording_id: str | None = None) -> rr.RecordingStream:
+          engine: str, recording_id: str | None = None
+          ) -> tuple[rr.RecordingStream, list[PreparedLog]]:
     if not paths:
         raise InputError("no weld log to show")
     variants = _variants(compare)
@@ -838,7 +865,7 @@ def _open(paths: Sequence[str | os.PathLike[str]], *, meta: str | None,
         params_mod.with_overrides(params_mod.Experiment(), list(overrides))  # fail early
     prepared = [prepare_file(p, meta=meta, overrides=overrides, compare=variants, mode=mode,
                              engine=engine) for p in paths]
-    return build_recording(prepared, recording_id=recording_id)
+    return _build(prepared, recording_id=recording_id)
 
 
 def save(paths: Sequence[str | os.PathLike[str]], out: str | os.PathLike[str], *,
@@ -848,10 +875,10 @@ def save(paths: Sequence[str | os.PathLike[str]], out: str | os.PathLike[str], *
          recording_id: str | None = None) -> list[PreparedLog]:
     """Prepare *paths*, build one recording and write it to *out* (``.rrd``), headless.
     Returns the prepared logs (with the roots they were logged under)."""
-    rec = _open(paths, meta=meta, overrides=overrides, compare=compare, mode=mode,
-                engine=engine, recording_id=recording_id)
+    rec, prepared = _open(paths, meta=meta, overrides=overrides, compare=compare, mode=mode,
+                          engine=engine, recording_id=recording_id)
     write_rrd(rec, out, force=force)
-    return list(rec.prepared)  # type: ignore[attr-defined]
+    return prepared
 
 
 def spawn(paths: Sequence[str | os.PathLike[str]], *, meta: str | None = None,
@@ -860,33 +887,35 @@ def spawn(paths: Sequence[str | os.PathLike[str]], *, meta: str | None = None,
           port: int = 9876) -> list[PreparedLog]:
     """Prepare *paths* and show them in a Rerun viewer started for them (needs a
     screen); the data is sent and the stream closed, the viewer keeps running."""
-    rec = _open(paths, meta=meta, overrides=overrides, compare=compare, mode=mode,
-                engine=engine)
+    rec, prepared = _open(paths, meta=meta, overrides=overrides, compare=compare, mode=mode,
+                          engine=engine)
     rec.spawn(port=port, connect=True)
     rec.flush()
     rec.disconnect()
-    return list(rec.prepared)  # type: ignore[attr-defined]
+    return prepared
 
 
 def serve(paths: Sequence[str | os.PathLike[str]], *, meta: str | None = None,
           overrides: Sequence[str] = (), compare: str | Sequence[str] | None = None,
           mode: str | None = None, engine: str = "compiled", grpc_port: int | None = None,
           web: bool = False, web_port: int | None = None,
-          open_browser: bool = False) -> tuple[rr.RecordingStream, str]:
+          open_browser: bool = False
+          ) -> tuple[rr.RecordingStream, str, list[PreparedLog]]:
     """Prepare *paths* and serve the recording over gRPC (``rec.serve_grpc``); with *web*
     also host the web viewer (``rr.serve_web_viewer``) connected to it.
 
-    Returns the stream and the server's URI (``rerun <URI>`` connects a viewer). The
-    server lives as long as the stream: keep it, then ``rec.disconnect()``.
+    Returns the stream, the server's URI (``rerun <URI>`` connects a viewer) and the
+    prepared logs. The server lives as long as the stream: keep it, then
+    ``rec.disconnect()``.
     """
     import rerun as rr
 
-    rec = _open(paths, meta=meta, overrides=overrides, compare=compare, mode=mode,
-                engine=engine)
+    rec, prepared = _open(paths, meta=meta, overrides=overrides, compare=compare, mode=mode,
+                          engine=engine)
     uri = rec.serve_grpc(grpc_port=grpc_port)
     if web:
         rr.serve_web_viewer(web_port=web_port, open_browser=open_browser, connect_to=uri)
-    return rec, uri
+    return rec, uri, prepared
 
 
 __all__ = [

@@ -1,0 +1,107 @@
+"""The whole pipeline over a folder of weld logs: ingest → replay → RMSPE report →
+Rerun recording. This is the Quick start's main job (``fswlog campaign``)."""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from .errors import FswlogError, InputError
+from .mcapio import atomic_output
+
+
+@dataclass
+class CampaignResult:
+    """What a campaign run wrote and found."""
+
+    out_dir: str
+    replayed: list[str] = field(default_factory=list)
+    errors: list[str] = field(default_factory=list)
+    report: Any = None
+    outputs: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.errors and (self.report is None or self.report.ok)
+
+
+def _stem(path: str) -> str:
+    name = os.path.basename(path)
+    low = name.lower()
+    for ext in (".replay.mcap", ".mcap", ".csv.gz", ".csv", ".tsv", ".txt", ".parquet",
+                ".mat", ".mf4", ".mdf"):
+        if low.endswith(ext):
+            return name[: -len(ext)]
+    return os.path.splitext(name)[0]
+
+
+def prepare_one(src: str, out_dir: str, *, overrides: tuple[str, ...] = (),
+                force: bool = False) -> str:
+    """Ingest (raw logs) and replay one weld into *out_dir*; returns the replay file."""
+    from .dataset import load
+    from .ingest import ingest
+    from .replay import replay_log, write_replay
+
+    stem = _stem(src)
+    if src.lower().endswith(".mcap"):
+        mcap_in = src
+    else:
+        mcap_in = os.path.join(out_dir, stem + ".mcap")
+        ingest(src, mcap_in, force=force)
+    out = os.path.join(out_dir, stem + ".replay.mcap")
+    log = load(mcap_in, overrides=overrides)
+    log, rep = replay_log(log)
+    write_replay(log, rep, out, force=force)
+    return out
+
+
+def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bool = False,
+        view: bool = True, progress: Callable[[str], None] | None = None) -> CampaignResult:
+    """Run the pipeline over every weld log of *folder* (see
+    :func:`fswlog.report.folder_logs`) and write into *out_dir*: ``<stem>.mcap``,
+    ``<stem>.replay.mcap``, ``rmspe.json``, ``rmspe.md``, ``rmspe.csv`` and
+    ``campaign.rrd``."""
+    from . import report as report_mod
+
+    if not os.path.isdir(folder):
+        raise InputError("is not a folder of weld logs", path=folder)
+    os.makedirs(out_dir, exist_ok=True)
+    sources = report_mod.folder_logs(folder)
+    if not sources:
+        raise InputError("holds no weld logs (.csv, .csv.gz, .parquet, .mat, .mf4, .mcap)",
+                         path=folder)
+    res = CampaignResult(out_dir=out_dir)
+    say = progress or (lambda _msg: None)
+    for i, src in enumerate(sources, 1):
+        say(f"[{i}/{len(sources)}] ingest + replay {os.path.basename(src)} …")
+        try:
+            res.replayed.append(prepare_one(src, out_dir, overrides=overrides, force=force))
+        except FswlogError as err:
+            res.errors.append(str(err))
+    if not res.replayed:
+        return res
+    say("report rmspe …")
+    rep = report_mod.rmspe(res.replayed)
+    res.report = rep
+    for fmt, name in (("json", "rmspe.json"), ("markdown", "rmspe.md"), ("csv", "rmspe.csv")):
+        path = os.path.join(out_dir, name)
+        text = report_mod.format_rows(rep, fmt)
+        with atomic_output(path, force=True) as f:
+            f.write((text if text.endswith("\n") else text + "\n").encode("utf-8"))
+        res.outputs.append(path)
+    if view:
+        say("Rerun recording …")
+        from . import view as view_mod
+
+        rrd = os.path.join(out_dir, "campaign.rrd")
+        view_mod.save(res.replayed, rrd, force=True)
+        res.outputs.append(rrd)
+    return res
+
+
+def summary_json(res: CampaignResult) -> str:
+    return json.dumps({"out_dir": res.out_dir, "replayed": res.replayed,
+                       "outputs": res.outputs, "errors": res.errors}, indent=2)
