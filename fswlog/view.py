@@ -221,6 +221,7 @@ class Series:
     kind: str = "line"
     step: bool = False
     visible: bool = True
+    replayed: bool = False
 
 
 @dataclass
@@ -315,7 +316,10 @@ def parse_compare(spec: str | Sequence[str] | None) -> tuple[Variant, ...]:
             try:
                 params_mod.with_overrides(params_mod.Experiment(), [f"{key}={v}"])
             except ParameterError as err:
-                raise ParameterError(f"--compare {text!r}: {err.message}") from err
+                msg = err.message
+                prefix = f"--set {key + '=' + v!r}: "
+                msg = msg[len(prefix):] if msg.startswith(prefix) else msg
+                raise ParameterError(f"--compare {text!r}: {msg}") from err
             suffix = f"{sanitise(key.split('.', 1)[1])}_{_value_suffix(v)}"
             if suffix in seen:
                 raise ParameterError(f"--compare {text!r}: {key}={v} is given twice")
@@ -334,7 +338,8 @@ def _rows_of(base_t: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 
 def _series(signal: Signal, t: np.ndarray, rows: np.ndarray, values: np.ndarray,
-            variant: Variant | None = None, variant_index: int = 0) -> Series:
+            variant: Variant | None = None, variant_index: int = 0, *,
+            replayed: bool = False) -> Series:
     panel, name, colour, kind, step, visible = _style(signal)
     if variant is not None:
         name = f"{name} [{variant.assignment}]"
@@ -343,7 +348,8 @@ def _series(signal: Signal, t: np.ndarray, rows: np.ndarray, values: np.ndarray,
                   signal=signal.name, time_s=np.asarray(t, dtype=np.float64),
                   rows=np.asarray(rows, dtype=np.int64),
                   values=np.asarray(values, dtype=np.float64), panel=panel, name=name,
-                  colour=colour, kind=kind, step=step, visible=visible)
+                  colour=colour, kind=kind, step=step, visible=visible,
+                  replayed=replayed)
 
 
 def _thermocouple(log: WeldLog) -> tuple[np.ndarray, np.ndarray] | None:
@@ -364,7 +370,8 @@ def _replay_series(log: WeldLog, replay: dict[str, np.ndarray], variant: Variant
         if s.name in replay:
             v = np.asarray(replay[s.name], dtype=np.float64)
             n = min(len(v), log.n_rows)
-            out.append(_series(s, log.time_s[:n], rows[:n], v[:n], variant, variant_index))
+            out.append(_series(s, log.time_s[:n], rows[:n], v[:n], variant, variant_index,
+                               replayed=True))
     tc = _thermocouple(log)
     if tc is not None and "temperature_hat_replay_c" in replay:
         t, v = tc
@@ -374,7 +381,8 @@ def _replay_series(log: WeldLog, replay: dict[str, np.ndarray], variant: Variant
         r, t, v = r[keep], t[keep], v[keep]
         keep = r < len(t_hat)
         r, t, v = r[keep], t[keep], v[keep]
-        out.append(_series(TEMPERATURE_ERROR, t, r, t_hat[r] - v, variant, variant_index))
+        out.append(_series(TEMPERATURE_ERROR, t, r, t_hat[r] - v, variant, variant_index,
+                           replayed=True))
     return out
 
 
@@ -740,27 +748,41 @@ def _build(logs: Iterable[WeldLog | PreparedLog], *, compare: Any = None,
 
 def _y_range(panel: Panel, series: Sequence[Series],
              window: tuple[float, float] | None) -> tuple[float, float] | None:
+    """The y range of a view: flags 0–1; the error symmetric, 1.2 × its 99th percentile
+    |T̂ − T| in the weld phase (at least ±5 K); other views the full range of the logged
+    series and the 1st–99th percentiles of the replayed ones (an observer's start-up
+    transient does not squash the plot), 5 % margin, from zero for magnitudes near it."""
     if panel.y == "flag":
         return (-0.05, 1.05)
-    vals = [s.values[np.isfinite(s.values)] for s in series if s.visible]
-    v = np.concatenate(vals) if vals else np.array([])
     if panel.y == "error":
-        ins = []
+        parts = []
         for s in series:
             m = np.isfinite(s.values)
-            if window is not None:
+            if window is not None and np.any(m & (s.time_s >= window[0])
+                                             & (s.time_s <= window[1])):
                 m &= (s.time_s >= window[0]) & (s.time_s <= window[1])
-            ins.append(np.abs(s.values[m]))
-        a = np.concatenate(ins) if ins else np.array([])
-        if not a.size:
-            a = np.abs(v)
+            parts.append(np.abs(s.values[m]))
+        a = np.concatenate(parts) if parts else np.array([])
         if not a.size:
             return None
         b = max(5.0, 1.2 * float(np.percentile(a, 99)))
         return (-b, b)
-    if not v.size:
+    lows, highs = [], []
+    for s in series:
+        if not s.visible:
+            continue
+        v = s.values[np.isfinite(s.values)]
+        if not v.size:
+            continue
+        if s.replayed:
+            lo_s, hi_s = np.percentile(v, [1.0, 99.0])
+        else:
+            lo_s, hi_s = v.min(), v.max()
+        lows.append(float(lo_s))
+        highs.append(float(hi_s))
+    if not lows:
         return None
-    lo_d, hi_d = float(v.min()), float(v.max())
+    lo_d, hi_d = min(lows), max(highs)
     pad = 0.05 * (hi_d - lo_d) if hi_d > lo_d else max(1.0, 0.05 * abs(hi_d))
     lo, hi = lo_d - pad, hi_d + pad
     if lo_d >= 0 and lo < 0.3 * (hi - lo):
@@ -821,6 +843,18 @@ def blueprint(prepared: Sequence[PreparedLog]) -> rrb.Blueprint:
 # --- sinks -----------------------------------------------------------------------------------
 
 
+def _check_output(out: str | os.PathLike[str], *, force: bool) -> str:
+    p = os.fspath(out)
+    if os.path.isdir(p):
+        raise OutputExistsError("is a directory", path=p)
+    if os.path.exists(p) and not force:
+        raise OutputExistsError("exists; use --force to overwrite it", path=p)
+    d = os.path.dirname(os.path.abspath(p))
+    if not os.path.isdir(d):
+        raise OutputExistsError(f"output folder {d} does not exist", path=p)
+    return p
+
+
 def write_rrd(rec: rr.RecordingStream, out: str | os.PathLike[str], *,
               force: bool = False) -> None:
     """Write *rec* (and its buffered data) to *out* and close it, so the ``.rrd`` footer
@@ -833,14 +867,8 @@ def write_rrd(rec: rr.RecordingStream, out: str | os.PathLike[str], *,
     """
     import uuid
 
-    p = os.fspath(out)
-    if os.path.isdir(p):
-        raise OutputExistsError("is a directory", path=p)
-    if os.path.exists(p) and not force:
-        raise OutputExistsError("exists; use --force to overwrite it", path=p)
+    p = _check_output(out, force=force)
     d = os.path.dirname(os.path.abspath(p))
-    if not os.path.isdir(d):
-        raise OutputExistsError(f"output folder {d} does not exist", path=p)
     # rerun creates the file itself (umask permissions); a unique name, renamed at the end
     tmp = os.path.join(d, f".fswlog-{uuid.uuid4().hex}.rrd.part")
     try:
@@ -875,6 +903,7 @@ def save(paths: Sequence[str | os.PathLike[str]], out: str | os.PathLike[str], *
          recording_id: str | None = None) -> list[PreparedLog]:
     """Prepare *paths*, build one recording and write it to *out* (``.rrd``), headless.
     Returns the prepared logs (with the roots they were logged under)."""
+    _check_output(out, force=force)  # before the replays, not after
     rec, prepared = _open(paths, meta=meta, overrides=overrides, compare=compare, mode=mode,
                           engine=engine, recording_id=recording_id)
     write_rrd(rec, out, force=force)

@@ -101,3 +101,26 @@ def test_help_is_fast_and_light():
     assert "HEAVY []" in r.stdout, r.stdout + r.stderr
     for name in ("ingest", "replay", "report", "simulate", "export", "info"):
         assert name in r.stdout
+
+
+def test_cli_is_installed_under_the_fswlog_namespace(tmp_path):
+    """cli/ is installed as fswlog.cli; no top-level module named cli exists."""
+    code = ("import importlib.util, fswlog.cli, fswlog.schemas, pathlib\n"
+            "print(importlib.util.find_spec('cli') is None)\n"
+            "print(pathlib.Path(fswlog.cli.__file__).parent.name)\n"
+            "print((pathlib.Path(fswlog.schemas.__file__).parent / 'fswlog.proto').is_file())")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       cwd=tmp_path)
+    assert r.stdout.split() == ["True", "cli", "True"], r.stdout + r.stderr
+
+
+def test_replay_output_passes_rerun_check(tmp_path):
+    from conftest import rerun_check
+
+    out = tmp_path / "c.mcap"
+    assert run("ingest", DATA / "raw" / "canonical.csv", "-o", out).exit_code == 0
+    r = run("replay", out, "-o", tmp_path / "r.mcap", "--mode", "off")
+    assert r.exit_code == 0, r.output
+    chk = rerun_check(tmp_path / "r.mcap")
+    assert chk.returncode == 0, chk.stdout + chk.stderr
+    assert "/replay" in chk.stdout

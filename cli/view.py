@@ -1,0 +1,84 @@
+"""``fswlog view``."""
+
+from __future__ import annotations
+
+import click
+
+from ._common import echo, force_option, handle_errors, meta_option, note, set_option
+
+
+@click.command()
+@click.argument("paths", nargs=-1, required=True, type=click.Path(dir_okay=False),
+                metavar="FILE...")
+@click.option("--save", "save_path", type=click.Path(dir_okay=False), metavar="OUT.rrd",
+              help="Write the recording to OUT.rrd (headless; open it with `rerun OUT.rrd`).")
+@click.option("--spawn", is_flag=True, help="Start a Rerun viewer and send the recording to it.")
+@click.option("--serve", is_flag=True,
+              help="Serve the recording over gRPC until Ctrl-C (connect with `rerun URI`).")
+@click.option("--web", is_flag=True,
+              help="With --serve: also host the web viewer, connected to the gRPC server.")
+@click.option("--port", type=int, default=None,
+              help="gRPC port for --serve or --spawn (default 9876).")
+@click.option("--web-port", type=int, default=None, help="HTTP port of --web (default 9090).")
+@meta_option
+@set_option
+@click.option("--compare", multiple=True, metavar="SECTION.KEY=V1,V2,...",
+              help="Overlay replays with these values of one parameter, e.g. "
+                   "--compare twin.K_i=800,1200 (entities …/temperature/twin_K_i_800, ...). "
+                   "Repeatable: each sweeps one parameter.")
+@click.option("--mode", type=click.Choice(["auto", "off", "closed_loop", "shadow"]),
+              default="auto", show_default=True,
+              help="Controller replay mode; a mode other than auto always replays.")
+@force_option
+@handle_errors
+def view(paths, save_path, spawn, serve, web, port, web_port, meta, overrides, compare, mode,
+         force):
+    """Show weld logs and their replays on Rerun timelines with a ready layout.
+
+    FILE... are MCAP weld logs (replayed or not) or raw logs. A log without replay
+    outputs is replayed on the fly; with --set a stored replay is recomputed. Several
+    files make one recording with a tab per experiment. Choose one of --save, --spawn
+    or --serve.
+    """
+    chosen = [name for name, on in (("--save", save_path), ("--spawn", spawn),
+                                     ("--serve", serve)) if on]
+    if not chosen:
+        raise click.UsageError(
+            "choose where the recording goes: --save OUT.rrd (a file, headless), --spawn "
+            "(start a viewer) or --serve (serve it over gRPC)")
+    if len(chosen) > 1:
+        raise click.UsageError(f"{' and '.join(chosen)} exclude each other: choose one")
+    if web and not serve:
+        raise click.UsageError("--web needs --serve")
+
+    from fswlog import view as lib
+
+    kwargs = {"meta": meta, "overrides": overrides, "compare": compare or None,
+              "mode": None if mode == "auto" else mode}
+    if save_path:
+        prepared = lib.save(paths, save_path, force=force, **kwargs)
+        for p in prepared:
+            echo(p.describe())
+        echo(f"wrote {save_path}")
+    elif spawn:
+        prepared = lib.spawn(paths, port=port or 9876, **kwargs)
+        for p in prepared:
+            echo(p.describe())
+        echo("sent to the viewer")
+    else:
+        import time
+
+        rec, uri, prepared = lib.serve(paths, grpc_port=port, web=web, web_port=web_port,
+                                       **kwargs)
+        for p in prepared:
+            echo(p.describe())
+        echo(f"serving on {uri}; connect a viewer with: rerun {uri}")
+        if web:
+            echo(f"web viewer on http://localhost:{web_port or 9090}")
+        note("press Ctrl-C to stop")
+        try:
+            while True:
+                time.sleep(3600)
+        except KeyboardInterrupt:
+            rec.disconnect()
+            note("stopped")
