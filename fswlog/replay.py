@@ -103,6 +103,11 @@ def check_timebase(log: WeldLog, *, resample: bool = False) -> tuple[WeldLog, Ti
     i = int(np.argmax(dev))
     tb.worst_step_s, tb.worst_step_at_s = float(d[i]), float(log.time_s[i])
     if dev[i] <= JITTER_TOLERANCE * ts:
+        if source != "experiment":
+            # uniform: the mean step is the best estimate of the nominal period (the
+            # median of jittery steps is not)
+            tb.sample_period_s = float((log.time_s[-1] - log.time_s[0]) / (log.n_rows - 1))
+            tb.source = "mean step"
         return log, tb
     if not resample:
         raise InputError(
