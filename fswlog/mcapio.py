@@ -130,26 +130,35 @@ class Writer:
     chunk_bytes
         Target uncompressed size of one chunk [bytes].
     level
-        zstd compression level.
+        zstd compression level (1: fast; the data are mostly noisy mantissas, so higher
+        levels cost time for little size).
+    threads
+        Worker threads for CRC and compression (default: one per core).
     library
         Written into the MCAP header.
     """
 
     def __init__(self, stream: IO[bytes], *, compression: str = "zstd",
-                 chunk_bytes: int = 1 << 20, level: int = 3, library: str = "fswlog") -> None:
+                 chunk_bytes: int = 1 << 20, level: int = 1, library: str = "fswlog",
+                 threads: int | None = None) -> None:
         from mcap.data_stream import RecordBuilder
         from mcap.records import Header
 
         self._f = stream
         self._compression = compression
         self._chunk_bytes = int(chunk_bytes)
-        self._zstd = None
-        if compression == "zstd":
-            import zstandard
-
-            self._zstd = zstandard.ZstdCompressor(level=level)
-        elif compression not in ("",):
+        if compression not in ("zstd", ""):
             raise ValueError(f"unsupported compression {compression!r}")
+        self._level = int(level)
+        self._threads = max(1, int(threads if threads is not None else (os.cpu_count() or 1)))
+        self._pool = None
+        if self._threads > 1:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._pool = ThreadPoolExecutor(self._threads, thread_name_prefix="fswlog-mcap")
+        from collections import deque
+
+        self._pending: deque = deque()
         self._crc = 0
         self._pos = 0
         self._schemas: list[Any] = []
@@ -168,6 +177,10 @@ class Writer:
         Header(profile="", library=library).write(b)
         self._emit(b.end())
 
+    def _emit_record(self, data: bytes) -> None:
+        self._flush()
+        self._emit(data)
+
     def _emit(self, data: bytes | memoryview) -> None:
         self._f.write(data)
         self._crc = zlib.crc32(data, self._crc)
@@ -180,7 +193,7 @@ class Writer:
         rec = Schema(id=sid, name=name, encoding=encoding, data=data)
         self._schemas.append(rec)
         rec.write(self._builder)
-        self._emit(self._builder.end())
+        self._emit_record(self._builder.end())
         return sid
 
     def add_channel(self, topic: str, schema_id: int, *, metadata: dict[str, str] | None = None,
@@ -195,7 +208,7 @@ class Writer:
                       metadata=dict(metadata or {}), schema_id=schema_id)
         self._channels.append(rec)
         rec.write(self._builder)
-        self._emit(self._builder.end())
+        self._emit_record(self._builder.end())
         self._seq[cid] = 0
         self._counts[cid] = 0
         return cid
@@ -262,11 +275,39 @@ class Writer:
 
     def _write_chunk_bytes(self, channel_id: int, data: bytes, lt: np.ndarray,
                            offsets: np.ndarray) -> None:
+        """Queue one chunk: CRC and compression run on a worker thread (zstd and zlib
+        release the GIL), records are emitted in order, so the bytes stay deterministic."""
+        job = (channel_id, data, lt, offsets)
+        if self._pool is None:
+            self._emit_chunk(job, self._compress(data))
+            return
+        self._pending.append((job, self._pool.submit(self._compress, data)))
+        while len(self._pending) > 2 * self._threads:
+            j, fut = self._pending.popleft()
+            self._emit_chunk(j, fut.result())
+
+    def _compress(self, data: bytes) -> tuple[int, bytes]:
+        crc = zlib.crc32(data)
+        if self._compression == "zstd":
+            import zstandard
+
+            comp = zstandard.ZstdCompressor(level=self._level).compress(data)
+        else:
+            comp = data
+        return crc, comp
+
+    def _flush(self) -> None:
+        while self._pending:
+            j, fut = self._pending.popleft()
+            self._emit_chunk(j, fut.result())
+
+    def _emit_chunk(self, job: tuple[int, bytes, np.ndarray, np.ndarray],
+                    crc_comp: tuple[int, bytes]) -> None:
         from mcap.records import ChunkIndex
 
+        channel_id, data, lt, offsets = job
+        crc, comp = crc_comp
         t0, t1 = int(lt.min()), int(lt.max())
-        crc = zlib.crc32(data)
-        comp = self._zstd.compress(data) if self._zstd is not None else data
         head = struct.pack("<QQQI", t0, t1, len(data), crc)
         cname = self._compression.encode()
         head += struct.pack("<I", len(cname)) + cname + struct.pack("<Q", len(comp))
@@ -276,10 +317,12 @@ class Writer:
         self._emit(comp)
         chunk_len = self._pos - chunk_start
         # message index: (timestamp, offset) pairs sorted by time (stable)
-        order = np.argsort(lt, kind="stable")
+        if len(lt) > 1 and np.any(lt[1:] < lt[:-1]):
+            order = np.argsort(lt, kind="stable")
+            lt, offsets = lt[order], offsets[order]
         pairs = np.empty((len(lt), 2), dtype="<u8")
-        pairs[:, 0] = lt[order]
-        pairs[:, 1] = offsets[order]
+        pairs[:, 0] = lt
+        pairs[:, 1] = offsets
         idx_body = struct.pack("<HI", channel_id, pairs.nbytes) + pairs.tobytes()
         idx_start = self._pos
         self._emit(struct.pack("<BQ", OP_MESSAGE_INDEX, len(idx_body)) + idx_body)
@@ -300,9 +343,10 @@ class Writer:
         for k, v in values.items():
             if not isinstance(k, str) or not isinstance(v, str):
                 raise TypeError(f"metadata {name!r}: {k!r} must map str to str, got {v!r}")
+        self._flush()
         start = self._pos
         Metadata(name=name, metadata=dict(values)).write(self._builder)
-        self._emit(self._builder.end())
+        self._emit_record(self._builder.end())
         self._metadata_indexes.append(MetadataIndex(offset=start, length=self._pos - start,
                                                     name=name))
 
@@ -310,10 +354,11 @@ class Writer:
                        log_time: int = 0, create_time: int = 0) -> None:
         from mcap.records import Attachment, AttachmentIndex
 
+        self._flush()
         start = self._pos
         Attachment(create_time=create_time, log_time=log_time, name=name,
                    media_type=media_type, data=data).write(self._builder)
-        self._emit(self._builder.end())
+        self._emit_record(self._builder.end())
         self._attachment_indexes.append(AttachmentIndex(
             offset=start, length=self._pos - start, create_time=create_time,
             log_time=log_time, data_size=len(data), name=name, media_type=media_type))
@@ -322,6 +367,10 @@ class Writer:
         """Write the data end, the summary section and the footer."""
         from mcap.records import DataEnd, Footer, Statistics, SummaryOffset
 
+        self._flush()
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
         b = self._builder
         DataEnd(data_section_crc=self._crc).write(b)
         self._f.write(b.end())
@@ -523,6 +572,10 @@ class _ChannelDecoder:
         self.blocks.append(row)
 
     def add_run(self, rec: np.ndarray, layout: _Layout) -> None:
+        self.blocks.append(self.make_block(rec, layout))
+
+    def make_block(self, rec: np.ndarray, layout: _Layout) -> dict[str, np.ndarray]:
+        """Copy one run of fixed-layout records into float64 columns (thread-safe)."""
         block: dict[str, np.ndarray] = {"log_time_ns": rec["lt"].astype(np.uint64)}
         for i, name in enumerate(layout.names):
             if layout.kinds[i] == "f8":
@@ -531,7 +584,7 @@ class _ChannelDecoder:
                 block[name] = rec[f"v{i}"].astype(np.float64)
             else:
                 block[name] = np.zeros((len(rec), 0), dtype=np.float64)
-        self.blocks.append(block)
+        return block
 
     def result(self) -> dict[str, np.ndarray]:
         if not self.blocks:
@@ -563,9 +616,18 @@ class _ChannelDecoder:
         return out
 
 
+class _NeedsSync(Exception):
+    """A chunk defines schemas or channels: decode it in order, on the main thread."""
+
+
 def _decode_chunk_records(data: bytes, decoders: dict[int, _ChannelDecoder],
-                          unknown: dict[int, int], on_record: Any = None,
-                          skipped: frozenset[int] | set[int] = frozenset()) -> None:
+                          on_record: Any = None,
+                          skipped: frozenset[int] | set[int] = frozenset()) -> list[tuple]:
+    """Decode the records of one decompressed chunk into items to apply in file order:
+    ``("block", channel, columns)``, ``("slow", channel, log_time, payload)``,
+    ``("unknown", channel)``. Without *on_record* (on a worker thread), a Schema or
+    Channel record inside the chunk raises :class:`_NeedsSync`."""
+    items: list[tuple] = []
     buf = np.frombuffer(data, dtype=np.uint8)
     n = len(data)
     pos = 0
@@ -578,7 +640,9 @@ def _decode_chunk_records(data: bytes, decoders: dict[int, _ChannelDecoder],
         if pos + rec_size > n:
             raise McapError(f"chunk record at chunk byte {pos} runs past the chunk end")
         if op != OP_MESSAGE:
-            if on_record is not None and op in (OP_SCHEMA, OP_CHANNEL):
+            if op in (OP_SCHEMA, OP_CHANNEL):
+                if on_record is None:
+                    raise _NeedsSync
                 on_record(op, data[pos + 9: pos + rec_size])
             pos += rec_size
             continue
@@ -586,14 +650,14 @@ def _decode_chunk_records(data: bytes, decoders: dict[int, _ChannelDecoder],
         dec = decoders.get(ch)
         if dec is None or not dec.known:
             if dec is None and ch not in skipped:
-                unknown[ch] = unknown.get(ch, 0) + 1
+                items.append(("unknown", ch))
             pos += rec_size
             continue
         payload = data[pos + _MSG_HEADER: pos + rec_size]
         layout = None if dec.text else dec.layout_for(payload)
         if layout is None or layout.dtype.itemsize != rec_size:
             (lt,) = struct.unpack_from("<Q", data, pos + 15)
-            dec.add_slow(lt, payload)
+            items.append(("slow", ch, lt, payload))
             pos += rec_size
             continue
         count = (n - pos) // rec_size
@@ -605,8 +669,46 @@ def _decode_chunk_records(data: bytes, decoders: dict[int, _ChannelDecoder],
                 ok &= view[f"n{i}"] == np.void(layout.lens[i])
         run = count if ok.all() else int(np.argmin(ok))
         run = max(run, 1)
-        dec.add_run(view[:run], layout)
+        items.append(("block", ch, dec.make_block(view[:run], layout)))
         pos += run * rec_size
+    return items
+
+
+def _apply_items(items: list[tuple], decoders: dict[int, _ChannelDecoder],
+                 unknown: dict[int, int]) -> None:
+    for item in items:
+        kind, ch = item[0], item[1]
+        if kind == "block":
+            decoders[ch].blocks.append(item[2])
+        elif kind == "slow":
+            decoders[ch].add_slow(item[2], item[3])
+        else:
+            unknown[ch] = unknown.get(ch, 0) + 1
+
+
+def _chunk_data(body: bytes, where: str) -> tuple[int, int, bytes]:
+    """Decompress one Chunk record body and check its CRC: (start, end time, data)."""
+    t0, t1, usize, ucrc = struct.unpack_from("<QQQI", body, 0)
+    (clen,) = struct.unpack_from("<I", body, 28)
+    comp = body[32:32 + clen].decode()
+    (dlen,) = struct.unpack_from("<Q", body, 32 + clen)
+    raw = body[40 + clen: 40 + clen + dlen]
+    data = _decompress(comp, raw, usize, where)
+    if ucrc != 0 and zlib.crc32(data) != ucrc:
+        raise McapError("chunk CRC mismatch: the file is corrupt", where=where)
+    return t0, t1, data
+
+
+def _chunk_job(body: bytes, where: str, decoders: dict[int, _ChannelDecoder],
+               skipped: set[int]) -> tuple[int, list[tuple] | None, bytes | None]:
+    try:
+        _t0, t1, data = _chunk_data(body, where)
+    except (struct.error, UnicodeDecodeError, IndexError) as err:
+        raise McapError(f"malformed chunk record: {err}", where=where) from err
+    try:
+        return t1, _decode_chunk_records(data, dict(decoders), None, skipped), None
+    except _NeedsSync:
+        return t1, None, data
 
 
 def read(path: str | os.PathLike[str], *, topics: set[str] | None = None) -> McapContents:
@@ -657,8 +759,6 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None) -> McapContents:
     truncated_at: int | None = None
     saw_footer = False
     in_summary = False
-    nchunks = 0
-    last_good_time: int | None = None
     from mcap.data_stream import ReadDataStream
     from mcap.records import Attachment, Channel, Metadata, Schema
 
@@ -681,6 +781,47 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None) -> McapContents:
             if (sname in FSWLOG_SCHEMAS and info.message_encoding == "protobuf"
                     and senc == "protobuf"):
                 decoders[ch.id] = _ChannelDecoder(info)
+
+    workers = max(1, min(4, os.cpu_count() or 1))
+    pool = None
+    if workers > 1 and size > (4 << 20):
+        from concurrent.futures import ThreadPoolExecutor
+
+        pool = ThreadPoolExecutor(workers, thread_name_prefix="fswlog-mcap-read")
+    from collections import deque
+
+    pending: deque = deque()
+    sync_mode = False
+    state = {"nchunks": 0, "last": None}
+
+    def done_chunk(t1: int) -> None:
+        state["nchunks"] += 1
+        state["last"] = t1 if state["last"] is None else max(state["last"], t1)
+
+    def finish_one() -> None:
+        nonlocal sync_mode
+        body, where, fut = pending.popleft()
+        t1, items, data = fut.result()
+        if items is None:  # schemas/channels inside: decode in order from here on
+            sync_mode = True
+            _apply_items(_decode_chunk_records(data, decoders, on_record, skipped),
+                         decoders, unknown_counts)
+            done_chunk(t1)
+            rest = list(pending)
+            pending.clear()
+            for b, w, fu in rest:
+                fu.cancel()
+                _t0, t1b, d = _chunk_data(b, w)
+                _apply_items(_decode_chunk_records(d, decoders, on_record, skipped),
+                             decoders, unknown_counts)
+                done_chunk(t1b)
+            return
+        _apply_items(items, decoders, unknown_counts)
+        done_chunk(t1)
+
+    def drain() -> None:
+        while pending:
+            finish_one()
 
     while True:
         hdr = f.read(9)
@@ -709,17 +850,17 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None) -> McapContents:
             if op in (OP_SCHEMA, OP_CHANNEL):
                 on_record(op, body)
             elif op == OP_CHUNK:
-                t0, t1, usize, ucrc = struct.unpack_from("<QQQI", body, 0)
-                (clen,) = struct.unpack_from("<I", body, 28)
-                comp = body[32:32 + clen].decode()
-                (dlen,) = struct.unpack_from("<Q", body, 32 + clen)
-                raw = body[40 + clen: 40 + clen + dlen]
-                data = _decompress(comp, raw, usize, where)
-                if ucrc != 0 and zlib.crc32(data) != ucrc:
-                    raise McapError("chunk CRC mismatch: the file is corrupt", where=where)
-                _decode_chunk_records(data, decoders, unknown_counts, on_record, skipped)
-                nchunks += 1
-                last_good_time = t1 if last_good_time is None else max(last_good_time, t1)
+                if pool is None or sync_mode:
+                    drain()
+                    _t0, t1, data = _chunk_data(body, where)
+                    _apply_items(_decode_chunk_records(data, decoders, on_record, skipped),
+                                 decoders, unknown_counts)
+                    done_chunk(t1)
+                else:
+                    pending.append((body, where, pool.submit(_chunk_job, body, where,
+                                                             decoders, skipped)))
+                    while len(pending) > 2 * workers:
+                        finish_one()
             elif op == OP_MESSAGE and not in_summary:
                 (ch,) = struct.unpack_from("<H", body, 0)
                 dec = decoders.get(ch)
@@ -759,6 +900,10 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None) -> McapContents:
                     raise McapError("footer is not followed by the closing magic bytes",
                                     where=f"byte {pos}")
             break
+    drain()
+    if pool is not None:
+        pool.shutdown()
+    nchunks, last_good_time = state["nchunks"], state["last"]
     if (truncated_at is not None or not saw_footer) and nchunks == 0 and not any(
             d.blocks or d.text_rows for d in decoders.values()):
         raise McapError(f"is truncated at byte {truncated_at if truncated_at is not None else pos}"

@@ -33,6 +33,7 @@ import contextlib
 import dataclasses
 import os
 import re
+import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -41,7 +42,14 @@ import numpy as np
 
 from . import params as params_mod
 from .dataset import WeldLog
-from .errors import FswlogError, InputError, OutputExistsError, ParameterError, warn
+from .errors import (
+    FswlogError,
+    FswlogWarning,
+    InputError,
+    OutputExistsError,
+    ParameterError,
+    warn,
+)
 from .signals import LOG_SIGNALS, REPLAY_SIGNALS, Signal
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -427,16 +435,24 @@ def _detect_phases(log: WeldLog):
         return log.signal(name)[0] if log.has(name) else None
 
     info = log.experiment.experiment if log.experiment is not None else None
-    try:
-        return detect_phases(
-            log.time_s, welding_speed_mm_min=sig("welding_speed_mm_min"),
-            tool_position_mm=sig("tool_position_mm"), axial_force_n=sig("axial_force_n"),
-            spindle_speed_rpm=sig("spindle_speed_rpm"),
-            weld_start_s=None if info is None else info.weld_start_s,
-            weld_end_s=None if info is None else info.weld_end_s)
-    except FswlogError as err:
-        warn(f"weld phases not found: {err.message}", path=log.path)
-        return None
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FswlogWarning)
+        try:
+            phases = detect_phases(
+                log.time_s, welding_speed_mm_min=sig("welding_speed_mm_min"),
+                tool_position_mm=sig("tool_position_mm"), axial_force_n=sig("axial_force_n"),
+                spindle_speed_rpm=sig("spindle_speed_rpm"),
+                weld_start_s=None if info is None else info.weld_start_s,
+                weld_end_s=None if info is None else info.weld_end_s)
+        except FswlogError as err:
+            phases = None
+            failure = err.message
+    for w in caught:  # again, with the file named
+        msg = w.message.message if isinstance(w.message, FswlogWarning) else str(w.message)
+        warn(msg, path=log.path)
+    if phases is None:
+        warn(f"weld phases not found: {failure}", path=log.path)
+    return phases
 
 
 def _switches(t: np.ndarray, flag: np.ndarray) -> list[tuple[int, bool]]:
@@ -639,19 +655,14 @@ def prepare_file(path: str | os.PathLike[str], *, meta: str | None = None,
 
 
 def _unique_roots(prepared: Sequence[PreparedLog]) -> list[PreparedLog]:
-    seen: dict[str, int] = {}
+    used: set[str] = set()
     out = []
     for p in prepared:
-        root = p.root
-        if root in seen:
-            seen[root] += 1
-            root = f"{root}_{seen[p.root]}"
-            while root in seen:
-                seen[p.root] += 1
-                root = f"{p.root}_{seen[p.root]}"
-            p = dataclasses.replace(p, root=root)
-        seen.setdefault(root, 1)
-        out.append(p)
+        root, k = p.root, 2
+        while root in used:
+            root, k = f"{p.root}_{k}", k + 1
+        used.add(root)
+        out.append(p if root == p.root else dataclasses.replace(p, root=root))
     return out
 
 
@@ -659,6 +670,8 @@ def _send_series(rec: rr.RecordingStream, root: str, s: Series) -> None:
     import rerun as rr
 
     path = f"/{root}/{s.leaf}"
+    if not len(s.values):
+        return
     ns = np.round(s.time_s * 1e9).astype(np.int64).astype("timedelta64[ns]")
     inside = s.rows >= 0
     if inside.all():
@@ -875,6 +888,9 @@ def write_rrd(rec: rr.RecordingStream, out: str | os.PathLike[str], *,
         rec.save(tmp)
         rec.flush()
         rec.disconnect()
+        if not os.path.exists(tmp):
+            raise FswlogError("Rerun wrote nothing: logging is disabled (environment "
+                              "variable RERUN=off?)", path=p)
         os.replace(tmp, p)
     except BaseException:
         with contextlib.suppress(OSError):
@@ -924,6 +940,18 @@ def spawn(paths: Sequence[str | os.PathLike[str]], *, meta: str | None = None,
     return prepared
 
 
+def _port_free(port: int) -> None:
+    """Refuse a port something already listens on (Rerun only logs that failure)."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        try:
+            s.bind(("0.0.0.0", port))
+        except OSError as err:
+            raise FswlogError(f"cannot serve on port {port}: {err.strerror or err}; "
+                              "choose another with --port / --web-port") from err
+
+
 def serve(paths: Sequence[str | os.PathLike[str]], *, meta: str | None = None,
           overrides: Sequence[str] = (), compare: str | Sequence[str] | None = None,
           mode: str | None = None, engine: str = "compiled", grpc_port: int | None = None,
@@ -939,6 +967,9 @@ def serve(paths: Sequence[str | os.PathLike[str]], *, meta: str | None = None,
     """
     import rerun as rr
 
+    _port_free(grpc_port or 9876)
+    if web:
+        _port_free(web_port or 9090)
     rec, prepared = _open(paths, meta=meta, overrides=overrides, compare=compare, mode=mode,
                           engine=engine)
     uri = rec.serve_grpc(grpc_port=grpc_port)

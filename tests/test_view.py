@@ -20,13 +20,16 @@ from rerun.chunk import RrdReader
 
 from fswlog import params, view
 from fswlog.dataset import WeldLog, load
-from fswlog.errors import FswlogWarning, OutputExistsError, ParameterError
+from fswlog.errors import FswlogError, FswlogWarning, OutputExistsError, ParameterError
 from fswlog.ingest import ingest
 from fswlog.replay import replay_log, write_replay
 from fswlog.signals import LOG_SIGNALS, REPLAY_SIGNALS
 
 DATA = Path(__file__).resolve().parent / "data"
 CANONICAL = DATA / "raw" / "canonical.csv"
+
+# the 0.2 s fixtures are shorter than any dwell: phases.py says so, rightly
+pytestmark = pytest.mark.filterwarnings("ignore:.*the force plateau")
 
 
 # --- helpers -------------------------------------------------------------------------------
@@ -178,8 +181,8 @@ def test_parse_compare():
     v = view.parse_compare("twin.K_i=800,1200")
     assert [x.suffix for x in v] == ["K_i_800", "K_i_1200"]
     assert [x.assignment for x in v] == ["twin.K_i=800", "twin.K_i=1200"]
-    v = view.parse_compare(["twin.K_p=0.15", "material.mu=-0.5,0.45"])
-    assert [x.suffix for x in v] == ["K_p_0p15", "mu_m0p5", "mu_0p45"]
+    v = view.parse_compare(["twin.K_p=0.15", "controller.T_corr_k=-5,2.5"])
+    assert [x.suffix for x in v] == ["K_p_0p15", "T_corr_k_m5", "T_corr_k_2p5"]
     with pytest.raises(ParameterError, match="expected section.key=V1,V2"):
         view.parse_compare("twin.K_i")
     with pytest.raises(ParameterError, match="expected section.key=V1,V2"):
@@ -210,6 +213,9 @@ def test_every_signal_sample_for_sample(saved):
             assert same(e["values"], v)
             assert np.array_equal(e["weld_time"], ns(t))
             assert np.array_equal(e["sample"], np.searchsorted(log.time_s, t, "right") - 1)
+        elif s.name == "temperature_set_c":  # not logged: [controller] T_set_c, constant
+            assert np.all(got[path]["values"] == 500.0)
+            assert np.array_equal(got[path]["sample"], rows)
         else:
             assert path not in got
     for s in REPLAY_SIGNALS[1:]:
@@ -224,8 +230,7 @@ def test_temperature_error_at_the_thermocouple_samples(saved):
     r = np.searchsorted(log.time_s, t, "right") - 1
     e = got["/exp01/temperature/error"]
     assert np.array_equal(e["sample"], r)
-    assert np.allclose(e["values"], log.replay["temperature_hat_replay_c"][r] - T, rtol=0,
-                       atol=0)
+    assert same(e["values"], log.replay["temperature_hat_replay_c"][r] - T)
 
 
 def test_both_timelines_on_every_series(saved):
@@ -381,7 +386,7 @@ def test_campaign_is_one_recording_with_a_tab_per_experiment(files, tmp_path):
     for root in ("exp01", "exp01_2", "canonical"):
         assert f"/{root}/torque/measured" in got
     rows = dict(blueprint_rows(out))
-    root_id = bytes(rows["/viewport"]["ViewportBlueprint:root_container"]).hex()
+    root_id = bytes(rows["/viewport"]["ViewportBlueprint:root_container"][0]).hex()
     containers = {ent.split("/")[-1].replace("-", ""): c for ent, c in rows.items()
                   if ent.startswith("/container/")}
     root = containers[root_id]
@@ -479,4 +484,20 @@ def test_rerun_mcap_convert_decodes_the_weld_samples(tmp_path):
     t, v = log.sparse["temperature_c"]
     tc = msgs["/weld/temperature_c"]
     assert [m["time_s"] for m in tc] == list(t)
-    assert [m["temperature_c"] for m in tc] == list(v)
+    assert same([np.nan if m["temperature_c"] is None else m["temperature_c"] for m in tc], v)
+
+
+def test_rerun_verifies_the_file_and_its_footer(saved):
+    exe = Path(sys.executable).parent / "rerun"
+    res = subprocess.run([str(exe), "rrd", "verify", "--check-footers", "true",
+                          str(saved["rrd"])], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+
+
+def test_serve_refuses_a_port_in_use(files):
+    with socket.socket() as s:
+        s.bind(("0.0.0.0", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        with pytest.raises(FswlogError, match=f"cannot serve on port {port}"):
+            view.serve([files["replay"]], grpc_port=port)

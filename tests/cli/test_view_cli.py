@@ -1,0 +1,128 @@
+"""`fswlog view` from the command line: --save, the output modes, errors and exit codes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+from fswlog.cli import main
+from rerun.chunk import RrdReader
+
+from fswlog import view as lib
+
+DATA = Path(__file__).resolve().parent.parent / "data"
+CANONICAL = DATA / "raw" / "canonical.csv"
+
+pytestmark = pytest.mark.filterwarnings("ignore:.*the force plateau")
+
+
+def run(*args):
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def one_error_line(result):
+    assert result.exit_code != 0
+    err = result.stderr.strip().splitlines()
+    errors = [line for line in err if line.startswith("error:")]
+    assert len(errors) == 1, result.stderr
+    assert "Traceback" not in result.stderr
+    return errors[0]
+
+
+def entities(path) -> set[str]:
+    return {ch.entity_path for ch in RrdReader(str(path)).stream().to_chunks()}
+
+
+def test_save_writes_a_recording_with_its_blueprint(tmp_path):
+    out = tmp_path / "c.rrd"
+    r = run("view", CANONICAL, "--save", out, "--set", "controller.T_set_c=500",
+            "--compare", "twin.K_i=800,1200")
+    assert r.exit_code == 0, r.output
+    assert "/canonical: 20 rows" in r.stdout and "closed_loop" in r.stdout
+    assert f"wrote {out}" in r.stdout
+    ents = entities(out)
+    assert {"/canonical/temperature/measured", "/canonical/temperature/twin",
+            "/canonical/speed/replay_set", "/canonical/temperature/twin_K_i_800",
+            "/canonical/temperature/twin_K_i_1200", "/canonical/info",
+            "/canonical/events"} <= ents
+    assert RrdReader(str(out)).blueprints()
+
+
+def test_controller_fallback_is_one_warning_line(tmp_path):
+    out = tmp_path / "c.rrd"
+    r = run("view", CANONICAL, "--save", out)
+    assert r.exit_code == 0, r.output
+    warn = [x for x in r.stderr.splitlines() if "controller not replayed" in x]
+    assert len(warn) == 1 and warn[0].startswith("warning: ")
+    assert "replayed on the fly (off)" in r.stdout
+
+
+def test_an_output_mode_is_required(tmp_path):
+    r = run("view", CANONICAL)
+    assert r.exit_code == 2
+    assert "choose where the recording goes: --save OUT.rrd" in r.stderr
+    r = run("view", CANONICAL, "--save", tmp_path / "x.rrd", "--spawn")
+    assert r.exit_code == 2 and "--save and --spawn exclude each other" in r.stderr
+    r = run("view", CANONICAL, "--save", tmp_path / "x.rrd", "--web")
+    assert r.exit_code == 2 and "--web needs --serve" in r.stderr
+    assert not (tmp_path / "x.rrd").exists()
+
+
+def test_bad_file_is_one_error_line(tmp_path):
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 30)
+    out = tmp_path / "o.rrd"
+    line = one_error_line(run("view", bad, "--save", out))
+    assert str(bad) in line
+    assert not out.exists()
+    line = one_error_line(run("view", tmp_path / "missing.mcap", "--save", out))
+    assert "missing.mcap" in line
+    assert list(tmp_path.iterdir()) == [bad]
+
+
+def test_parameter_errors_and_existing_output(tmp_path):
+    out = tmp_path / "o.rrd"
+    line = one_error_line(run("view", CANONICAL, "--save", out, "--compare", "twin.K_x=1"))
+    assert "--compare 'twin.K_x=1': unknown key 'K_x'" in line
+    line = one_error_line(run("view", CANONICAL, "--save", out, "--set", "twin.nope=1"))
+    assert "unknown key 'nope'" in line
+    out.write_bytes(b"keep")
+    line = one_error_line(run("view", CANONICAL, "--save", out))
+    assert "exists; use --force" in line
+    assert out.read_bytes() == b"keep"
+    r = run("view", CANONICAL, "--save", out, "--force")
+    assert r.exit_code == 0, r.output
+    assert "/canonical/torque/measured" in entities(out)
+
+
+def test_spawn_and_serve_call_the_library(monkeypatch, tmp_path):
+    calls = {}
+
+    def fake_spawn(paths, **kw):
+        calls["spawn"] = (list(paths), kw)
+        return []
+
+    class FakeRec:
+        def disconnect(self):
+            calls["disconnected"] = True
+
+    def fake_serve(paths, **kw):
+        calls["serve"] = (list(paths), kw)
+        return FakeRec(), "rerun+http://127.0.0.1:9999/proxy", []
+
+    def interrupt(_s):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(lib, "spawn", fake_spawn)
+    monkeypatch.setattr(lib, "serve", fake_serve)
+    monkeypatch.setattr("time.sleep", interrupt)
+    r = run("view", CANONICAL, "--spawn", "--set", "twin.K_i=900", "--mode", "off")
+    assert r.exit_code == 0, r.output
+    paths, kw = calls["spawn"]
+    assert paths == [str(CANONICAL)]
+    assert kw["overrides"] == ("twin.K_i=900",) and kw["mode"] == "off"
+    r = run("view", CANONICAL, "--serve", "--port", "9999")
+    assert r.exit_code == 0, r.output
+    assert "connect a viewer with: rerun rerun+http://127.0.0.1:9999/proxy" in r.stdout
+    assert calls["serve"][1]["grpc_port"] == 9999 and calls["disconnected"]
