@@ -161,11 +161,13 @@ def write_csv(cols: dict[str, np.ndarray], path: Path) -> None:
             include_header=False, quoting_style="none", batch_size=1 << 16))
 
 
-def write_weld_files(n: int, directory: Path, stem: str | None = None) -> tuple[Path, Path]:
-    """CSV + experiment file (same stem, so ``fswlog ingest`` finds it) in *directory*."""
+def write_weld_files(n: int, directory: Path, stem: str | None = None,
+                     cols: dict[str, np.ndarray] | None = None) -> tuple[Path, Path]:
+    """CSV + experiment file (same stem, so ``fswlog ingest`` finds it) in *directory*;
+    *cols* is ``make_log(n)`` if already made."""
     stem = stem or f"bench_{n}"
     csv_path = directory / f"{stem}.csv"
     toml_path = directory / f"{stem}.toml"
-    write_csv(make_log(n), csv_path)
+    write_csv(make_log(n) if cols is None else cols, csv_path)
     toml_path.write_text(experiment_toml(n), encoding="utf-8")
     return csv_path, toml_path

@@ -48,24 +48,34 @@ def replay(file, output, meta, overrides, resample, mode, do_verify, tolerance, 
     from fswlog import params
     from fswlog.dataset import load
     from fswlog.errors import VerificationError
-    from fswlog.replay import replay_log, verify, write_replay
+    from fswlog.replay import replay_log, stream_replay, verify, write_replay
 
     if not output and not do_verify:
         raise click.UsageError("give -o OUT.mcap (or --verify to only compare)")
-    log = load(file, meta=meta, overrides=overrides)
-    log, rep = replay_log(log, engine=engine, resample=resample,
-                          mode=None if mode == "auto" else mode)
-    ver = None
-    ver_err = None
-    if do_verify:
-        try:
-            ver = verify(log, tolerance)
-        except VerificationError as err:
-            ver_err = err
-            ver = getattr(err, "result", None)
-        rep.verify = ver
-    if output:
-        write_replay(log, rep, output, force=force)
+    res = None
+    if str(file).lower().endswith(".mcap") and not resample:
+        # constant memory: block by block, bit-identical to the in-memory replay
+        res = stream_replay(file, output, meta=meta, overrides=overrides, engine=engine,
+                            mode=None if mode == "auto" else mode, do_verify=do_verify,
+                            tolerance=tolerance, force=force)
+    if res is not None:
+        rep, exp, ver, ver_err = res
+    else:
+        log = load(file, meta=meta, overrides=overrides)
+        log, rep = replay_log(log, engine=engine, resample=resample,
+                              mode=None if mode == "auto" else mode)
+        exp = log.experiment
+        ver = None
+        ver_err = None
+        if do_verify:
+            try:
+                ver = verify(log, tolerance)
+            except VerificationError as err:
+                ver_err = err
+                ver = getattr(err, "result", None)
+            rep.verify = ver
+        if output:
+            write_replay(log, rep, output, force=force)
     info = {
         "file": file, "output": output, "mode": rep.mode,
         "controller_applied": rep.mode == "closed_loop",
@@ -75,7 +85,7 @@ def replay(file, output, meta, overrides, resample, mode, do_verify, tolerance, 
         "held_input_steps": rep.held_steps, "skipped_steps": rep.skipped_steps,
         "zero_order_hold_rows": rep.zoh_held,
         "online_temperature_hat_max_abs_diff_c": rep.online_max_abs_diff_c,
-        "verify": ver, "parameters": params.flat(log.experiment),
+        "verify": ver, "parameters": params.flat(exp),
     }
     if fmt == "json":
         echo(json.dumps(info, indent=2, ensure_ascii=False))

@@ -190,7 +190,12 @@ def _log_times(t: np.ndarray, origin: float) -> np.ndarray:
 def write_mcap(log: WeldLog, stream: Any, *, attachments: list[tuple[str, bytes, str]] = (),
                extra_metadata: dict[str, dict[str, str]] | None = None,
                replay_channel_metadata: dict[str, str] | None = None) -> None:
-    """Write *log* to an open binary stream as MCAP (deterministic bytes)."""
+    """Write *log* to an open binary stream as MCAP (deterministic bytes).
+
+    Record order: schemas and channels, then the metadata (parameters, provenance), then
+    the data, then the ``replay`` record — so a reader meets everything it needs to
+    interpret the data before the data (the streaming replay relies on it).
+    """
     from . import mcapio, schema
 
     w = mcapio.Writer(stream, library=f"fswlog {__version__}")
@@ -204,33 +209,39 @@ def write_mcap(log: WeldLog, stream: Any, *, attachments: list[tuple[str, bytes,
             "units": json.dumps(units, ensure_ascii=False)}
     if origin:
         meta["log_time_origin_s"] = repr(origin)
+    jobs: list[Any] = []
     cid = w.add_channel(BASE_TOPIC, sid, metadata=meta)
-    cols = [("time_s", 1, log.time_s)] + [
-        (n, LOG_BY_NAME[n].field_number, log.signals[n]) for n in base_names[1:]]
-    w.write_columns(cid, lt, cols)
+    jobs.append(lambda: w.write_columns(cid, lt, [("time_s", 1, log.time_s)] + [
+        (n, LOG_BY_NAME[n].field_number, log.signals[n]) for n in base_names[1:]]))
     for name, (ts, vs) in log.sparse.items():
         sc = w.add_channel(f"{BASE_TOPIC}/{name}", sid, metadata={
             "fswlog.role": "multi_rate", "fields": f"time_s,{name}",
             "units": json.dumps({name: LOG_BY_NAME[name].unit}, ensure_ascii=False)})
-        w.write_columns(sc, _log_times(ts, origin),
-                        [("time_s", 1, ts), (name, LOG_BY_NAME[name].field_number, vs)])
+        jobs.append(lambda sc=sc, name=name, ts=ts, vs=vs: w.write_columns(
+            sc, _log_times(ts, origin),
+            [("time_s", 1, ts), (name, LOG_BY_NAME[name].field_number, vs)]))
     if log.extra:
         esid = w.add_schema(schema.EXTRA, fds)
-        names = list(log.extra)
+        enames = list(log.extra)
         ec = w.add_channel(EXTRA_TOPIC, esid, metadata={
-            "fswlog.role": "extra", "columns": json.dumps(names, ensure_ascii=False)})
-        table = np.column_stack([log.extra[n] for n in names])
-        w.write_columns(ec, lt, [("time_s", 1, log.time_s), ("values", 2, table)])
+            "fswlog.role": "extra", "columns": json.dumps(enames, ensure_ascii=False)})
+        table = np.column_stack([log.extra[n] for n in enames])
+        jobs.append(lambda: w.write_columns(ec, lt, [("time_s", 1, log.time_s),
+                                                     ("values", 2, table)]))
     if log.extra_text:
         tsid = w.add_schema(schema.EXTRA_TEXT, fds)
-        names = list(log.extra_text)
+        tnames = list(log.extra_text)
         tc = w.add_channel(EXTRA_TEXT_TOPIC, tsid, metadata={
-            "fswlog.role": "extra_text", "columns": json.dumps(names, ensure_ascii=False)})
+            "fswlog.role": "extra_text", "columns": json.dumps(tnames, ensure_ascii=False)})
         cls = schema.message_class(schema.EXTRA_TEXT)
-        payloads = [cls(time_s=float(log.time_s[i]),
-                        values=[log.extra_text[n][i] for n in names]).SerializeToString(
-                            deterministic=True) for i in range(log.n_rows)]
-        w.write_messages(tc, [int(x) for x in lt], payloads)
+
+        def write_text() -> None:
+            payloads = [cls(time_s=float(log.time_s[i]),
+                            values=[log.extra_text[n][i] for n in tnames]).SerializeToString(
+                                deterministic=True) for i in range(log.n_rows)]
+            w.write_messages(tc, [int(x) for x in lt], payloads)
+
+        jobs.append(write_text)
     if log.replay:
         rsid = w.add_schema(schema.REPLAY, fds)
         rnames = ["time_s"] + [s.name for s in REPLAY_SIGNALS[1:] if s.name in log.replay]
@@ -239,21 +250,30 @@ def write_mcap(log: WeldLog, stream: Any, *, attachments: list[tuple[str, bytes,
                                      ensure_ascii=False)}
         rmeta.update(replay_channel_metadata or {})
         rc = w.add_channel(REPLAY_TOPIC, rsid, metadata=rmeta)
-        w.write_columns(rc, lt, [("time_s", 1, log.time_s)] + [
-            (n, REPLAY_BY_NAME[n].field_number, log.replay[n]) for n in rnames[1:]])
+        jobs.append(lambda: w.write_columns(rc, lt, [("time_s", 1, log.time_s)] + [
+            (n, REPLAY_BY_NAME[n].field_number, log.replay[n]) for n in rnames[1:]]))
     records = dict(log.metadata)
     if log.experiment is not None:
         records.update(params_mod.to_metadata(log.experiment))
     records.update(extra_metadata or {})
+    trailing = records.pop("replay", None)
     for name in sorted(records):
         w.add_metadata(name, records[name])
+    for job in jobs:
+        job()
+    if trailing is not None:
+        w.add_metadata("replay", trailing)
     for name, data, media in attachments:
         w.add_attachment(name, data, media_type=media)
     w.finish()
 
 
-def read_mcap(path: str | os.PathLike[str]) -> WeldLog:
+def read_mcap(path: str | os.PathLike[str], *,
+              drop: dict[str, set[str]] | None = None) -> WeldLog:
     """Read an MCAP file fswlog wrote (or any file with its schemas) into a WeldLog.
+
+    *drop* names fields per topic not to decode (``{"/replay": {"l1_sigma_hat_rpm"}}``),
+    to keep memory small when only some signals are needed.
 
     Raises
     ------
@@ -263,7 +283,7 @@ def read_mcap(path: str | os.PathLike[str]) -> WeldLog:
     from . import mcapio
 
     p = os.fspath(path)
-    c = mcapio.read(p)
+    c = mcapio.read(p, drop=drop)
     if BASE_TOPIC not in c.columns:
         found = ", ".join(sorted(ch.topic for ch in c.channels.values())) or "none"
         raise McapError(f"has no {BASE_TOPIC} channel with schema fswlog.WeldSample "
@@ -320,7 +340,8 @@ def _truncate(log: WeldLog, n: int) -> None:
 
 
 def load(path: str | os.PathLike[str], *, meta: str | None = None, mapping: str | None = None,
-         overrides: list[str] | tuple[str, ...] = ()) -> WeldLog:
+         overrides: list[str] | tuple[str, ...] = (),
+         drop: dict[str, set[str]] | None = None) -> WeldLog:
     """Load a weld log from MCAP or a raw file (CSV, Parquet, MAT, MF4).
 
     For a raw file, the experiment file is *meta*, else a ``.toml`` next to it with the
@@ -330,7 +351,7 @@ def load(path: str | os.PathLike[str], *, meta: str | None = None, mapping: str 
     p = os.fspath(path)
     exp = params_mod.load(meta) if meta else None
     if p.lower().endswith(".mcap"):
-        log = read_mcap(p)
+        log = read_mcap(p, drop=drop)
         if exp is not None:
             log.experiment = exp
     else:

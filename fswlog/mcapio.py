@@ -537,6 +537,11 @@ class _ChannelDecoder:
         self.known = info.schema_name in (WELD, REPLAY, EXTRA, EXTRA_TEXT)
         del WELD, REPLAY, EXTRA
         self.blocks: list[dict[str, np.ndarray]] = []
+        self.sink: Any = None  # streaming: called with each block instead of keeping it
+        self.drop: frozenset[str] | set[str] = frozenset()  # fields not to decode
+        self.capacity = 0  # message count from the summary: preallocate the columns
+        self.arrays: dict[str, np.ndarray] | None = None
+        self.filled = 0
         self.text_rows: list[list[str]] = []
         self.text_times: list[int] = []
         self._layout: _Layout | None = None
@@ -560,6 +565,10 @@ class _ChannelDecoder:
         except Exception as err:  # noqa: BLE001 - protobuf raises DecodeError subclasses
             raise McapError(f"channel {self.info.topic!r}: undecodable message ({err})") from err
         if self.text:
+            if self.sink is not None:
+                self.sink(self.info.topic, {"log_time_ns": np.array([log_time], dtype=np.uint64),
+                                            "text_values": [list(msg.values)]})
+                return
             self.text_times.append(log_time)
             self.text_rows.append(list(msg.values))
             return
@@ -569,24 +578,71 @@ class _ChannelDecoder:
                 row[name] = np.array([list(msg.values)], dtype=np.float64)
             elif msg.HasField(name):
                 row[name] = np.array([getattr(msg, name)], dtype=np.float64)
-        self.blocks.append(row)
+        self.add_block(row)
+
+    def add_block(self, block: dict[str, np.ndarray]) -> None:
+        if self.sink is not None:
+            self.sink(self.info.topic, block)
+            return
+        if self.capacity and self._fill(block):
+            return
+        self.blocks.append({k: np.array(v, copy=True) if not v.flags.owndata else v
+                            for k, v in block.items()})
+
+    def _fill(self, block: dict[str, np.ndarray]) -> bool:
+        """Copy a block into the preallocated columns (one copy from the chunk buffer);
+        False if it does not fit (other fields, more messages than the summary said)."""
+        n = len(block["log_time_ns"])
+        if self.arrays is None:
+            if self.blocks:
+                return False
+            self.arrays = {k: np.empty((self.capacity,) + v.shape[1:], dtype=v.dtype)
+                           for k, v in block.items()}
+        arrs = self.arrays
+        if (block.keys() != arrs.keys() or self.filled + n > self.capacity
+                or any(v.shape[1:] != arrs[k].shape[1:] for k, v in block.items())):
+            self._spill()
+            return False
+        for k, v in block.items():
+            arrs[k][self.filled:self.filled + n] = v
+        self.filled += n
+        return True
+
+    def _spill(self) -> None:
+        """Leave preallocation: what was filled becomes an ordinary block."""
+        if self.arrays is not None and self.filled:
+            self.blocks.append({k: v[:self.filled] for k, v in self.arrays.items()})
+        self.arrays = None
+        self.capacity = 0
 
     def add_run(self, rec: np.ndarray, layout: _Layout) -> None:
-        self.blocks.append(self.make_block(rec, layout))
+        self.add_block(self.make_block(rec, layout))
 
     def make_block(self, rec: np.ndarray, layout: _Layout) -> dict[str, np.ndarray]:
-        """Copy one run of fixed-layout records into float64 columns (thread-safe)."""
-        block: dict[str, np.ndarray] = {"log_time_ns": rec["lt"].astype(np.uint64)}
+        """One run of fixed-layout records as float64 columns (thread-safe). The columns
+        are strided views into the chunk buffer; whoever keeps them copies them."""
+        block: dict[str, np.ndarray] = {"log_time_ns": rec["lt"]}
         for i, name in enumerate(layout.names):
+            if name in self.drop:
+                continue
             if layout.kinds[i] == "f8":
-                block[name] = rec[f"v{i}"].astype(np.float64)
+                block[name] = rec[f"v{i}"]
             elif int(layout.kinds[i][1:]):
-                block[name] = rec[f"v{i}"].astype(np.float64)
+                block[name] = rec[f"v{i}"]
             else:
                 block[name] = np.zeros((len(rec), 0), dtype=np.float64)
         return block
 
     def result(self) -> dict[str, np.ndarray]:
+        if self.arrays is not None:
+            out = {k: (v if self.filled == self.capacity else v[:self.filled])
+                   for k, v in self.arrays.items()}
+            out["log_time_ns"] = out["log_time_ns"].astype(np.uint64, copy=False)
+            lt = out["log_time_ns"]
+            if len(lt) > 1 and np.any(lt[1:] < lt[:-1]):
+                order = np.argsort(lt, kind="stable")
+                out = {k: v[order] for k, v in out.items()}
+            return out
         if not self.blocks:
             return {}
         names: list[str] = []
@@ -679,7 +735,7 @@ def _apply_items(items: list[tuple], decoders: dict[int, _ChannelDecoder],
     for item in items:
         kind, ch = item[0], item[1]
         if kind == "block":
-            decoders[ch].blocks.append(item[2])
+            decoders[ch].add_block(item[2])
         elif kind == "slow":
             decoders[ch].add_slow(item[2], item[3])
         else:
@@ -711,9 +767,11 @@ def _chunk_job(body: bytes, where: str, decoders: dict[int, _ChannelDecoder],
         return t1, None, data
 
 
-def read(path: str | os.PathLike[str], *, topics: set[str] | None = None) -> McapContents:
+def read(path: str | os.PathLike[str], *, topics: set[str] | None = None,
+         drop: dict[str, set[str]] | None = None) -> McapContents:
     """Read an MCAP file: every fswlog channel into numpy columns, the metadata, the
-    attachment list.
+    attachment list. *topics* limits the channels decoded; *drop* names fields per topic
+    not to decode (to save memory).
 
     The records are walked linearly with chunk and data-section CRC validation. A file
     that ends early (truncated, no footer) keeps every complete chunk; the loss is
@@ -733,20 +791,47 @@ def read(path: str | os.PathLike[str], *, topics: set[str] | None = None) -> Mca
         raise McapError(f"cannot read: {err.strerror or err}", path=p) from err
     with f:
         try:
-            return _read_stream(f, p, topics)
+            return _read_stream(f, p, topics, drop=drop)
         except McapError as err:
             if err.path is None:
                 raise McapError(err.message, path=p, where=err.where) from err
             raise
 
 
-def _read_stream(f: IO[bytes], p: str, topics: set[str] | None) -> McapContents:
+def scan(path: str | os.PathLike[str], *, on_block: Any, on_metadata: Any = None,
+         on_channel: Any = None, topics: set[str] | None = None) -> McapContents:
+    """Stream an MCAP file: like :func:`read`, but every decoded block is handed to
+    ``on_block(topic, columns)`` in file order instead of being kept (constant memory).
+    ``on_metadata(name, values)`` and ``on_channel(ChannelInfo)`` are called as the
+    records are met. Returns the contents without columns."""
+    p = os.fspath(path)
+    try:
+        f = open(p, "rb")
+    except IsADirectoryError:
+        raise McapError("is a directory, not an MCAP file", path=p) from None
+    except OSError as err:
+        raise McapError(f"cannot read: {err.strerror or err}", path=p) from err
+    with f:
+        try:
+            return _read_stream(f, p, topics, hooks=(on_block, on_metadata, on_channel))
+        except McapError as err:
+            if err.path is None:
+                raise McapError(err.message, path=p, where=err.where) from err
+            raise
+
+
+def _read_stream(f: IO[bytes], p: str, topics: set[str] | None,
+                 hooks: tuple[Any, Any, Any] | None = None,
+                 drop: dict[str, set[str]] | None = None) -> McapContents:
+    on_block, on_metadata, on_channel = hooks or (None, None, None)
     size = os.fstat(f.fileno()).st_size
     head = f.read(8)
     if len(head) < 8 or head != MAGIC:
         if size == 0:
             raise McapError("is empty (0 bytes), not an MCAP file")
         raise McapError("is not an MCAP file (bad magic bytes at byte 0)")
+    counts = _summary_counts(f, size) if hooks is None else {}
+    f.seek(8)
     schemas: dict[int, tuple[str, str]] = {}
     channels: dict[int, ChannelInfo] = {}
     decoders: dict[int, _ChannelDecoder] = {}
@@ -781,6 +866,11 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None) -> McapContents:
             if (sname in FSWLOG_SCHEMAS and info.message_encoding == "protobuf"
                     and senc == "protobuf"):
                 decoders[ch.id] = _ChannelDecoder(info)
+                decoders[ch.id].sink = on_block
+                decoders[ch.id].drop = set((drop or {}).get(ch.topic, ()))
+                decoders[ch.id].capacity = int(counts.get(ch.id, 0))
+        if on_channel is not None:
+            on_channel(info)
 
     workers = max(1, min(4, os.cpu_count() or 1))
     pool = None
@@ -873,6 +963,9 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None) -> McapContents:
             elif op == OP_METADATA:
                 m = Metadata.read(ReadDataStream(_BytesIO(body)))
                 metadata[m.name] = dict(m.metadata)
+                if on_metadata is not None:
+                    drain()  # blocks before the record are delivered first
+                    on_metadata(m.name, dict(m.metadata))
             elif op == OP_ATTACHMENT:
                 a = Attachment.read(ReadDataStream(_BytesIO(body)))
                 attachments.append((a.name, a.media_type, len(a.data)))
@@ -905,7 +998,7 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None) -> McapContents:
         pool.shutdown()
     nchunks, last_good_time = state["nchunks"], state["last"]
     if (truncated_at is not None or not saw_footer) and nchunks == 0 and not any(
-            d.blocks or d.text_rows for d in decoders.values()):
+            d.blocks or d.text_rows for d in decoders.values()) and on_block is None:
         raise McapError(f"is truncated at byte {truncated_at if truncated_at is not None else pos}"
                         " before any complete data (no chunk, no message)")
     if (truncated_at is not None or not saw_footer) and not saw_footer:
@@ -931,6 +1024,44 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None) -> McapContents:
     return McapContents(path=p, channels=channels, columns=columns, text_columns=text_columns,
                         metadata=metadata, attachments=attachments, unknown=unknown,
                         truncated_at=truncated_at, chunks=nchunks, size_bytes=size)
+
+
+def _summary_counts(f: IO[bytes], size: int) -> dict[int, int]:
+    """Per-channel message counts from the Statistics record of the summary (to
+    preallocate); empty when the file has no (valid) footer or statistics."""
+    try:
+        if size < 8 + 37 + 8:
+            return {}
+        f.seek(size - 8 - 29)
+        foot = f.read(29 + 8)
+        if foot[-8:] != MAGIC or foot[0] != OP_FOOTER:
+            return {}
+        summary_start, _so_start = struct.unpack_from("<QQ", foot, 9)
+        (summary_crc,) = struct.unpack_from("<I", foot, 25)
+        if not summary_start or summary_start >= size - 8 - 29:
+            return {}
+        f.seek(summary_start)
+        data = f.read(size - 8 - 29 - summary_start)
+        if summary_crc and zlib.crc32(foot[:25], zlib.crc32(data)) != summary_crc:
+            return {}  # a damaged summary is not trusted for allocation sizes
+        pos = 0
+        while pos + 9 <= len(data):
+            op = data[pos]
+            (length,) = struct.unpack_from("<Q", data, pos + 1)
+            if op == OP_STATISTICS:
+                body = data[pos + 9: pos + 9 + length]
+                (total,) = struct.unpack_from("<Q", body, 0)
+                (n_bytes,) = struct.unpack_from("<I", body, 42)
+                out = {}
+                for i in range(n_bytes // 10):
+                    cid, cnt = struct.unpack_from("<HQ", body, 46 + 10 * i)
+                    if cnt <= total and cnt < (1 << 34):
+                        out[cid] = cnt
+                return out
+            pos += 9 + length
+    except (OSError, struct.error, ValueError):
+        return {}
+    return {}
 
 
 class _BytesIO:

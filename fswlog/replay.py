@@ -79,6 +79,69 @@ class ReplayReport:
         return rec
 
 
+#: Rows used to estimate the nominal period when the experiment does not give it; the
+#: streaming replay sees the same rows first, so both paths agree to the bit.
+PERIOD_ESTIMATE_ROWS = 65536
+
+#: Rows per block of the streaming replay.
+STREAM_BLOCK_ROWS = 65536
+
+
+def nominal_period(exp: params_mod.Experiment | None, time_s: np.ndarray,
+                   path: str | None = None) -> tuple[float, str]:
+    """The nominal sample period T_s (spec §1) and where it came from.
+
+    ``[experiment] sample_period_s`` if given; else the mean step of the first
+    :data:`PERIOD_ESTIMATE_ROWS` samples when they are uniform (the median of jittery
+    steps is not the nominal period), else their median step.
+    """
+    if exp is not None and exp.experiment.sample_period_s:
+        return float(exp.experiment.sample_period_s), "experiment"
+    t = time_s[:PERIOD_ESTIMATE_ROWS]
+    if len(t) < 2:
+        raise InputError("needs at least two samples to know its sample period", path=path)
+    d = np.diff(t)
+    med = float(np.median(d))
+    if np.all(np.abs(d - med) <= JITTER_TOLERANCE * med):
+        return float((t[-1] - t[0]) / (len(t) - 1)), "mean step"
+    return med, "median step"
+
+
+class _ClockCheck:
+    """Uniformity of the timestamps, block by block (the worst step is kept)."""
+
+    def __init__(self, ts: float, source: str, path: str | None) -> None:
+        self.ts, self.source, self.path = ts, source, path
+        self.last: float | None = None
+        self.rows = 0
+        self.worst: tuple[float, float, int, float] | None = None  # dev, step, row, time
+
+    def feed(self, t: np.ndarray) -> None:
+        if len(t) == 0:
+            return
+        tt = t if self.last is None else np.concatenate([[self.last], t])
+        if len(tt) >= 2:
+            d = np.diff(tt)
+            dev = np.abs(d - self.ts)
+            i = int(np.argmax(dev))
+            row = self.rows + i - (0 if self.last is None else 1)
+            if self.worst is None or dev[i] > self.worst[0]:
+                self.worst = (float(dev[i]), float(d[i]), row, float(tt[i]))
+        self.rows += len(t)
+        self.last = float(t[-1])
+
+    def ok(self) -> bool:
+        return self.worst is None or self.worst[0] <= JITTER_TOLERANCE * self.ts
+
+    def error(self) -> InputError:
+        _dev, step, row, time_at = self.worst  # type: ignore[misc]
+        return InputError(
+            f"timestamps are not uniform at the sample period {self.ts:g} s ({self.source}): "
+            f"worst step {step:.6g} s at t = {time_at:.6g} s (row {row + 1} → {row + 2}); "
+            "use --resample to put the log on a uniform clock by zero-order hold",
+            path=self.path)
+
+
 def check_timebase(log: WeldLog, *, resample: bool = False) -> tuple[WeldLog, Timebase]:
     """Check that the log is on a uniform clock at its nominal period; with *resample*,
     put it on one by zero-order hold instead of refusing it.
@@ -88,33 +151,17 @@ def check_timebase(log: WeldLog, *, resample: bool = False) -> tuple[WeldLog, Ti
     InputError
         Non-uniform timestamps (the message shows the worst step) without *resample*.
     """
-    exp = log.experiment
-    if exp is not None and exp.experiment.sample_period_s:
-        ts, source = float(exp.experiment.sample_period_s), "experiment"
-    else:
-        if log.n_rows < 2:
-            raise InputError("needs at least two samples to replay", path=log.path)
-        ts, source = float(np.median(np.diff(log.time_s))), "median step"
+    ts, source = nominal_period(log.experiment, log.time_s, log.path)
     tb = Timebase(sample_period_s=ts, source=source)
     if log.n_rows < 2:
         return log, tb
-    d = np.diff(log.time_s)
-    dev = np.abs(d - ts)
-    i = int(np.argmax(dev))
-    tb.worst_step_s, tb.worst_step_at_s = float(d[i]), float(log.time_s[i])
-    if dev[i] <= JITTER_TOLERANCE * ts:
-        if source != "experiment":
-            # uniform: the mean step is the best estimate of the nominal period (the
-            # median of jittery steps is not)
-            tb.sample_period_s = float((log.time_s[-1] - log.time_s[0]) / (log.n_rows - 1))
-            tb.source = "mean step"
+    clock = _ClockCheck(ts, source, log.path)
+    clock.feed(log.time_s)
+    _dev, tb.worst_step_s, _row, tb.worst_step_at_s = clock.worst  # type: ignore[misc]
+    if clock.ok():
         return log, tb
     if not resample:
-        raise InputError(
-            f"timestamps are not uniform at the sample period {ts:g} s ({source}): worst step "
-            f"{d[i]:.6g} s at t = {log.time_s[i]:.6g} s (row {i + 1} → {i + 2}); "
-            "use --resample to put the log on a uniform clock by zero-order hold",
-            path=log.path)
+        raise clock.error()
     return resample_log(log, ts), tb_resampled(tb, log, ts)
 
 
@@ -144,67 +191,152 @@ def controller_mode(log: WeldLog, exp: params_mod.Experiment) -> str:
     """``closed_loop`` (the log holds controller_active or the experiment enables the
     controller), ``shadow`` (open-loop log whose experiment has a controller set point)
     or ``off``."""
-    if log.has("controller_active") or exp.controller.enabled:
+    return _mode_for({s for s in (*log.signals, *log.sparse)}, exp)
+
+
+def _mode_for(signals: set[str], exp: params_mod.Experiment) -> str:
+    if "controller_active" in signals or exp.controller.enabled:
         return "closed_loop"
-    if exp.controller.T_set_c is not None or log.has("temperature_set_c"):
+    if exp.controller.T_set_c is not None or "temperature_set_c" in signals:
         return "shadow"
     return "off"
 
 
+def _compare(a: np.ndarray, b: np.ndarray, tolerance: float) -> tuple[float, np.ndarray]:
+    both_nan = np.isnan(a) & np.isnan(b)
+    diff = np.where(both_nan, 0.0, np.abs(a - b))
+    diff = np.where(np.isnan(diff), np.inf, diff)
+    return (float(diff.max()) if len(diff) else 0.0), np.flatnonzero(diff > tolerance)
+
+
+class _Session:
+    """Replays blocks of consecutive base-clock rows, carrying the engine state, the
+    controller schedule offset and the verify / online-T̂ comparisons across blocks."""
+
+    def __init__(self, exp: params_mod.Experiment, ts: float, mode: str, engine: str,
+                 present: set[str], path: str | None, *, verify_pairs: bool = False,
+                 tolerance: float = 0.0) -> None:
+        if mode not in MODES:
+            raise InputError(f"unknown replay mode {mode!r}")
+        missing = [s for s in TWIN_REQUIRED if s not in present]
+        if missing:
+            raise InputError(f"cannot replay: missing signal(s) {', '.join(missing)}",
+                             path=path)
+        self.exp, self.ts, self.mode, self.engine, self.path = exp, ts, mode, engine, path
+        self.present = present
+        self.warnings: list[str] = []
+        if mode != "off":
+            if "spindle_speed_set_rpm" not in present:
+                if mode == "closed_loop":
+                    raise InputError("cannot replay the controller: missing signal "
+                                     f"{CONTROLLER_REQUIRED[0]}", path=path)
+                self.warnings.append("no spindle_speed_set_rpm: the shadow controller starts "
+                                     "from the measured speed")
+            if "temperature_set_c" not in present and exp.controller.T_set_c is None:
+                raise InputError("cannot replay the controller: no temperature_set_c signal "
+                                 "and no [controller] T_set_c", path=path)
+        self.state = None
+        self.k = 0
+        self.held = 0
+        self.skipped = 0
+        self.online_max: float | None = None
+        self.tolerance = tolerance
+        self.pairs: list[tuple[str, str]] = []
+        if verify_pairs:
+            if mode != "off" and "spindle_speed_set_rpm" in present:
+                self.pairs.append(("spindle_speed_set_rpm", "spindle_speed_set_replay_rpm"))
+            if "temperature_hat_c" in present:
+                self.pairs.append(("temperature_hat_c", "temperature_hat_replay_c"))
+        self.acc: dict[str, dict[str, Any]] = {
+            a: {"max_abs_diff": 0.0, "first_step": None, "first_time_s": None,
+                "steps_differing": 0} for a, _b in self.pairs}
+
+    def block(self, cols: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        from . import engine as eng
+
+        n = len(cols["time_s"])
+        ctrl = self.mode != "off"
+        n_set = cols.get("spindle_speed_set_rpm")
+        active = None
+        if ctrl:
+            if n_set is None:
+                n_set = cols["spindle_speed_rpm"]
+            active = eng.controller_schedule(n, self.ts, self.exp,
+                                             logged_active=cols.get("controller_active"),
+                                             step_offset=self.k)
+        inputs = eng.ReplayInputs(
+            spindle_torque_nm=cols["spindle_torque_nm"],
+            spindle_speed_rpm=cols["spindle_speed_rpm"],
+            axial_force_n=cols["axial_force_n"],
+            spindle_speed_set_rpm=n_set if ctrl else None,
+            controller_active=active,
+            temperature_set_c=cols.get("temperature_set_c") if ctrl else None,
+        )
+        res = eng.run(inputs, self.exp, self.ts, controller=ctrl, engine=self.engine,
+                      state=self.state)
+        self.state = res.state
+        self.held += res.held_steps
+        self.skipped += res.skipped_steps
+        out = dict(res.outputs)
+        if "temperature_hat_c" in cols:
+            diff = np.abs(out["temperature_hat_replay_c"] - cols["temperature_hat_c"])
+            finite = diff[np.isfinite(diff)]
+            if len(finite):
+                m = float(finite.max())
+                self.online_max = m if self.online_max is None else max(self.online_max, m)
+        for a, b in self.pairs:
+            mx, bad = _compare(cols[a], out[b], self.tolerance)
+            e = self.acc[a]
+            e["max_abs_diff"] = max(e["max_abs_diff"], mx)
+            if len(bad):
+                if e["first_step"] is None:
+                    e["first_step"] = self.k + int(bad[0])
+                    e["first_time_s"] = float(cols["time_s"][bad[0]])
+                e["steps_differing"] += int(len(bad))
+        self.k += n
+        return out
+
+    def verify_result(self) -> dict[str, Any]:
+        if not self.pairs:
+            raise InputError("nothing to verify: the log has neither a logged controller "
+                             "command with a controller replay nor a logged temperature_hat_c",
+                             path=self.path)
+        failed = []
+        for (a, b) in self.pairs:
+            e = self.acc[a]
+            if e["first_step"] is not None:
+                failed.append(f"{a} differs from {b} at {e['steps_differing']} step(s); first "
+                              f"at step {e['first_step']} (t = {e['first_time_s']:.6g} s), "
+                              f"largest deviation {e['max_abs_diff']:.6g}")
+        result = {"tolerance": self.tolerance, "signals": self.acc, "ok": not failed}
+        if failed:
+            err = VerificationError("; ".join(failed) + f" (tolerance {self.tolerance:g})",
+                                    path=self.path)
+            err.result = result  # type: ignore[attr-defined]
+            raise err
+        return result
+
+
 def replay_log(log: WeldLog, *, engine: str = "compiled", resample: bool = False,
                mode: str | None = None) -> tuple[WeldLog, ReplayReport]:
-    """Replay *log* with its experiment's parameters; returns the log with its
-    ``replay`` outputs filled in and a report."""
-    from . import engine as eng
-
+    """Replay *log* (in memory) with its experiment's parameters; returns the log with
+    its ``replay`` outputs filled in and a report."""
     exp = log.experiment or params_mod.Experiment()
     missing = [s for s in TWIN_REQUIRED if not log.has(s)]
     if missing:
         raise InputError(f"cannot replay: missing signal(s) {', '.join(missing)}", path=log.path)
     log, tb = check_timebase(log, resample=resample)
     mode = mode or controller_mode(log, exp)
-    if mode not in MODES:
-        raise InputError(f"unknown replay mode {mode!r}")
     cols, zoh_all = log.on_base_clock(include_replay=False, include_extra=False)
     used = set(TWIN_REQUIRED) | ({"spindle_speed_set_rpm", "controller_active",
                                   "temperature_set_c"} if mode != "off" else set())
     zoh_held = {k: v for k, v in zoh_all.items() if k in used}
-    report_warnings: list[str] = []
-    n_set = cols.get("spindle_speed_set_rpm")
-    active = None
-    t_set = cols.get("temperature_set_c")
-    if mode != "off":
-        if n_set is None:
-            if mode == "closed_loop":
-                raise InputError(
-                    f"cannot replay the controller: missing signal {CONTROLLER_REQUIRED[0]}",
-                    path=log.path)
-            n_set = cols["spindle_speed_rpm"]
-            report_warnings.append("no spindle_speed_set_rpm: the shadow controller starts "
-                                   "from the measured speed")
-        if t_set is None and exp.controller.T_set_c is None:
-            raise InputError("cannot replay the controller: no temperature_set_c signal and "
-                             "no [controller] T_set_c", path=log.path)
-        logged = cols.get("controller_active")
-        active = eng.controller_schedule(log.n_rows, tb.sample_period_s, exp,
-                                         logged_active=logged)
-    inputs = eng.ReplayInputs(
-        spindle_torque_nm=cols["spindle_torque_nm"],
-        spindle_speed_rpm=cols["spindle_speed_rpm"],
-        axial_force_n=cols["axial_force_n"],
-        spindle_speed_set_rpm=n_set if mode != "off" else None,
-        controller_active=active,
-        temperature_set_c=t_set if mode != "off" else None,
-    )
-    res = eng.run(inputs, exp, tb.sample_period_s, controller=mode != "off", engine=engine)
-    log.replay = dict(res.outputs)
+    sess = _Session(exp, tb.sample_period_s, mode, engine, set(cols), log.path)
+    log.replay = sess.block(cols)
     rep = ReplayReport(mode=mode, timebase=tb, engine=engine, n_steps=log.n_rows,
-                       held_steps=res.held_steps, skipped_steps=res.skipped_steps,
-                       zoh_held=zoh_held, warnings=report_warnings)
-    if "temperature_hat_c" in cols:
-        diff = np.abs(res.outputs["temperature_hat_replay_c"] - cols["temperature_hat_c"])
-        finite = np.isfinite(diff)
-        rep.online_max_abs_diff_c = float(diff[finite].max()) if finite.any() else None
+                       held_steps=sess.held, skipped_steps=sess.skipped,
+                       zoh_held=zoh_held, warnings=sess.warnings,
+                       online_max_abs_diff_c=sess.online_max)
     return log, rep
 
 
@@ -216,39 +348,226 @@ def verify(log: WeldLog, tolerance: float = 0.0) -> dict[str, Any]:
     """
     if not log.replay:
         raise InputError("has no replay outputs to verify", path=log.path)
-    pairs = []
-    if "spindle_speed_set_replay_rpm" in log.replay and log.has("spindle_speed_set_rpm"):
-        pairs.append(("spindle_speed_set_rpm", "spindle_speed_set_replay_rpm"))
-    if log.has("temperature_hat_c"):
-        pairs.append(("temperature_hat_c", "temperature_hat_replay_c"))
-    if not pairs:
-        raise InputError("nothing to verify: the log has neither a logged controller command "
-                         "with a controller replay nor a logged temperature_hat_c",
-                         path=log.path)
-    result: dict[str, Any] = {"tolerance": tolerance, "signals": {}}
-    failed = []
-    for logged_name, rep_name in pairs:
-        a, _ = log.signal(logged_name)
-        b = log.replay[rep_name]
-        both_nan = np.isnan(a) & np.isnan(b)
-        diff = np.where(both_nan, 0.0, np.abs(a - b))
-        diff = np.where(np.isnan(diff), np.inf, diff)
-        bad = np.flatnonzero(diff > tolerance)
-        entry = {"max_abs_diff": float(diff.max()) if len(diff) else 0.0,
-                 "first_step": int(bad[0]) if len(bad) else None,
-                 "first_time_s": float(log.time_s[bad[0]]) if len(bad) else None,
-                 "steps_differing": int(len(bad))}
-        result["signals"][logged_name] = entry
+    present = set(log.signals) | set(log.sparse)
+    mode = "closed_loop" if "spindle_speed_set_replay_rpm" in log.replay else "off"
+    sess = _Session.__new__(_Session)
+    sess.path, sess.tolerance = log.path, tolerance
+    sess.pairs = []
+    if mode != "off" and "spindle_speed_set_rpm" in present:
+        sess.pairs.append(("spindle_speed_set_rpm", "spindle_speed_set_replay_rpm"))
+    if "temperature_hat_c" in present:
+        sess.pairs.append(("temperature_hat_c", "temperature_hat_replay_c"))
+    sess.acc = {a: {"max_abs_diff": 0.0, "first_step": None, "first_time_s": None,
+                    "steps_differing": 0} for a, _b in sess.pairs}
+    for a, b in sess.pairs:
+        logged, _ = log.signal(a)
+        mx, bad = _compare(logged, log.replay[b], tolerance)
+        e = sess.acc[a]
+        e["max_abs_diff"] = mx
         if len(bad):
-            failed.append(f"{logged_name} differs from {rep_name} at {len(bad)} step(s); "
-                          f"first at step {bad[0]} (t = {log.time_s[bad[0]]:.6g} s), largest "
-                          f"deviation {entry['max_abs_diff']:.6g}")
-    result["ok"] = not failed
-    if failed:
-        err = VerificationError("; ".join(failed) + f" (tolerance {tolerance:g})", path=log.path)
-        err.result = result  # type: ignore[attr-defined]
-        raise err
-    return result
+            e["first_step"], e["first_time_s"] = int(bad[0]), float(log.time_s[bad[0]])
+            e["steps_differing"] = int(len(bad))
+    return sess.verify_result()
+
+
+class _NotStreamable(Exception):
+    """The file needs the in-memory replay (parameters after the data, multi-rate inputs,
+    another tool's layout)."""
+
+
+def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
+                  overrides: tuple[str, ...] | list[str] = (), engine: str = "compiled",
+                  mode: str | None = None, do_verify: bool = False, tolerance: float = 0.0,
+                  force: bool = False, block_rows: int = STREAM_BLOCK_ROWS):
+    """Replay an MCAP file block by block with constant memory, writing *output* as it
+    goes. Returns ``(report, experiment, verify_result)``, or ``None`` when the file
+    cannot be streamed (the caller then uses :func:`replay_log`). The replay outputs are
+    bit-identical to the in-memory path (chunked replay, spec §7)."""
+    from . import mcapio, schema
+    from .dataset import BASE_TOPIC, PARAM_RECORDS, REPLAY_TOPIC
+    from .signals import REPLAY_BY_NAME, REPLAY_SIGNALS
+
+    if os.path.abspath(in_path) == os.path.abspath(output or ""):
+        raise InputError("output would overwrite the input", path=output)
+    exp_file = params_mod.load(meta) if meta else None
+    st: dict[str, Any] = {"records": {}, "exp": None, "sess": None, "buf": [], "rows": 0,
+                          "writer": None, "chan_map": {}, "fields": {}, "clock": None,
+                          "tb": None, "mode": None, "first_time": None}
+    channels: dict[str, Any] = {}
+    ctx = mcapio.atomic_output(output, force=force) if output else None
+    f = ctx.__enter__() if ctx else None
+
+    def on_channel(info: Any) -> None:
+        if info.topic == REPLAY_TOPIC:
+            return  # an older replay is replaced
+        if info.topic.startswith(BASE_TOPIC + "/") and info.topic[len(BASE_TOPIC) + 1:] in (
+                *TWIN_REQUIRED, "spindle_speed_set_rpm", "controller_active",
+                "temperature_set_c", "temperature_hat_c"):
+            raise _NotStreamable  # a multi-rate replay input
+        if info.schema_name not in mcapio.FSWLOG_SCHEMAS:
+            raise _NotStreamable
+        channels[info.topic] = info
+        w = st["writer"]
+        if w is not None:  # a channel declared after the data started
+            from . import schema as sch
+
+            sid = w.add_schema(info.schema_name, sch.file_descriptor_set())
+            st["chan_map"][info.topic] = w.add_channel(info.topic, sid, metadata=info.metadata)
+            st["fields"][info.topic] = sch.field_numbers(info.schema_name)
+
+    def on_metadata(name: str, values: dict[str, str]) -> None:
+        if st["writer"] is not None:
+            raise _NotStreamable  # parameters after the data
+        st["records"][name] = values
+
+    def start(first: dict[str, np.ndarray]) -> None:
+        recs = st["records"]
+        if BASE_TOPIC not in channels:
+            raise _NotStreamable
+        exp = exp_file
+        if exp is None:
+            params = {k: v for k, v in recs.items() if k in PARAM_RECORDS}
+            exp = params_mod.from_metadata(params, path=in_path) if params else (
+                params_mod.Experiment())
+        if overrides:
+            exp = params_mod.with_overrides(exp, list(overrides))
+        st["exp"] = exp
+        present = {k for k in first if k not in ("log_time_ns",)}
+        m = mode or _mode_for(present, exp)
+        ts, source = nominal_period(exp, first["time_s"], in_path)
+        st["tb"] = Timebase(sample_period_s=ts, source=source)
+        st["clock"] = _ClockCheck(ts, source, in_path)
+        st["sess"] = _Session(exp, ts, m, engine, present, in_path, verify_pairs=do_verify,
+                              tolerance=tolerance)
+        st["mode"] = m
+        if f is None:
+            return
+        w = mcapio.Writer(f, library=f"fswlog {__version__}")
+        fds = schema.file_descriptor_set()
+        sids: dict[str, int] = {}
+        for topic, info in channels.items():
+            if info.schema_name not in sids:
+                sids[info.schema_name] = w.add_schema(info.schema_name, fds)
+            st["chan_map"][topic] = w.add_channel(topic, sids[info.schema_name],
+                                                  metadata=info.metadata)
+            st["fields"][topic] = schema.field_numbers(info.schema_name)
+        rnames = ["time_s"] + [s.name for s in REPLAY_SIGNALS[1:]
+                               if m != "off" or s.name not in _CONTROLLER_ONLY]
+        rsid = w.add_schema(schema.REPLAY, fds)
+        import json
+
+        rmeta = {"fswlog.role": "replay", "fields": ",".join(rnames),
+                 "units": json.dumps({n: REPLAY_BY_NAME[n].unit for n in rnames},
+                                     ensure_ascii=False),
+                 "mode": m, "controller_applied": "true" if m == "closed_loop" else "false"}
+        if m == "shadow":
+            rmeta["note"] = ("shadow mode: what the controller would have commanded; "
+                             "NOT applied to the plant")
+        st["replay_names"] = rnames
+        st["replay_channel"] = w.add_channel(REPLAY_TOPIC, rsid, metadata=rmeta)
+        out_records = {k: v for k, v in recs.items() if k not in PARAM_RECORDS
+                       and k != "replay"}
+        out_records.update(params_mod.to_metadata(exp))
+        for name in sorted(out_records):
+            w.add_metadata(name, out_records[name])
+        st["writer"] = w
+
+    def write_block(topic: str, block: dict[str, np.ndarray]) -> None:
+        w = st["writer"]
+        if w is None:
+            return
+        cid = st["chan_map"][topic]
+        lt = block["log_time_ns"]
+        if "text_values" in block:
+            cls = schema.message_class(schema.EXTRA_TEXT)
+            payloads = [cls(values=v).SerializeToString(deterministic=True)
+                        for v in block["text_values"]]
+            w.write_messages(cid, [int(x) for x in lt], payloads)
+            return
+        nums = st["fields"][topic]
+        cols = [(k, nums[k], v) for k, v in block.items() if k != "log_time_ns"]
+        cols.sort(key=lambda c: c[1])
+        w.write_columns(cid, lt, cols)
+
+    def process() -> None:
+        if not st["buf"]:
+            return
+        blocks = st["buf"]
+        st["buf"], st["rows"] = [], 0
+        cols = {k: np.concatenate([b[k] for b in blocks]) if len(blocks) > 1 else blocks[0][k]
+                for k in blocks[0]}
+        if st["sess"] is None:
+            start(cols)
+        st["clock"].feed(cols["time_s"])
+        if not st["clock"].ok():
+            raise st["clock"].error()
+        out = st["sess"].block(cols)
+        write_block(BASE_TOPIC, cols)
+        if st["writer"] is not None:
+            rnames = st["replay_names"]
+            st["writer"].write_columns(
+                st["replay_channel"], cols["log_time_ns"],
+                [("time_s", 1, cols["time_s"])] + [
+                    (n, REPLAY_BY_NAME[n].field_number, out[n]) for n in rnames[1:]])
+
+    def on_block(topic: str, block: dict[str, np.ndarray]) -> None:
+        if topic == BASE_TOPIC:
+            st["buf"].append(block)
+            st["rows"] += len(block["log_time_ns"])
+            if st["rows"] >= block_rows:
+                process()
+            return
+        if topic == REPLAY_TOPIC:
+            return
+        if st["sess"] is None and st["buf"]:
+            process()
+        if st["sess"] is None:
+            raise _NotStreamable  # other channels before the base channel
+        write_block(topic, block)
+
+    try:
+        try:
+            contents = mcapio.scan(in_path, on_block=on_block, on_metadata=on_metadata,
+                                   on_channel=on_channel)
+            process()
+        except _NotStreamable:
+            if ctx:
+                ctx.__exit__(_NotStreamable, _NotStreamable(), None)
+                ctx = None
+            return None
+        sess = st["sess"]
+        if sess is None:
+            raise InputError(f"has no {BASE_TOPIC} samples to replay", path=in_path)
+        rep = ReplayReport(mode=st["mode"], timebase=st["tb"], engine=engine,
+                           n_steps=sess.k, held_steps=sess.held, skipped_steps=sess.skipped,
+                           warnings=sess.warnings, online_max_abs_diff_c=sess.online_max)
+        if contents.truncated_at is not None:
+            rep.warnings.append(f"input truncated at byte {contents.truncated_at}: replayed "
+                                "the complete chunks")
+        ver = None
+        ver_err = None
+        if do_verify:
+            try:
+                ver = sess.verify_result()
+            except VerificationError as err:
+                ver_err, ver = err, getattr(err, "result", None)
+            rep.verify = ver
+        if st["writer"] is not None:
+            st["writer"].add_metadata("replay", rep.record())
+            st["writer"].finish()
+        if ctx:
+            ctx.__exit__(None, None, None)
+            ctx = None
+        return rep, st["exp"], ver, ver_err
+    except BaseException as err:
+        if ctx:
+            ctx.__exit__(type(err), err, err.__traceback__)
+        raise
+
+
+_CONTROLLER_ONLY = frozenset({"spindle_speed_set_replay_rpm", "l1_sigma_hat_rpm",
+                              "l1_predictor_c", "l1_filter_output_rpm",
+                              "controller_active_replay"})
 
 
 def write_replay(log: WeldLog, report: ReplayReport, output: str, *, force: bool = False) -> None:

@@ -761,6 +761,14 @@ def _file_control(log: WeldLog, path: str, options: ReportOptions, mode: str) ->
                       control_info=cinfo, series=series)
 
 
+#: Fields no report reads: not decoded, so a long log stays small in memory.
+_UNUSED_FIELDS = {
+    "/replay": {"process_torque_model_nm", "acceleration_torque_nm", "idle_torque_nm",
+                "spindle_torque_model_nm", "torque_error_nm", "torque_sensitivity_nm_per_k",
+                "l1_sigma_hat_rpm", "l1_predictor_c", "l1_filter_output_rpm"},
+}
+
+
 def report_file(source: Source | str, options: ReportOptions) -> FileReport | FileError | Skipped:
     """Report one file: load it (with ``options.overrides``), replay it if needed, and
     evaluate it. A file that cannot be reported comes back as a :class:`FileError` (no
@@ -783,7 +791,7 @@ def report_file(source: Source | str, options: ReportOptions) -> FileReport | Fi
                 raise InputError("no such file or folder", path=path)
             if os.path.isdir(path):
                 raise InputError("is a folder", path=path)
-            log = load(path, overrides=options.overrides)
+            log = load(path, overrides=options.overrides, drop=_UNUSED_FIELDS)
             if options.kind == "rmspe":
                 result: FileReport | FileError | Skipped = _file_rmspe(log, path, options)
             else:

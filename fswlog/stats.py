@@ -153,8 +153,17 @@ def _binned_median(
     b = np.floor((t - t0) / resolution_s + 1e-9).astype(np.int64)
     np.clip(b, 0, nb - 1, out=b)
     ok = np.isfinite(x)
-    b, v = b[ok], x[ok]
     out = np.full(nb, np.nan)
+    counts = np.bincount(b, minlength=nb)
+    k = int(counts[0]) if nb else 0
+    if k and ok.all() and nb > 1 and np.all(counts[:-1] == k):
+        # uniform sampling, no gaps: equal bins, a partition-based median per row
+        # (the same value as the sort below: the mean of the two middle samples)
+        m = k * (nb - 1)
+        out[:-1] = np.median(x[:m].reshape(nb - 1, k), axis=1)
+        out[-1] = np.median(x[m:])
+        return t0 + resolution_s * np.arange(nb), out
+    b, v = b[ok], x[ok]
     if v.size:
         order = np.lexsort((v, b))
         vs = v[order]

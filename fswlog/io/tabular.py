@@ -860,6 +860,11 @@ def read_csv(
             raise _csv_error(path, msg, lines, ncols, header_line) from err
         break
 
+    # the raw bytes are no longer needed unless error messages must count lines the hard
+    # way (quotes or blank lines): let them go before the columns are converted
+    if lines.simple:
+        lines.raw = b""
+    del raw, body
     n_rows = table.num_rows
     if n_rows == 0:
         raise InputError(f"no data rows after the header (line {header_line})", path=path)
