@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -22,3 +23,13 @@ def rerun_check(path) -> subprocess.CompletedProcess:
 @pytest.fixture
 def data_dir() -> Path:
     return DATA
+
+
+# Property tests run the same examples on every run (a red CI is reproducible); set
+# FSWLOG_HYPOTHESIS=random to explore new examples locally.
+from hypothesis import settings as _hsettings  # noqa: E402
+
+_hsettings.register_profile("fswlog", derandomize=True, deadline=None, print_blob=True)
+_hsettings.register_profile("random", deadline=None, print_blob=True)
+_hsettings.load_profile("random" if os.environ.get("FSWLOG_HYPOTHESIS") == "random"
+                        else "fswlog")

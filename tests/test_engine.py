@@ -53,6 +53,7 @@ def make_log(seed: int, n: int, exp: Experiment, nan_frac: float = 0.02,
         a[rng.random(n) < nan_frac] = np.nan
     M[:lead_nan] = np.nan
     n_set = np.where(rng.random(n) < nan_frac, np.nan, np.round(n_rpm, -1))
+    n_set[0] = 1000.0  # the operator's command is logged from row 0 (bumpless start needs it)
     active = None
     if logged_active:
         edges = np.sort(rng.integers(0, n + 1, 4))
@@ -199,6 +200,7 @@ def test_same_input_twice_gives_the_same_bits(engine_name):
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 2 ** 32 - 1), alloy=st.sampled_from(list(ALLOY_TABLE)),
        friction=st.sampled_from(["seed", "coulomb"]), logged_set_point=st.booleans())
+@example(seed=201, alloy="EN AW-6082-T6", friction="seed", logged_set_point=False)
 def test_compiled_and_reference_agree_bit_for_bit(seed, alloy, friction, logged_set_point):
     exp = exp_for(alloy, friction, n_max_rpm=2000.0, T_corr_k=-15.0)
     inputs = make_log(seed, 250, exp, nan_frac=0.03, lead_nan=2,
