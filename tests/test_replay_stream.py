@@ -1,0 +1,124 @@
+"""The streaming replay (block by block, constant memory) against the in-memory one."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from fswlog import dataset, replay, simulate
+from fswlog.errors import InputError, VerificationError
+from fswlog.ingest import ingest
+from fswlog.mcapio import atomic_output
+
+
+@pytest.fixture(scope="module")
+def closed_loop_mcap(tmp_path_factory):
+    """A short simulated closed-loop weld (exp. 11), ingested from its raw CSV."""
+    d = tmp_path_factory.mktemp("cl")
+    res = simulate.simulate(11, duration_s=12.0)
+    csv, toml = simulate.write_raw(res, d, stem="w")
+    out = d / "w.mcap"
+    ingest(str(csv), str(out), meta=str(toml))
+    return out
+
+
+def in_memory(path):
+    log = dataset.read_mcap(path)
+    return replay.replay_log(log)
+
+
+@pytest.mark.parametrize("block_rows", [997, 4096, 1 << 20])
+def test_stream_equals_in_memory_bit_for_bit(tmp_path, closed_loop_mcap, block_rows):
+    out = tmp_path / "s.mcap"
+    rep, exp, _ver, _err = replay.stream_replay(str(closed_loop_mcap), str(out),
+                                                block_rows=block_rows)
+    mem_log, mem_rep = in_memory(closed_loop_mcap)
+    got = dataset.read_mcap(out)
+    assert rep.mode == mem_rep.mode == "closed_loop"
+    assert rep.timebase.sample_period_s == mem_rep.timebase.sample_period_s
+    assert (rep.held_steps, rep.skipped_steps) == (mem_rep.held_steps, mem_rep.skipped_steps)
+    assert set(got.replay) == set(mem_log.replay)
+    for k, v in mem_log.replay.items():
+        assert got.replay[k].view(np.uint64).tolist() == v.view(np.uint64).tolist(), k
+    # the input channels travel unchanged
+    src = dataset.read_mcap(closed_loop_mcap)
+    for k, v in src.signals.items():
+        assert np.array_equal(got.signals[k], v, equal_nan=True), k
+    t, v = src.sparse["temperature_c"]
+    assert np.array_equal(got.sparse["temperature_c"][1], v, equal_nan=True)
+    assert got.metadata["replay"]["mode"] == "closed_loop"
+    assert got.experiment == src.experiment
+
+
+def test_stream_verify_is_bit_exact_on_a_simulated_weld(tmp_path, closed_loop_mcap):
+    rep, _exp, ver, err = replay.stream_replay(str(closed_loop_mcap), None, do_verify=True,
+                                               block_rows=1500)
+    assert err is None and ver["ok"]
+    assert ver["signals"]["spindle_speed_set_rpm"]["max_abs_diff"] == 0.0
+    assert ver["signals"]["temperature_hat_c"]["max_abs_diff"] == 0.0
+    assert rep.online_max_abs_diff_c == 0.0
+
+
+def test_stream_verify_finds_a_changed_parameter(closed_loop_mcap):
+    _rep, _exp, ver, err = replay.stream_replay(str(closed_loop_mcap), None, do_verify=True,
+                                                overrides=("twin.K_i=900",))
+    assert isinstance(err, VerificationError)
+    assert not ver["ok"] and ver["signals"]["temperature_hat_c"]["first_step"] is not None
+
+
+def test_stream_is_deterministic(tmp_path, closed_loop_mcap):
+    for name in ("a.mcap", "b.mcap"):
+        replay.stream_replay(str(closed_loop_mcap), str(tmp_path / name), block_rows=2048)
+    assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
+
+
+def test_multi_rate_input_falls_back(tmp_path):
+    n = 300
+    log = dataset.WeldLog(time_s=np.arange(n) * 0.001)
+    log.signals["spindle_speed_rpm"] = np.full(n, 1000.0)
+    log.signals["axial_force_n"] = np.full(n, 8300.0)
+    keep = np.arange(0, n, 3)
+    log.sparse["spindle_torque_nm"] = (log.time_s[keep], np.full(len(keep), 110.0))
+    p = tmp_path / "m.mcap"
+    with atomic_output(p) as f:
+        dataset.write_mcap(log, f)
+    assert replay.stream_replay(str(p), str(tmp_path / "o.mcap")) is None
+    assert not (tmp_path / "o.mcap").exists()
+    assert [x.name for x in tmp_path.iterdir()] == ["m.mcap"]  # no temp file left
+
+
+def test_stream_refuses_a_gap_and_leaves_nothing(tmp_path):
+    n = 5000
+    t = np.arange(n) * 0.001
+    t[3000:] += 0.05
+    log = dataset.WeldLog(time_s=t)
+    for k, v in (("spindle_torque_nm", 110.0), ("spindle_speed_rpm", 1000.0),
+                 ("axial_force_n", 8300.0)):
+        log.signals[k] = np.full(n, v)
+    p = tmp_path / "g.mcap"
+    with atomic_output(p) as f:
+        dataset.write_mcap(log, f)
+    with pytest.raises(InputError, match=r"worst step 0\.051 s at t = 2\.999 s "
+                                         r"\(row 3000 → 3001\)"):
+        replay.stream_replay(str(p), str(tmp_path / "o.mcap"), block_rows=1000)
+    assert not (tmp_path / "o.mcap").exists()
+    with pytest.raises(InputError, match=r"worst step 0\.051 s at t = 2\.999 s"):
+        replay.replay_log(dataset.read_mcap(p))
+
+
+def test_stream_of_a_truncated_file_keeps_the_complete_chunks(tmp_path, closed_loop_mcap):
+    raw = closed_loop_mcap.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(raw[: len(raw) * 2 // 3])
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        res = replay.stream_replay(str(cut), str(tmp_path / "o.mcap"))
+    if res is None:  # parameters or channels not reached: the in-memory path handles it
+        return
+    rep = res[0]
+    assert any("truncated" in str(w.message) for w in rec)
+    assert any("truncated" in w for w in rep.warnings)
+    got = dataset.read_mcap(tmp_path / "o.mcap")
+    assert 0 < got.n_rows < 12000
