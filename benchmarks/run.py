@@ -279,7 +279,7 @@ def machine() -> dict[str, Any]:
 
 def loadavg() -> list[float] | None:
     try:
-        return list(os.getloadavg())
+        return [round(x, 2) for x in os.getloadavg()]
     except OSError:
         return None
 
@@ -590,6 +590,8 @@ def profile_commands(d: Path, csv_path: Path, tmp: Path) -> dict[str, Any]:
             jpath.unlink()
         else:
             doc["error"] = r["stderr_tail"]
+        doc["display"] = "fswlog " + shlex.join(args).replace(str(d) + "/", "").replace(
+            str(SAMPLE_LOGS), "sample_logs")
         out[name] = doc
         progress(f"profiled {name}: {doc.get('wall_s_under_profile', float('nan')):.2f} s under "
                  f"cProfile, peak RSS {doc.get('ru_maxrss_bytes', 0) / 2**20:.0f} MiB")
@@ -860,7 +862,7 @@ def _md_table(header: list[str], rows: list[list[str]]) -> list[str]:
 
 
 def _profile_md(name: str, doc: dict[str, Any]) -> list[str]:
-    lines = [f"#### `{' '.join(doc.get('args', [name]))}`".replace(str(REPO) + "/", ""), ""]
+    lines = [f"#### `{doc.get('display', name)}`", ""]
     if "cprofile" not in doc:
         return lines + [f"profile failed: {doc.get('error', '?')}", ""]
     cp = doc["cprofile"]

@@ -86,3 +86,42 @@ def echo(text: str = "") -> None:
 def note(text: str) -> None:
     """Progress and notes go to stderr so stdout stays machine-readable."""
     click.echo(text, err=True)
+
+
+def jobs_option(func: Callable[..., Any]) -> Callable[..., Any]:
+    return click.option(
+        "-j", "--jobs", type=click.IntRange(min=0), default=0, show_default=True,
+        metavar="N", help="Files processed in parallel (0 = one per core; 1 = serial). "
+                          "The results are the same either way.")(func)
+
+
+class ProgressBar:
+    """Progress on stderr: a bar redrawn in place on a terminal, one line per file
+    otherwise (logs, CI)."""
+
+    def __init__(self, label: str = "") -> None:
+        self.label = label
+        self.tty = sys.stderr.isatty()
+        self._drawn = False
+
+    def __call__(self, i: int, n: int, path: str) -> None:
+        if n <= 1:
+            return
+        name = os.path.basename(str(path))
+        if not self.tty:
+            click.echo(f"[{i}/{n}] {name} …", err=True)
+            return
+        width = 30
+        done = int(width * i / n)
+        sys.stderr.write(f"\r{self.label}[{'#' * done}{'.' * (width - done)}] {i}/{n} "
+                         f"{name[:40]:<40}")
+        sys.stderr.flush()
+        self._drawn = True
+        if i == n:
+            self.close()
+
+    def close(self) -> None:
+        if self._drawn:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+            self._drawn = False

@@ -15,10 +15,10 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "info": ("info", "info", "Show channels, sample counts, rates, gaps and metadata."),
     "export": ("export", "export", "Export every channel on the base clock to CSV/Parquet."),
     "replay": ("replay", "replay", "Replay the twin and the controller step-exact over a log."),
-    "report": ("report", "report", "RMSPE, error statistics, step response, control performance."),
+    "report": ("report", "report", "RMSPE, error statistics, step responses, control."),
     "view": ("view", "view", "Show logs and replays on Rerun timelines with a ready layout."),
-    "campaign": ("campaign", "campaign", "Ingest, replay, report and view a whole folder of welds."),
-    "simulate": ("simulate", "simulate", "Simulate welds (the paper's 14 experiments) as raw logs."),
+    "campaign": ("campaign", "campaign", "Ingest, replay, report and view a folder of welds."),
+    "simulate": ("simulate", "simulate", "Simulate welds (the paper's 14 experiments)."),
 }
 
 

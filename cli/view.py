@@ -4,7 +4,16 @@ from __future__ import annotations
 
 import click
 
-from ._common import echo, force_option, handle_errors, meta_option, note, set_option
+from ._common import (
+    ProgressBar,
+    echo,
+    force_option,
+    handle_errors,
+    jobs_option,
+    meta_option,
+    note,
+    set_option,
+)
 
 
 @click.command()
@@ -29,10 +38,11 @@ from ._common import echo, force_option, handle_errors, meta_option, note, set_o
 @click.option("--mode", type=click.Choice(["auto", "off", "closed_loop", "shadow"]),
               default="auto", show_default=True,
               help="Controller replay mode; a mode other than auto always replays.")
+@jobs_option
 @force_option
 @handle_errors
 def view(paths, save_path, spawn, serve, web, port, web_port, meta, overrides, compare, mode,
-         force):
+         jobs, force):
     """Show weld logs and their replays on Rerun timelines with a ready layout.
 
     FILE... are MCAP weld logs (replayed or not) or raw logs. A log without replay
@@ -56,7 +66,8 @@ def view(paths, save_path, spawn, serve, web, port, web_port, meta, overrides, c
     kwargs = {"meta": meta, "overrides": overrides, "compare": compare or None,
               "mode": None if mode == "auto" else mode}
     if save_path:
-        prepared = lib.save(paths, save_path, force=force, **kwargs)
+        prepared = lib.save(paths, save_path, force=force, jobs=jobs, progress=ProgressBar(),
+                            **kwargs)
         for p in prepared:
             echo(p.describe())
         echo(f"wrote {save_path}")

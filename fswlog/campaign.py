@@ -58,8 +58,17 @@ def prepare_one(src: str, out_dir: str, *, overrides: tuple[str, ...] = (),
     return out
 
 
+def _prepare_safe(src: str, *, out_dir: str, overrides: tuple[str, ...],
+                  force: bool) -> tuple[str | None, str | None]:
+    try:
+        return prepare_one(src, out_dir, overrides=overrides, force=force), None
+    except FswlogError as err:
+        return None, str(err)
+
+
 def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bool = False,
-        view: bool = True, progress: Callable[[str], None] | None = None) -> CampaignResult:
+        view: bool = True, progress: Callable[[str], None] | None = None,
+        jobs: int | None = 0) -> CampaignResult:
     """Run the pipeline over every weld log of *folder* (see
     :func:`fswlog.report.folder_logs`) and write into *out_dir*: ``<stem>.mcap``,
     ``<stem>.replay.mcap``, ``rmspe.json``, ``rmspe.md``, ``rmspe.csv`` and
@@ -75,16 +84,26 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
                          path=folder)
     res = CampaignResult(out_dir=out_dir)
     say = progress or (lambda _msg: None)
-    for i, src in enumerate(sources, 1):
-        say(f"[{i}/{len(sources)}] ingest + replay {os.path.basename(src)} …")
-        try:
-            res.replayed.append(prepare_one(src, out_dir, overrides=overrides, force=force))
-        except FswlogError as err:
-            res.errors.append(str(err))
+    from functools import partial
+
+    from .parallel import map_ordered
+
+    done = [0]
+
+    def finished(i: int, _r: Any) -> None:
+        done[0] += 1
+        say(f"[{done[0]}/{len(sources)}] ingested + replayed {os.path.basename(sources[i])}")
+
+    for out, err in map_ordered(partial(_prepare_safe, out_dir=out_dir, overrides=overrides,
+                                        force=force), sources, jobs=jobs, on_done=finished):
+        if out is not None:
+            res.replayed.append(out)
+        else:
+            res.errors.append(err)
     if not res.replayed:
         return res
     say("report rmspe …")
-    rep = report_mod.rmspe(res.replayed)
+    rep = report_mod.rmspe(res.replayed, jobs=jobs)
     res.report = rep
     for fmt, name in (("json", "rmspe.json"), ("markdown", "rmspe.md"), ("csv", "rmspe.csv")):
         path = os.path.join(out_dir, name)
@@ -97,7 +116,7 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
         from . import view as view_mod
 
         rrd = os.path.join(out_dir, "campaign.rrd")
-        view_mod.save(res.replayed, rrd, force=True)
+        view_mod.save(res.replayed, rrd, force=True, jobs=jobs)
         res.outputs.append(rrd)
     return res
 

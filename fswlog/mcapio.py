@@ -105,9 +105,11 @@ class _Layout:
     lens: list[bytes] = field(init=False)
 
     def __post_init__(self) -> None:
-        self.tags = [_tag(n, 1 if k == "f8" else 2) for n, k in zip(self.numbers, self.kinds)]
+        self.tags = [_tag(n, 1 if k == "f8" else 2)
+                     for n, k in zip(self.numbers, self.kinds, strict=True)]
         self.lens = [b"" if k == "f8" else _varint(8 * int(k[1:])) for k in self.kinds]
-        layout = [(nm, len(t), k) for nm, t, k in zip(self.names, self.tags, self.kinds)]
+        layout = [(nm, len(t), k)
+                  for nm, t, k in zip(self.names, self.tags, self.kinds, strict=True)]
         self.dtype = _record_dtype(layout)
 
     @property
@@ -242,7 +244,7 @@ class Writer:
             rec["lt"] = lt[start:stop]
             rec["pt"] = lt[start:stop]
             for i, ((_nm, _num, vals), tag, lenb) in enumerate(
-                    zip(columns, layout.tags, layout.lens)):
+                    zip(columns, layout.tags, layout.lens, strict=False)):
                 rec[f"tag{i}"] = np.void(tag)
                 if layout.kinds[i] != "f8":
                     rec[f"n{i}"] = np.void(lenb)
@@ -253,12 +255,13 @@ class Writer:
             self._seq[channel_id] = seq0 + (stop - start)
             self._write_chunk(channel_id, rec, lt[start:stop])
 
-    def write_messages(self, channel_id: int, log_time_ns: list[int], payloads: list[bytes]) -> None:
+    def write_messages(self, channel_id: int, log_time_ns: list[int],
+                       payloads: list[bytes]) -> None:
         """Write messages with arbitrary payloads (slow path, e.g. text columns)."""
         if not payloads:
             return
         parts = []
-        for t, p in zip(log_time_ns, payloads):
+        for t, p in zip(log_time_ns, payloads, strict=False):
             seq = self._seq[channel_id]
             self._seq[channel_id] = seq + 1
             parts.append(struct.pack("<BQHIQQ", OP_MESSAGE, _MSG_HEADER - 9 + len(p), channel_id,
@@ -350,7 +353,8 @@ class Writer:
         self._metadata_indexes.append(MetadataIndex(offset=start, length=self._pos - start,
                                                     name=name))
 
-    def add_attachment(self, name: str, data: bytes, *, media_type: str = "application/octet-stream",
+    def add_attachment(self, name: str, data: bytes, *,
+                       media_type: str = "application/octet-stream",
                        log_time: int = 0, create_time: int = 0) -> None:
         from mcap.records import Attachment, AttachmentIndex
 
@@ -654,7 +658,7 @@ class _ChannelDecoder:
         lengths = [len(b["log_time_ns"]) for b in self.blocks]
         for k in names:
             parts = []
-            for b, n in zip(self.blocks, lengths):
+            for b, n in zip(self.blocks, lengths, strict=False):
                 if k in b:
                     parts.append(b[k])
                 else:  # a field absent from some messages: NaN there

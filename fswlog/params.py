@@ -353,7 +353,7 @@ def validate(exp: Experiment, *, path: str | None = None) -> None:
         need(m.T_inf_c <= tw.T_init_c <= m.T_m_c, "twin", "T_init_c",
              f"must lie in [T_inf_c, T_m_c] = [{m.T_inf_c:g}, {m.T_m_c:g}] °C")
     rpm = [r for r, _ in tw.idle_torque_table]
-    need(all(b > a for a, b in zip(rpm, rpm[1:])), "twin", "idle_torque_table",
+    need(all(b > a for a, b in zip(rpm, rpm[1:], strict=False)), "twin", "idle_torque_table",
          "speeds must be strictly increasing")
     need(all(math.isfinite(x) for row in tw.idle_torque_table for x in row), "twin",
          "idle_torque_table", "values must be finite")

@@ -836,12 +836,14 @@ def report_file(source: Source | str, options: ReportOptions) -> FileReport | Fi
 
 def run(paths: Iterable[str | os.PathLike[str]], options: ReportOptions, *,
         progress: Progress | None = None,
-        on_result: OnResult | None = None) -> CampaignReport:
+        on_result: OnResult | None = None, jobs: int | None = 1) -> CampaignReport:
     """Report every file of *paths* (see :func:`collect_paths`) with *options*; a file
     that fails is recorded in ``errors`` and the others are still reported.
 
-    *progress* is called as ``progress(i, n, path)`` before file *i* of *n*;
-    *on_result* with each file's result (and each collection error) as it is known.
+    *progress* is called as ``progress(i, n, path)`` as file *i* of *n* is started (one
+    worker) or finished (*jobs* workers, 0 = one per core); *on_result* with each
+    file's result (and each collection error) as it is known. Results are in input
+    order whatever *jobs* is.
     """
     if options.kind not in KINDS:
         raise ParameterError(f"unknown report kind {options.kind!r}; expected one of "
@@ -856,12 +858,32 @@ def run(paths: Iterable[str | os.PathLike[str]], options: ReportOptions, *,
     for e in errors:
         if on_result is not None:
             on_result(e)
-    for i, src in enumerate(sources, 1):
-        if progress is not None:
-            progress(i, len(sources), src.path)
-        r = report_file(src, options)
+    from functools import partial
+
+    from .parallel import map_ordered, resolve_jobs
+
+    parallel = resolve_jobs(jobs, len(sources)) > 1
+    done = [0]
+
+    def finished(_i: int, r: Any) -> None:
+        done[0] += 1
+        if parallel and progress is not None:
+            progress(done[0], len(sources), sources[_i].path)
         if on_result is not None:
             on_result(r)
+
+    def serial_fn(item: tuple[int, Source]) -> Any:
+        i, src = item
+        if progress is not None:
+            progress(i + 1, len(sources), src.path)
+        return report_file(src, options)
+
+    if parallel:
+        results = map_ordered(partial(report_file, options=options), sources, jobs=jobs,
+                              on_done=finished)
+    else:
+        results = map_ordered(serial_fn, list(enumerate(sources)), jobs=1, on_done=finished)
+    for r in results:
         if isinstance(r, FileReport):
             out.files.append(r)
         elif isinstance(r, Skipped):
@@ -877,32 +899,32 @@ def run(paths: Iterable[str | os.PathLike[str]], options: ReportOptions, *,
 def rmspe(paths: Iterable[str | os.PathLike[str]], *, window: Window | None = None,
           overrides: Sequence[str] = (), kelvin: bool = False, plot: bool = False,
           progress: Progress | None = None, on_result: OnResult | None = None,
-          ) -> CampaignReport:
+          jobs: int | None = 1) -> CampaignReport:
     """RMSPE and error statistics of T̂ against the thermocouple, one row per file,
     with the campaign summary (pooled and mean of experiments)."""
     return run(paths, ReportOptions("rmspe", window, tuple(overrides), kelvin, plot=plot),
-               progress=progress, on_result=on_result)
+               progress=progress, on_result=on_result, jobs=jobs)
 
 
 def steps(paths: Iterable[str | os.PathLike[str]], *, window: Window | None = None,
           overrides: Sequence[str] = (), plot: bool = False,
           progress: Progress | None = None, on_result: OnResult | None = None,
-          ) -> CampaignReport:
+          jobs: int | None = 1) -> CampaignReport:
     """Step responses of T and T̂ to the n_set steps of the step-response welds."""
     return run(paths, ReportOptions("steps", window, tuple(overrides), plot=plot),
-               progress=progress, on_result=on_result)
+               progress=progress, on_result=on_result, jobs=jobs)
 
 
 def control(paths: Iterable[str | os.PathLike[str]], *, window: Window | None = None,
             overrides: Sequence[str] = (), settle_s: float = 10.0, plot: bool = False,
             progress: Progress | None = None, on_result: OnResult | None = None,
-            ) -> CampaignReport:
+            jobs: int | None = 1) -> CampaignReport:
     """Control performance of the closed-loop welds (shadow replays labelled)."""
     if not (isinstance(settle_s, (int, float)) and math.isfinite(settle_s) and settle_s >= 0):
         raise ParameterError(f"settle_s must be a finite number ≥ 0, got {settle_s!r}")
     return run(paths, ReportOptions("control", window, tuple(overrides),
                                     settle_s=float(settle_s), plot=plot),
-               progress=progress, on_result=on_result)
+               progress=progress, on_result=on_result, jobs=jobs)
 
 
 # --- rows -------------------------------------------------------------------------------

@@ -13,7 +13,7 @@ regenerated with ``python -m fswlog.schema`` and checked by the tests.
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache, lru_cache
 from pathlib import Path
 
 from .signals import LOG_SIGNALS, REPLAY_SIGNALS
@@ -95,7 +95,7 @@ def file_descriptor_set() -> bytes:
     return fds.SerializeToString(deterministic=True)
 
 
-@lru_cache(maxsize=None)
+@cache
 def message_class(full_name: str):
     """The protobuf message class for one schema (slow path: decoding odd layouts)."""
     from google.protobuf import descriptor_pb2, descriptor_pool, message_factory

@@ -900,15 +900,27 @@ def write_rrd(rec: rr.RecordingStream, out: str | os.PathLike[str], *,
 
 def _open(paths: Sequence[str | os.PathLike[str]], *, meta: str | None,
           overrides: Sequence[str], compare: Any, mode: str | None,
-          engine: str, recording_id: str | None = None
-          ) -> tuple[rr.RecordingStream, list[PreparedLog]]:
+          engine: str, recording_id: str | None = None, jobs: int | None = 1,
+          progress: Any = None) -> tuple[rr.RecordingStream, list[PreparedLog]]:
     if not paths:
         raise InputError("no weld log to show")
     variants = _variants(compare)
     if overrides:
         params_mod.with_overrides(params_mod.Experiment(), list(overrides))  # fail early
-    prepared = [prepare_file(p, meta=meta, overrides=overrides, compare=variants, mode=mode,
-                             engine=engine) for p in paths]
+    from functools import partial
+
+    from .parallel import map_ordered
+
+    done = [0]
+
+    def finished(i: int, _r: Any) -> None:
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], len(paths), str(paths[i]))
+
+    prepared = map_ordered(partial(prepare_file, meta=meta, overrides=overrides,
+                                   compare=variants, mode=mode, engine=engine),
+                           list(paths), jobs=jobs, on_done=finished)
     return _build(prepared, recording_id=recording_id)
 
 
@@ -916,12 +928,15 @@ def save(paths: Sequence[str | os.PathLike[str]], out: str | os.PathLike[str], *
          meta: str | None = None, overrides: Sequence[str] = (),
          compare: str | Sequence[str] | None = None, mode: str | None = None,
          engine: str = "compiled", force: bool = False,
-         recording_id: str | None = None) -> list[PreparedLog]:
-    """Prepare *paths*, build one recording and write it to *out* (``.rrd``), headless.
-    Returns the prepared logs (with the roots they were logged under)."""
+         recording_id: str | None = None, jobs: int | None = 1,
+         progress: Any = None) -> list[PreparedLog]:
+    """Prepare *paths* (on *jobs* worker processes; 0 = one per core), build one
+    recording and write it to *out* (``.rrd``), headless. Returns the prepared logs
+    (with the roots they were logged under)."""
     _check_output(out, force=force)  # before the replays, not after
     rec, prepared = _open(paths, meta=meta, overrides=overrides, compare=compare, mode=mode,
-                          engine=engine, recording_id=recording_id)
+                          engine=engine, recording_id=recording_id, jobs=jobs,
+                          progress=progress)
     write_rrd(rec, out, force=force)
     return prepared
 

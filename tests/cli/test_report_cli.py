@@ -48,7 +48,10 @@ def test_table_on_stdout_phases_and_progress_on_stderr(folder):
     # e = +5 K at 21 samples: RMSPE 5/500 = 1 %, bias 5 K
     assert "1.00" in a.split() and "21" in a.split()
     assert any(ln.startswith("POOLED") for ln in out)
-    assert "[1/2] a.mcap …" in r.stderr and "[2/2] c.mcap …" in r.stderr
+    # one progress line per file (in completion order: files run in parallel)
+    progress = sorted(ln for ln in r.stderr.splitlines() if ln.startswith("[") and "/2]" in ln)
+    assert [ln[:5] for ln in progress] == ["[1/2]", "[2/2]"]
+    assert {ln.split()[1] for ln in progress} == {"a.mcap", "c.mcap"}
     assert "exp-a: window 0.50–2.50 s (weld phase); phases: weld 0.50–2.50 s from the " \
            "experiment file" in r.stderr
     assert "phases" not in r.stdout

@@ -1,0 +1,41 @@
+"""All cores: a process pool gives the same results, in the same order, as a serial run."""
+
+from __future__ import annotations
+
+import pytest
+
+from fswlog import report, simulate
+from fswlog.parallel import map_ordered, resolve_jobs
+
+
+def _square(x: int) -> int:
+    return x * x
+
+
+def test_map_ordered_keeps_input_order():
+    done = []
+    out = map_ordered(_square, list(range(7)), jobs=2, on_done=lambda i, r: done.append(i))
+    assert out == [x * x for x in range(7)]
+    assert sorted(done) == list(range(7))
+
+
+def test_resolve_jobs():
+    assert resolve_jobs(1, 10) == 1
+    assert resolve_jobs(8, 3) == 3
+    assert resolve_jobs(0, 100) >= 1
+
+
+@pytest.fixture(scope="module")
+def two_welds(tmp_path_factory):
+    d = tmp_path_factory.mktemp("welds")
+    for n in (1, 11):
+        simulate.write_raw(simulate.simulate(n, duration_s=25.0), d)
+    return d
+
+
+def test_parallel_report_equals_serial(two_welds):
+    serial = report.rmspe([two_welds], jobs=1)
+    parallel = report.rmspe([two_welds], jobs=2)
+    assert serial.ok and parallel.ok and len(serial.files) == 2
+    for fmt in ("json", "csv"):
+        assert report.format_rows(serial, fmt) == report.format_rows(parallel, fmt)
