@@ -11,7 +11,9 @@ script does, but inside this process, with
 - a sampler thread that reads ``/proc/self/statm`` every few ms and records the main
   thread's Python stack at each sample (a py-spy-free sampling profile), so the peak
   resident set can be attributed to the fswlog function that was running when it was
-  reached; ``ru_maxrss`` gives the exact peak.
+  reached; ``ru_maxrss`` gives the exact peak. Other threads (fswlog's compression and
+  decompression workers, which cProfile does not see) are sampled too: the innermost
+  fswlog frame of each busy worker is counted.
 
 Writes a JSON document (see :func:`main`) for ``benchmarks/run.py``. Used by the harness
 only; the timings are inflated by the profiler (reported as such).
@@ -62,13 +64,25 @@ class Sampler(threading.Thread):
         self.peak_t = 0.0
         self.leaf_fswlog: collections.Counter[str] = collections.Counter()
         self.leaf_any: collections.Counter[str] = collections.Counter()
+        # other threads (e.g. compression / decompression workers): innermost fswlog frame
+        self.workers: collections.Counter[str] = collections.Counter()
         self.t0 = time.perf_counter()
 
     def run(self) -> None:
         while not self.stop.is_set():
             rss = _rss_bytes()
             t = time.perf_counter() - self.t0
-            frame = sys._current_frames().get(self.main_ident)
+            frames = sys._current_frames()
+            for ident, wf in frames.items():
+                if ident in (self.main_ident, threading.get_ident()):
+                    continue
+                while wf is not None:
+                    name = _frame_name(wf.f_code)
+                    if _own(name):
+                        self.workers[name] += 1
+                        break
+                    wf = wf.f_back
+            frame = frames.get(self.main_ident)
             stack = []
             while frame is not None:
                 stack.append(_frame_name(frame.f_code))
@@ -100,7 +114,7 @@ def _label(func: tuple[str, int, str]) -> str:
 def _stats_doc(prof: cProfile.Profile, top: int = 40) -> dict:
     st = pstats.Stats(prof)
     rows = []
-    for func, (cc, nc, tt, ct, callers) in st.stats.items():  # type: ignore[attr-defined]
+    for func, (_cc, nc, tt, ct, callers) in st.stats.items():  # type: ignore[attr-defined]
         rows.append({
             "func": _label(func), "ncalls": nc, "tottime": tt, "cumtime": ct,
             "callers": {_label(c): {"ncalls": v[1], "tottime": v[2], "cumtime": v[3]}
@@ -152,6 +166,8 @@ def main() -> int:
         "exit_code": code,
         "wall_s_under_profile": wall,
         "ru_maxrss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
+        # largest single worker process, if the command used any (not profiled)
+        "children_maxrss_bytes": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024,
         "sampled_peak_rss_bytes": sampler.peak_rss,
         "sampled_peak_t_s": sampler.peak_t,
         "peak_stack": sampler.peak_stack,
@@ -160,6 +176,7 @@ def main() -> int:
         "rss_timeline": sampler.samples[:: max(1, len(sampler.samples) // 400)],
         "samples_by_fswlog_function": sampler.leaf_fswlog.most_common(25),
         "samples_by_leaf_function": sampler.leaf_any.most_common(25),
+        "worker_thread_samples_by_fswlog_function": sampler.workers.most_common(15),
         "cprofile": _stats_doc(prof),
     }
     with open(out_path, "w", encoding="utf-8") as f:

@@ -88,27 +88,53 @@ def progress(msg: str) -> None:
 # --- helpers --------------------------------------------------------------------------
 
 
-def repeat(fn: Callable[[], Any], reps: int) -> tuple[list[float], list[float]]:
-    """Wall and CPU (process) times of *reps* calls of *fn*."""
-    walls, cpus = [], []
+class Times(list):
+    """Wall times of repeated calls, with CPU time and rusage deltas per call."""
+
+    cpus: list[float]
+    rusage: list[dict[str, float]]
+
+
+def _rusage() -> Any:
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF)
+
+
+def repeat(fn: Callable[[], Any], reps: int) -> tuple[Times, list[float]]:
+    """Wall and CPU (process) times of *reps* calls of *fn*; ``walls.rusage`` holds the
+    user/system time and minor page faults of each call."""
+    walls, cpus = Times(), []
+    walls.rusage = []
     for _ in range(reps):
         gc.collect()
+        r0 = _rusage()
         c0, t0 = time.process_time(), time.perf_counter()
         out = fn()
         walls.append(time.perf_counter() - t0)
         cpus.append(time.process_time() - c0)
+        r1 = _rusage()
+        walls.rusage.append({"user_s": r1.ru_utime - r0.ru_utime,
+                             "sys_s": r1.ru_stime - r0.ru_stime,
+                             "minor_faults": r1.ru_minflt - r0.ru_minflt})
         del out
     return walls, cpus
 
 
 def timing_doc(n: int, walls: list[float], cpus: list[float] | None = None) -> dict[str, Any]:
     best = min(walls)
-    doc = {"n": n, "reps": len(walls), "wall_s": walls, "best_s": best,
+    i = walls.index(best)
+    doc = {"n": n, "reps": len(walls), "wall_s": list(walls), "best_s": best,
            "median_s": statistics.median(walls), "rate_best": n / best,
            "rate_median": n / statistics.median(walls)}
     if cpus:
         doc["cpu_s"] = cpus
-        doc["cpu_per_wall_best"] = cpus[walls.index(best)] / best if best > 0 else None
+        doc["cpu_per_wall_best"] = cpus[i] / best if best > 0 else None
+    ru = getattr(walls, "rusage", None)
+    if ru:
+        doc["rusage"] = ru
+        doc["best_user_s"], doc["best_sys_s"] = ru[i]["user_s"], ru[i]["sys_s"]
+        doc["best_minor_faults"] = ru[i]["minor_faults"]
     return doc
 
 
@@ -356,10 +382,11 @@ def bench_kernel(sizes: tuple[int, ...], data: Data, tmp: Path) -> dict[str, Any
     c = data.cols(REF_ROWS)
     for mode, ctl in (("twin", False), ("twin_l1", True)):
         inp = _inputs(c, ctl)
-        gc.collect()
-        c0, t0 = time.process_time(), time.perf_counter()
-        a = engine.run(inp, exp, T_s, controller=ctl, engine="reference").outputs
-        doc = timing_doc(REF_ROWS, [time.perf_counter() - t0], [time.process_time() - c0])
+        box: list[Any] = []
+        walls, cpus = repeat(lambda: box.append(
+            engine.run(inp, exp, T_s, controller=ctl, engine="reference").outputs), 1)
+        doc = timing_doc(REF_ROWS, walls, cpus)
+        a = box.pop()
         b = engine.run(inp, exp, T_s, controller=ctl).outputs
         doc["bit_identical_to_compiled"] = bool(
             a.keys() == b.keys() and all(np.array_equal(a[k].view(np.int64), b[k].view(np.int64))
@@ -871,6 +898,10 @@ def _profile_md(name: str, doc: dict[str, Any]) -> list[str]:
                  f"{doc['exit_code']}); peak RSS {_mib(doc['ru_maxrss_bytes'])}, reached at "
                  f"{doc['sampled_peak_t_s']:.2f} s in "
                  f"`{' ← '.join(doc['peak_stack'][:4]) or '?'}`.")
+    if doc.get("children_maxrss_bytes"):
+        lines.append(f"The command ran work in child processes (largest: "
+                     f"{_mib(doc['children_maxrss_bytes'])}); they are not profiled, the main "
+                     "process's time shows as waiting.")
     lines.append("")
     rows = []
     for f in cp["by_cumtime_fswlog"][:14]:
@@ -892,6 +923,12 @@ def _profile_md(name: str, doc: dict[str, Any]) -> list[str]:
         lines.append("Sampler (innermost fswlog frame, every ≈ "
                      f"{per * 1e3:.1f} ms): " + ", ".join(
                          f"`{f}` {c * per:.2f} s" for f, c in samp[:8]) + ".")
+        lines.append("")
+    wk = doc.get("worker_thread_samples_by_fswlog_function") or []
+    if wk:
+        per = doc["wall_s_under_profile"] / max(1, doc["n_samples"])
+        lines.append("Worker threads (sampled, thread-seconds): " + ", ".join(
+            f"`{f}` {c * per:.2f} s" for f, c in wk[:6]) + ".")
         lines.append("")
     tl = doc.get("rss_timeline") or []
     if tl:
@@ -950,17 +987,18 @@ def write_markdown(results: dict[str, Any], out: Path) -> None:
         for n, d in (k.get("compiled", {}).get(mode) or {}).items():
             rows.append([mode, _fmt_n(int(n)), _fmt_rate(d["rate_best"]),
                          _fmt_rate(d["rate_median"]), f"{d['best_s'] * 1e3:.1f} ms",
-                         f"{d.get('cpu_per_wall_best', 0):.2f}",
+                         f"{d.get('best_user_s', 0):.3f} / {d.get('best_sys_s', 0):.3f}",
                          f"{d.get('ratio_to_reference', float('nan')):.0f}×",
                          f"{100 * d['saturated_fraction']:.1f} / "
                          f"{100 * d['ill_conditioned_fraction']:.1f} %"])
         ref = k.get("reference", {}).get(mode)
         if ref:
             rows.append([f"{mode} (reference)", _fmt_n(ref["n"]), _fmt_rate(ref["rate_best"]),
-                         "", f"{ref['best_s']:.2f} s", f"{ref.get('cpu_per_wall_best', 0):.2f}",
+                         "", f"{ref['best_s']:.2f} s",
+                         f"{ref.get('best_user_s', 0):.2f} / {ref.get('best_sys_s', 0):.2f}",
                          "1×", ""])
     if rows:
-        L += _md_table(["mode", "samples", "best", "median", "time", "CPU/wall",
+        L += _md_table(["mode", "samples", "best", "median", "time", "user / sys s",
                         "vs reference", "saturated / ill-cond."], rows)
         L += ["", f"Kernel import + first call in the harness process: "
               f"{k.get('in_process_first_call_s', float('nan')):.2f} s (not in the figures). "

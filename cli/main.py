@@ -14,6 +14,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "ingest": ("ingest", "ingest", "Convert a raw weld log (CSV, Parquet, MAT, MF4) to MCAP."),
     "info": ("info", "info", "Show channels, sample counts, rates, gaps and metadata."),
     "export": ("export", "export", "Export every channel on the base clock to CSV/Parquet."),
+    "repair": ("repair", "repair", "Write a valid copy of a truncated or damaged MCAP file."),
     "replay": ("replay", "replay", "Replay the twin and the controller step-exact over a log."),
     "report": ("report", "report", "RMSPE, error statistics, step responses, control."),
     "view": ("view", "view", "Show logs and replays on Rerun timelines with a ready layout."),

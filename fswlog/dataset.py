@@ -40,6 +40,9 @@ BASE_TOPIC = "/weld"
 EXTRA_TOPIC = "/weld/extra"
 EXTRA_TEXT_TOPIC = "/weld/extra_text"
 REPLAY_TOPIC = "/replay"
+#: Rows per block when a log is written: every channel's samples of one block are written
+#: before the next block's (see write_mcap).
+WRITE_BLOCK_ROWS = 16384
 PARAM_RECORDS = ("experiment", "tool", "material", "twin", "controller", "plant")
 
 
@@ -209,25 +212,42 @@ def write_mcap(log: WeldLog, stream: Any, *, attachments: list[tuple[str, bytes,
             "units": json.dumps(units, ensure_ascii=False)}
     if origin:
         meta["log_time_origin_s"] = repr(origin)
-    jobs: list[Any] = []
+    # Channels first; the data are then written in blocks of rows, every channel's
+    # samples of a block before the next block, so a file cut short by a crash loses
+    # only its tail (for every channel), and a streaming reader meets the channels
+    # together.
+    writers: list[Any] = []  # callables (a, b, ta, tb, last) writing rows a..b
     cid = w.add_channel(BASE_TOPIC, sid, metadata=meta)
-    jobs.append(lambda: w.write_columns(cid, lt, [("time_s", 1, log.time_s)] + [
-        (n, LOG_BY_NAME[n].field_number, log.signals[n]) for n in base_names[1:]]))
+
+    def base(a: int, b: int, *_: Any) -> None:
+        w.write_columns(cid, lt[a:b], [("time_s", 1, log.time_s[a:b])] + [
+            (n, LOG_BY_NAME[n].field_number, log.signals[n][a:b]) for n in base_names[1:]])
+
+    writers.append(base)
     for name, (ts, vs) in log.sparse.items():
         sc = w.add_channel(f"{BASE_TOPIC}/{name}", sid, metadata={
             "fswlog.role": "multi_rate", "fields": f"time_s,{name}",
             "units": json.dumps({name: LOG_BY_NAME[name].unit}, ensure_ascii=False)})
-        jobs.append(lambda sc=sc, name=name, ts=ts, vs=vs: w.write_columns(
-            sc, _log_times(ts, origin),
-            [("time_s", 1, ts), (name, LOG_BY_NAME[name].field_number, vs)]))
+
+        def sparse(a: int, b: int, ta: float, tb: float, first: bool, last: bool,
+                   sc: int = sc, name: str = name, ts: np.ndarray = ts,
+                   vs: np.ndarray = vs) -> None:
+            i0 = 0 if first else int(np.searchsorted(ts, ta, side="left"))
+            i1 = len(ts) if last else int(np.searchsorted(ts, tb, side="left"))
+            if i1 > i0:
+                w.write_columns(sc, _log_times(ts[i0:i1], origin),
+                                [("time_s", 1, ts[i0:i1]),
+                                 (name, LOG_BY_NAME[name].field_number, vs[i0:i1])])
+
+        writers.append(sparse)
     if log.extra:
         esid = w.add_schema(schema.EXTRA, fds)
         enames = list(log.extra)
         ec = w.add_channel(EXTRA_TOPIC, esid, metadata={
             "fswlog.role": "extra", "columns": json.dumps(enames, ensure_ascii=False)})
         table = np.column_stack([log.extra[n] for n in enames])
-        jobs.append(lambda: w.write_columns(ec, lt, [("time_s", 1, log.time_s),
-                                                     ("values", 2, table)]))
+        writers.append(lambda a, b, *_: w.write_columns(
+            ec, lt[a:b], [("time_s", 1, log.time_s[a:b]), ("values", 2, table[a:b])]))
     if log.extra_text:
         tsid = w.add_schema(schema.EXTRA_TEXT, fds)
         tnames = list(log.extra_text)
@@ -235,13 +255,13 @@ def write_mcap(log: WeldLog, stream: Any, *, attachments: list[tuple[str, bytes,
             "fswlog.role": "extra_text", "columns": json.dumps(tnames, ensure_ascii=False)})
         cls = schema.message_class(schema.EXTRA_TEXT)
 
-        def write_text() -> None:
+        def text(a: int, b: int, *_: Any) -> None:
             payloads = [cls(time_s=float(log.time_s[i]),
                             values=[log.extra_text[n][i] for n in tnames]).SerializeToString(
-                                deterministic=True) for i in range(log.n_rows)]
-            w.write_messages(tc, [int(x) for x in lt], payloads)
+                                deterministic=True) for i in range(a, b)]
+            w.write_messages(tc, [int(x) for x in lt[a:b]], payloads)
 
-        jobs.append(write_text)
+        writers.append(text)
     if log.replay:
         rsid = w.add_schema(schema.REPLAY, fds)
         rnames = ["time_s"] + [s.name for s in REPLAY_SIGNALS[1:] if s.name in log.replay]
@@ -250,8 +270,9 @@ def write_mcap(log: WeldLog, stream: Any, *, attachments: list[tuple[str, bytes,
                                      ensure_ascii=False)}
         rmeta.update(replay_channel_metadata or {})
         rc = w.add_channel(REPLAY_TOPIC, rsid, metadata=rmeta)
-        jobs.append(lambda: w.write_columns(rc, lt, [("time_s", 1, log.time_s)] + [
-            (n, REPLAY_BY_NAME[n].field_number, log.replay[n]) for n in rnames[1:]]))
+        writers.append(lambda a, b, *_: w.write_columns(
+            rc, lt[a:b], [("time_s", 1, log.time_s[a:b])] + [
+                (n, REPLAY_BY_NAME[n].field_number, log.replay[n][a:b]) for n in rnames[1:]]))
     records = dict(log.metadata)
     if log.experiment is not None:
         records.update(params_mod.to_metadata(log.experiment))
@@ -259,8 +280,13 @@ def write_mcap(log: WeldLog, stream: Any, *, attachments: list[tuple[str, bytes,
     trailing = records.pop("replay", None)
     for name in sorted(records):
         w.add_metadata(name, records[name])
-    for job in jobs:
-        job()
+    n = log.n_rows
+    for a in range(0, max(n, 1), WRITE_BLOCK_ROWS):
+        b = min(n, a + WRITE_BLOCK_ROWS)
+        ta = float(log.time_s[a]) if n else 0.0
+        tb = float(log.time_s[b]) if b < n else np.inf
+        for job in writers:
+            job(a, b, ta, tb, a == 0, b >= n)
     if trailing is not None:
         w.add_metadata("replay", trailing)
     for name, data, media in attachments:

@@ -188,10 +188,11 @@ class Writer:
         self._crc = zlib.crc32(data, self._crc)
         self._pos += len(data)
 
-    def add_schema(self, name: str, data: bytes, encoding: str = "protobuf") -> int:
+    def add_schema(self, name: str, data: bytes, encoding: str = "protobuf", *,
+                   id: int | None = None) -> int:  # noqa: A002 - the MCAP field's name
         from mcap.records import Schema
 
-        sid = len(self._schemas) + 1
+        sid = len(self._schemas) + 1 if id is None else int(id)
         rec = Schema(id=sid, name=name, encoding=encoding, data=data)
         self._schemas.append(rec)
         rec.write(self._builder)
@@ -199,13 +200,14 @@ class Writer:
         return sid
 
     def add_channel(self, topic: str, schema_id: int, *, metadata: dict[str, str] | None = None,
-                    message_encoding: str = "protobuf") -> int:
+                    message_encoding: str = "protobuf",
+                    id: int | None = None) -> int:  # noqa: A002 - the MCAP field's name
         from mcap.records import Channel
 
         for k, v in (metadata or {}).items():
             if not isinstance(k, str) or not isinstance(v, str):
                 raise TypeError(f"channel {topic!r} metadata must map str to str, got {k!r}: {v!r}")
-        cid = len(self._channels) + 1
+        cid = len(self._channels) + 1 if id is None else int(id)
         rec = Channel(id=cid, topic=topic, message_encoding=message_encoding,
                       metadata=dict(metadata or {}), schema_id=schema_id)
         self._channels.append(rec)
@@ -232,6 +234,8 @@ class Writer:
             raise ValueError("all messages of a channel must share one layout")
         self._layouts[channel_id] = layout
         rows_per_chunk = max(1, self._chunk_bytes // layout.dtype.itemsize)
+        n_chunks = -(-n // rows_per_chunk)
+        rows_per_chunk = -(-n // n_chunks)  # even chunks, no small remainder
         lt = np.ascontiguousarray(log_time_ns, dtype="<u8")
         for start in range(0, n, rows_per_chunk):
             stop = min(n, start + rows_per_chunk)
@@ -337,6 +341,55 @@ class Writer:
         self._counts[channel_id] += len(lt)
         self._t0 = t0 if self._t0 is None else min(self._t0, t0)
         self._t1 = t1 if self._t1 is None else max(self._t1, t1)
+
+    def add_raw_chunk(self, body: bytes, data: bytes) -> None:
+        """Copy one Chunk record verbatim (*body*: the record after opcode and length;
+        *data*: its decompressed records) and write fresh message indexes for it."""
+        from mcap.records import ChunkIndex
+
+        self._flush()
+        t0, t1, usize, _crc = struct.unpack_from("<QQQI", body, 0)
+        (clen,) = struct.unpack_from("<I", body, 28)
+        comp = body[32:32 + clen].decode()
+        (dlen,) = struct.unpack_from("<Q", body, 32 + clen)
+        index: dict[int, list[tuple[int, int]]] = {}
+        pos = 0
+        while pos + 9 <= len(data):
+            op = data[pos]
+            (length,) = struct.unpack_from("<Q", data, pos + 1)
+            if op == OP_MESSAGE:
+                ch, _seq, lt = struct.unpack_from("<HIQ", data, pos + 9)
+                index.setdefault(ch, []).append((lt, pos))
+            pos += 9 + length
+        chunk_start = self._pos
+        self._emit(struct.pack("<BQ", OP_CHUNK, len(body)) + body)
+        chunk_len = self._pos - chunk_start
+        offsets = {}
+        idx_start = self._pos
+        for ch in sorted(index):
+            pairs = np.array(sorted(index[ch], key=lambda p: p[0]), dtype="<u8")
+            offsets[ch] = self._pos
+            rec = struct.pack("<HI", ch, pairs.nbytes) + pairs.tobytes()
+            self._emit(struct.pack("<BQ", OP_MESSAGE_INDEX, len(rec)) + rec)
+            self._counts[ch] = self._counts.get(ch, 0) + len(index[ch])
+        self._chunk_indexes.append(ChunkIndex(
+            message_start_time=t0, message_end_time=t1, chunk_start_offset=chunk_start,
+            chunk_length=chunk_len, message_index_offsets=offsets,
+            message_index_length=self._pos - idx_start, compression=comp,
+            compressed_size=dlen, uncompressed_size=usize))
+        if index:
+            self._t0 = t0 if self._t0 is None else min(self._t0, t0)
+            self._t1 = t1 if self._t1 is None else max(self._t1, t1)
+
+    def add_raw_message(self, body: bytes) -> None:
+        """Copy one Message record found outside chunks (it goes into its own chunk)."""
+        ch, seq, lt, pt = struct.unpack_from("<HIQQ", body, 0)
+        payload = body[22:]
+        self._seq.setdefault(ch, 0)
+        self._counts.setdefault(ch, 0)
+        rec = struct.pack("<BQHIQQ", OP_MESSAGE, 22 + len(payload), ch, seq, lt, pt) + payload
+        self._write_chunk_bytes(ch, rec, np.array([lt], dtype="<u8"),
+                                np.zeros(1, dtype="<u8"))
 
     def add_metadata(self, name: str, values: dict[str, str]) -> None:
         """A metadata record; every key and value must be a str (checked first, so a

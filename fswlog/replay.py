@@ -392,7 +392,7 @@ def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
     exp_file = params_mod.load(meta) if meta else None
     st: dict[str, Any] = {"records": {}, "exp": None, "sess": None, "buf": [], "rows": 0,
                           "writer": None, "chan_map": {}, "fields": {}, "clock": None,
-                          "tb": None, "mode": None, "first_time": None}
+                          "tb": None, "mode": None, "first_time": None, "early": []}
     channels: dict[str, Any] = {}
     ctx = mcapio.atomic_output(output, force=force) if output else None
     f = ctx.__enter__() if ctx else None
@@ -503,6 +503,9 @@ def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
             raise st["clock"].error()
         out = st["sess"].block(cols)
         write_block(BASE_TOPIC, cols)
+        for topic, early in st["early"]:
+            write_block(topic, early)
+        st["early"].clear()
         if st["writer"] is not None:
             rnames = st["replay_names"]
             st["writer"].write_columns(
@@ -519,10 +522,13 @@ def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
             return
         if topic == REPLAY_TOPIC:
             return
-        if st["sess"] is None and st["buf"]:
-            process()
         if st["sess"] is None:
-            raise _NotStreamable  # other channels before the base channel
+            # other channels' blocks before the first base block is replayed: keep them
+            # (small: the first block of rows), so the period estimate sees the same
+            # rows as the in-memory replay
+            st["early"].append((topic, {k: np.array(v) if isinstance(v, np.ndarray) else v
+                                        for k, v in block.items()}))
+            return
         write_block(topic, block)
 
     try:
@@ -530,6 +536,8 @@ def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
             contents = mcapio.scan(in_path, on_block=on_block, on_metadata=on_metadata,
                                    on_channel=on_channel)
             process()
+            if st["early"] and st["sess"] is None:
+                raise _NotStreamable  # other channels but no base samples
         except _NotStreamable:
             if ctx:
                 ctx.__exit__(_NotStreamable, _NotStreamable(), None)

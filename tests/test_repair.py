@@ -1,0 +1,135 @@
+"""`fswlog repair`: a valid file from a truncated or damaged one, and what was lost."""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from conftest import rerun_check
+
+from fswlog import dataset, mcapio
+from fswlog.cli import main
+from fswlog.errors import McapError, OutputExistsError
+from fswlog.repair import repair
+
+
+def make_log(n=40000):
+    rng = np.random.default_rng(5)
+    log = dataset.WeldLog(time_s=np.arange(n) * 0.001)
+    log.signals["spindle_torque_nm"] = rng.normal(110, 1, n)
+    log.signals["spindle_speed_rpm"] = rng.normal(1000, 1, n)
+    log.signals["axial_force_n"] = rng.normal(8300, 9, n)
+    keep = np.arange(0, n, 100)
+    log.sparse["temperature_c"] = (log.time_s[keep], rng.normal(450, 2, len(keep)))
+    log.metadata["provenance"] = {"source_file": "x.csv"}
+    return log
+
+
+@pytest.fixture
+def good(tmp_path):
+    p = tmp_path / "good.mcap"
+    with mcapio.atomic_output(p) as f:
+        dataset.write_mcap(make_log(), f)
+    return p
+
+
+def read_quiet(p):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return dataset.read_mcap(p)
+
+
+def test_truncated_mid_chunk(tmp_path, good):
+    raw = good.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(raw[: int(len(raw) * 0.6)])
+    res = repair(str(cut), str(tmp_path / "fixed.mcap"))
+    assert res.truncated_at is not None and not res.intact
+    assert res.kept_chunks > 0 and res.last_log_time_ns is not None
+    text = "\n".join(res.lines())
+    assert "ends early at byte" in text and "is lost" in text
+    assert rerun_check(tmp_path / "fixed.mcap").returncode == 0
+    salvaged = read_quiet(cut)
+    fixed = dataset.read_mcap(tmp_path / "fixed.mcap")  # valid now: no warning needed
+    assert fixed.truncated_at is None
+    assert 0 < fixed.n_rows < 40000
+    assert np.array_equal(fixed.time_s, salvaged.time_s)
+    assert np.array_equal(fixed.signals["spindle_torque_nm"],
+                          salvaged.signals["spindle_torque_nm"])
+    # interleaved layout: the thermocouple survives up to the cut too
+    assert 0 < len(fixed.sparse["temperature_c"][0]) < 400
+
+
+def test_intact_file_is_copied_whole(tmp_path, good):
+    res = repair(str(good), str(tmp_path / "copy.mcap"))
+    assert res.intact and res.truncated_at is None and not res.dropped
+    a, b = dataset.read_mcap(good), dataset.read_mcap(tmp_path / "copy.mcap")
+    assert np.array_equal(a.time_s, b.time_s)
+    assert a.metadata["provenance"] == b.metadata["provenance"]
+
+
+def test_crc_failure_drops_the_chunk(tmp_path, good):
+    from mcap.reader import make_reader
+
+    raw = bytearray(good.read_bytes())
+    with open(good, "rb") as f:
+        ci = make_reader(f).get_summary().chunk_indexes[1]
+    start = ci.chunk_start_offset + ci.chunk_length - ci.compressed_size
+    raw[start + ci.compressed_size // 2] ^= 0xFF
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(raw))
+    with pytest.raises(McapError, match="corrupt"):
+        mcapio.read(bad)
+    res = repair(str(bad), str(tmp_path / "fixed.mcap"))
+    assert len(res.dropped) == 1 and f"byte {ci.chunk_start_offset}" in res.dropped[0]
+    fixed = dataset.read_mcap(tmp_path / "fixed.mcap")
+    assert fixed.n_rows < 40000
+    assert rerun_check(tmp_path / "fixed.mcap").returncode == 0
+
+
+def test_other_tools_file(tmp_path):
+    from mcap.writer import Writer
+
+    p = tmp_path / "foreign.mcap"
+    with open(p, "wb") as f:
+        w = Writer(f)
+        w.start()
+        sid = w.register_schema(name="st", encoding="jsonschema", data=b"{}")
+        cid = w.register_channel(topic="/status", message_encoding="json", schema_id=sid)
+        for i in range(50):
+            w.add_message(cid, log_time=i, data=json.dumps({"i": i}).encode(), publish_time=i)
+        w.finish()
+    raw = p.read_bytes()
+    (tmp_path / "cut.mcap").write_bytes(raw[: len(raw) - 40])
+    res = repair(str(tmp_path / "cut.mcap"), str(tmp_path / "fixed.mcap"))
+    assert res.kept_messages == 50
+    c = mcapio.read(tmp_path / "fixed.mcap")
+    assert c.unknown == {"/status": 50}
+
+
+@pytest.mark.parametrize("content, message", [
+    (b"", "is empty"), (b"hello, this is not an MCAP file", "is not an MCAP file"),
+    (None, "nothing to recover")])
+def test_unrecoverable(tmp_path, good, content, message):
+    p = tmp_path / "x.mcap"
+    p.write_bytes(good.read_bytes()[:30] if content is None else content)
+    with pytest.raises(McapError, match=message):
+        repair(str(p), str(tmp_path / "out.mcap"))
+    assert not (tmp_path / "out.mcap").exists()
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["good.mcap", "x.mcap"]
+
+
+def test_existing_output_and_cli(tmp_path, good):
+    out = tmp_path / "o.mcap"
+    out.write_bytes(b"keep me")
+    with pytest.raises(OutputExistsError):
+        repair(str(good), str(out))
+    assert out.read_bytes() == b"keep me"
+    r = CliRunner().invoke(main, ["repair", str(good), "-o", str(out), "--force"])
+    assert r.exit_code == 0 and "nothing was lost" in r.stdout
+    r = CliRunner().invoke(main, ["repair", str(tmp_path / "missing.mcap"), "-o",
+                                  str(tmp_path / "z.mcap")])
+    assert r.exit_code == 1 and r.stderr.startswith("error: ") and "Traceback" not in r.stderr
