@@ -44,8 +44,9 @@ import sys
 import tempfile
 import time
 import traceback
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -303,6 +304,38 @@ def machine() -> dict[str, Any]:
     }
 
 
+def _cpu_jiffies() -> float | None:
+    """Busy CPU time of the whole machine so far [s] (from /proc/stat)."""
+    try:
+        with open("/proc/stat") as f:
+            parts = f.readline().split()[1:]
+        v = [int(x) for x in parts]
+        busy = v[0] + v[1] + v[2] + v[5] + v[6] + (v[7] if len(v) > 7 else 0)
+        return busy / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _own_cpu() -> float:
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
+class ForeignLoad:
+    """CPU used by *other* processes during a section, in cores (machine busy time minus
+    this harness and its children, over the wall time)."""
+
+    def __enter__(self) -> ForeignLoad:
+        self.m0, self.o0, self.t0 = _cpu_jiffies(), _own_cpu(), time.perf_counter()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        m1, o1, t1 = _cpu_jiffies(), _own_cpu(), time.perf_counter()
+        self.cores = None
+        if self.m0 is not None and m1 is not None and t1 > self.t0:
+            self.cores = max(0.0, ((m1 - self.m0) - (o1 - self.o0)) / (t1 - self.t0))
+
+
 def loadavg() -> list[float] | None:
     try:
         return [round(x, 2) for x in os.getloadavg()]
@@ -435,10 +468,10 @@ def _plain_write(c: dict[str, np.ndarray], n: int, path: Path) -> None:
         sid = w.register_schema(name=schema.WELD, encoding="protobuf",
                                 data=schema.file_descriptor_set())
         cid = w.register_channel(topic="/weld", message_encoding="protobuf", schema_id=sid)
-        for i in range(n):
-            msg = cls(**{k: col[i] for k, col in zip(names, cols)})
-            w.add_message(cid, log_time=lt[i], data=msg.SerializeToString(),
-                          publish_time=lt[i], sequence=i)
+        for i, (t, row) in enumerate(zip(lt, zip(*cols, strict=True), strict=True)):
+            msg = cls(**dict(zip(names, row, strict=True)))
+            w.add_message(cid, log_time=t, data=msg.SerializeToString(), publish_time=t,
+                          sequence=i)
         w.finish()
 
 
@@ -814,12 +847,14 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
             a, b = e["1000000"], e[big]
             ratio = b["peak_rss_bytes"] / a["peak_rss_bytes"]
             per_m = (b["peak_rss_bytes"] - a["peak_rss_bytes"]) / ((int(big) - 1e6) / 1e6)
-            add(f"peak RSS 1 M vs {_fmt_n(int(big))} samples",
+            add(f"peak RSS 1 M vs {_fmt_n(int(big))} samples (largest command)",
                 f"{_mib(a['peak_rss_bytes'])} → {_mib(b['peak_rss_bytes'])}",
-                "flat (streaming)", ratio < 1.25,
-                f"{ratio:.2f}× for {int(big) / 1e6:.1f}× the samples: grows ≈ "
-                f"{per_m / 2**20:.0f} MiB per M samples" if ratio >= 1.25 else
-                f"{ratio:.2f}× for {int(big) / 1e6:.1f}× the samples")
+                "(does memory grow?)", None,
+                (f"grows: {ratio:.2f}× for {int(big) / 1e6:.1f}× the samples, ≈ "
+                 f"{per_m / 2**20:.0f} MiB per M samples" if ratio >= 1.25 else
+                 f"flat: {ratio:.2f}× for {int(big) / 1e6:.1f}× the samples") + "; per command: "
+                + ", ".join(f"{c} {_mib(a['commands'][c]['max_rss_bytes'])} → "
+                            f"{_mib(b['commands'][c]['max_rss_bytes'])}" for c in b["commands"]))
         ri, rr = doc.get("rerun_check_ingest"), doc.get("rerun_check_replay")
         if ri or rr:
             ok = bool((ri or {}).get("ok")) and bool((rr or {}).get("ok"))
@@ -966,7 +1001,10 @@ def write_markdown(results: dict[str, Any], out: Path) -> None:
           + (f", with uncommitted changes in {', '.join(mach['git']['modified'])}"
              if mach["git"].get("modified") else ", clean"),
           f"- Load average at start / end: {meta.get('loadavg_start')} / "
-          f"{meta.get('loadavg_end')} (other work on the machine inflates timings)", ""]
+          f"{meta.get('loadavg_end')}; CPU used by other processes during each section "
+          f"(cores of {mach['logical_cpus']}): "
+          + ", ".join(f"{k} {v}" for k, v in (meta.get("foreign_load_cores") or {}).items())
+          + " (other work on the machine inflates timings)", ""]
     if results.get("errors"):
         L += ["**Sections that failed in this run:**", ""]
         for k, e in results["errors"].items():
@@ -1131,13 +1169,20 @@ def main(argv: list[str] | None = None) -> int:
             if name not in sections:
                 return None
             progress(f"--- {name}")
+            fl = ForeignLoad()
             try:
-                return fn()
+                with fl:
+                    return fn()
             except Exception:  # noqa: BLE001 - keep going, report the failure
                 tb = traceback.format_exc()
                 results["errors"][name] = tb
                 progress(f"section {name} FAILED:\n{tb}")
                 return None
+            finally:
+                results["meta"].setdefault("foreign_load_cores", {})[name] = (
+                    None if getattr(fl, "cores", None) is None else round(fl.cores, 2))
+                progress(f"    other processes used {getattr(fl, 'cores', None) or 0:.2f} "
+                         f"cores during {name}")
 
         for n in sizes:
             data.cols(n)

@@ -11,9 +11,12 @@ from ._common import echo, force_option, handle_errors
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
               metavar="OUT.csv|OUT.parquet", help="Table to write (format from the extension).")
+@click.option("--hold/--no-hold", default=True, show_default=True,
+              help="Put multi-rate signals (e.g. a 10 Hz thermocouple) on the base clock by "
+                   "zero-order hold, or keep their native samples only (empty cells between).")
 @force_option
 @handle_errors
-def export(file, output, force):
+def export(file, output, hold, force):
     """Export every channel of FILE (MCAP, or a raw log) on the base clock to CSV or
     Parquet, with canonical column names and the replay outputs when present.
 
@@ -24,7 +27,7 @@ def export(file, output, force):
     from fswlog.export import export as run
 
     log = load(file)
-    held = run(log, output, force=force)
+    held = run(log, output, force=force, hold=hold)
     echo(f"wrote {output}: {log.n_rows} rows")
     for name, n in held.items():
         echo(f"  {name}: {n} rows held (zero-order hold)")

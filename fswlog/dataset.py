@@ -186,8 +186,40 @@ def from_raw(raw: Any, experiment: params_mod.Experiment | None = None) -> WeldL
 # --- MCAP ----------------------------------------------------------------------------
 
 
+#: Largest MCAP log time fswlog writes [ns]: the field is uint64, and many tools read it
+#: as int64 (about 292 years).
+MAX_LOG_TIME_NS = 2.0 ** 63
+
+
 def _log_times(t: np.ndarray, origin: float) -> np.ndarray:
     return np.round((t - origin) * 1e9).astype(np.uint64)
+
+
+def log_time_origin(log: WeldLog) -> float:
+    """Time [s] that MCAP log time 0 stands for: 0, so that log time = time_s, unless a
+    time is negative (then the earliest time) or too late for nanoseconds since 0 (then
+    the first time: a clock in Unix milliseconds labelled s, say).
+
+    Raises
+    ------
+    InputError
+        When the log spans more than :data:`MAX_LOG_TIME_NS` nanoseconds.
+    """
+    times = [log.time_s] + [ts for ts, _ in log.sparse.values()]
+    times = [t for t in times if len(t)]
+    if not times:
+        return 0.0
+    lo = min(float(t[0]) for t in times)
+    hi = max(float(t[-1]) for t in times)
+    origin = min(0.0, lo)
+    if (hi - origin) * 1e9 >= MAX_LOG_TIME_NS:
+        origin = lo
+        if (hi - lo) * 1e9 >= MAX_LOG_TIME_NS:
+            raise InputError(f"time_s spans {hi - lo:.6g} s (t = {lo!r} s to {hi!r} s): more "
+                             "than MCAP's nanosecond log times hold (about 292 years); is "
+                             "the time column in seconds?", path=log.path,
+                             where="column 'time_s'")
+    return origin
 
 
 def write_mcap(log: WeldLog, stream: Any, *, attachments: list[tuple[str, bytes, str]] = (),
@@ -204,7 +236,7 @@ def write_mcap(log: WeldLog, stream: Any, *, attachments: list[tuple[str, bytes,
     w = mcapio.Writer(stream, library=f"fswlog {__version__}")
     fds = schema.file_descriptor_set()
     sid = w.add_schema(schema.WELD, fds)
-    origin = min(0.0, float(log.time_s[0])) if log.n_rows else 0.0
+    origin = log_time_origin(log)
     lt = _log_times(log.time_s, origin)
     base_names = ["time_s"] + [s.name for s in LOG_SIGNALS[1:] if s.name in log.signals]
     units = {n: LOG_BY_NAME[n].unit for n in base_names}

@@ -27,8 +27,20 @@ def export_format(path: str) -> str:
     return FORMATS[ext]
 
 
-def table(log: WeldLog):
-    """The base-clock table as a pyarrow Table and the held-sample counts."""
+def native_rows(log: WeldLog, name: str) -> np.ndarray:
+    """Bool per base row: True where multi-rate signal *name* has a native sample."""
+    t = log.sparse[name][0]
+    idx = np.searchsorted(t, log.time_s, side="left")
+    ok = idx < len(t)
+    hit = np.zeros(log.n_rows, dtype=bool)
+    hit[ok] = t[idx[ok]] == log.time_s[ok]
+    return hit
+
+
+def table(log: WeldLog, *, hold: bool = True):
+    """The base-clock table as a pyarrow Table and the held-sample counts. With
+    *hold* false, multi-rate signals keep their native samples only (empty cells in
+    between, as in a source CSV) instead of the zero-order hold."""
     import pyarrow as pa
 
     cols, held = log.on_base_clock()
@@ -37,9 +49,13 @@ def table(log: WeldLog):
         if v.dtype == object:
             arrays[name] = pa.array(list(v), type=pa.string())
         elif name in log.sparse:
-            # rows before the signal's first sample: empty, not NaN
-            first = log.sparse[name][0]
-            mask = log.time_s < first[0] if len(first) else np.ones(len(v), dtype=bool)
+            if hold:
+                # rows before the signal's first sample: empty, not NaN
+                first = log.sparse[name][0]
+                mask = log.time_s < first[0] if len(first) else np.ones(len(v), dtype=bool)
+            else:
+                mask = ~native_rows(log, name)
+                held.pop(name, None)
             arrays[name] = pa.array(v, mask=mask, type=pa.float64())
         else:
             arrays[name] = pa.array(v, type=pa.float64())
@@ -52,14 +68,16 @@ def _csv_field(name: str) -> str:
     return name
 
 
-def export(log: WeldLog, path: str | os.PathLike[str], *, force: bool = False) -> dict[str, int]:
+def export(log: WeldLog, path: str | os.PathLike[str], *, force: bool = False,
+           hold: bool = True) -> dict[str, int]:
     """Write *log* to *path* (``.csv`` or ``.parquet``) atomically.
 
-    Returns the number of held (zero-order-hold) rows per multi-rate signal.
+    Returns the number of held (zero-order-hold) rows per multi-rate signal (none with
+    *hold* false: native samples only).
     """
     p = os.fspath(path)
     fmt = export_format(p)
-    tbl, held = table(log)
+    tbl, held = table(log, hold=hold)
     with atomic_output(p, force=force) as f:
         if fmt == "csv":
             import pyarrow.csv as pcsv

@@ -58,6 +58,10 @@ SNIFF_LINES = 200
 LIFTED_MIN_S = 0.5
 #: Axial force labelled N whose median non-zero magnitude is below this looks like kN [N].
 FORCE_KN_SUSPECT_N = 100.0
+#: A stretch without a finite thermocouple sample is warned about when it lasts at least
+#: this long [s] and at least :data:`TC_GAP_PERIODS` of the thermocouple's median period.
+TC_GAP_MIN_S = 2.0
+TC_GAP_PERIODS = 10.0
 
 _Locate = Callable[[int], str]
 
@@ -513,18 +517,55 @@ def _plausibility_checks(path: str, columns: dict[str, np.ndarray], res: Resolut
         if ok.size and not n[ok].any():
             warn(f"spindle_speed_rpm is 0 in every row ({_span(t, ok[0], ok[-1])}): the "
                  f"spindle is standing", path=path, where=res.where("spindle_speed_rpm"))
+        else:
+            _warn_zero_stretches(path, t, n, res, "spindle_speed_rpm", "spindle standing?")
     if "axial_force_n" in columns:
-        f = columns["axial_force_n"]
-        ok = np.flatnonzero(np.isfinite(f))
-        zero = f[ok] == 0.0
-        stretches = [(ok[a], ok[b]) for a, b in _runs(zero)
-                     if b > a and t[ok[b]] - t[ok[a]] >= LIFTED_MIN_S]
-        if stretches:
-            a, b = stretches[0]
-            more = (f" and {len(stretches) - 1} more stretch"
-                    f"{'es' if len(stretches) > 2 else ''}") if len(stretches) > 1 else ""
-            warn(f"axial_force_n is 0 over {_span(t, a, b)}{more}: tool lifted?",
-                 path=path, where=f"{_span(t, a, b)}, {res.where('axial_force_n')}")
+        _warn_zero_stretches(path, t, columns["axial_force_n"], res, "axial_force_n",
+                             "tool lifted?")
+    if "temperature_c" in columns:
+        _warn_thermocouple_gaps(path, t, columns["temperature_c"], res)
+
+
+def _more(n: int, one: str, many: str) -> str:
+    return f" and {n} more {one if n == 1 else many}" if n else ""
+
+
+def _warn_zero_stretches(path: str, t: np.ndarray, v: np.ndarray, res: Resolution, name: str,
+                         why: str) -> None:
+    """Warn about stretches of at least :data:`LIFTED_MIN_S` where *v* is 0."""
+    ok = np.flatnonzero(np.isfinite(v))
+    zero = v[ok] == 0.0
+    stretches = [(ok[a], ok[b]) for a, b in _runs(zero)
+                 if b > a and t[ok[b]] - t[ok[a]] >= LIFTED_MIN_S]
+    if stretches:
+        a, b = stretches[0]
+        warn(f"{name} is 0 over {_span(t, a, b)}{_more(len(stretches) - 1, 'stretch', 'stretches')}: "
+             f"{why}", path=path, where=f"{_span(t, a, b)}, {res.where(name)}")
+
+
+def _warn_thermocouple_gaps(path: str, t: np.ndarray, T: np.ndarray, res: Resolution) -> None:
+    """Warn about the longest stretch without a finite thermocouple sample (a dropout of
+    the WLAN link, a broken thermocouple), at the start, inside or at the end of the log."""
+    ok = np.flatnonzero(np.isfinite(T))
+    where = res.where("temperature_c")
+    if ok.size == 0:
+        warn(f"temperature_c has no finite value in any row ({_span(t, 0, len(t) - 1)}): "
+             f"nothing to compare the soft sensor with", path=path, where=where)
+        return
+    period = float(np.median(np.diff(t[ok]))) if ok.size > 1 else 0.0
+    limit = max(TC_GAP_MIN_S, TC_GAP_PERIODS * period)
+    edges = np.concatenate(([0], ok, [len(t) - 1]))  # row indices bounding each gap
+    length = t[edges[1:]] - t[edges[:-1]]
+    gaps = np.flatnonzero(length >= limit)
+    if gaps.size:
+        g = int(gaps[np.argmax(length[gaps])])
+        a, b = int(edges[g]), int(edges[g + 1])
+        what = ("before its first sample" if g == 0 else "after its last sample"
+                if g == len(length) - 1 else "between two samples")
+        period_text = f"; its median period is {period:g} s" if period else ""
+        warn(f"temperature_c has no sample over {_span(t, a, b)} ({float(length[g]):g} s, "
+             f"{what}{period_text}){_more(gaps.size - 1, 'gap', 'gaps')}: thermocouple dropout?",
+             path=path, where=f"{_span(t, a, b)}, {where}")
 
 
 # --- parsing numbers from strings -------------------------------------------------------------
@@ -781,6 +822,10 @@ def read_csv(
 
     raw, notes = _read_bytes(path)
     _check_text(path, raw)
+    if b"\n" not in raw and b"\r" in raw.rstrip(b"\r"):
+        # classic Mac line ends (CR only), as some spreadsheet exports still write them
+        raw = raw.replace(b"\r", b"\n")
+        notes.append("line ends are CR only (classic Mac): read as line breaks")
 
     # preamble: blank lines and '#' comments, then the header line
     pos = 3 if raw.startswith(b"\xef\xbb\xbf") else 0
