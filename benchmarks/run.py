@@ -907,7 +907,7 @@ and with the L1 controller) against the plain reference path, MCAP write and rea
 a plain mcap-library loop, `fswlog ingest` → `replay` → `report rmspe` end to end with
 wall time and peak RSS per command (`/usr/bin/time -v`), `report rmspe sample_logs`,
 `fswlog --help`, and that a second process compiles nothing (numba cache). Run
-`.venv/bin/python benchmarks/run.py` (about 3 minutes on 2 cores; `--quick` stops at
+`.venv/bin/python benchmarks/run.py` (about 2 minutes on 2 cores; `--quick` stops at
 1 M samples and writes `benchmarks/BENCHMARKS.quick.md` instead); it writes this file and
 the raw figures to `benchmarks/results.json`. Timings are best of several runs on a
 shared machine; the profile section says where the time and memory go."""

@@ -127,6 +127,31 @@ def zero_order_hold(base_t: np.ndarray, t: np.ndarray, v: np.ndarray) -> tuple[n
     return out, held
 
 
+def check_not_input(output: str | os.PathLike[str] | None,
+                    inputs: list[str | os.PathLike[str] | None]) -> None:
+    """Refuse an output path that names one of the inputs (also through a symbolic or
+    hard link), so not even ``--force`` can overwrite a source log.
+
+    Raises
+    ------
+    InputError
+        If *output* is one of *inputs*.
+    """
+    if not output:
+        return
+    out = os.fspath(output)
+    for src in inputs:
+        if src is None:
+            continue
+        src = os.fspath(src)
+        try:
+            same = os.path.samefile(src, out)
+        except OSError:  # one of them does not exist
+            same = os.path.abspath(src) == os.path.abspath(out)
+        if same:
+            raise InputError(f"output would overwrite the input {src}", path=out)
+
+
 # --- from a raw table ---------------------------------------------------------------
 
 
@@ -333,59 +358,220 @@ def read_mcap(path: str | os.PathLike[str], *,
     *drop* names fields per topic not to decode (``{"/replay": {"l1_sigma_hat_rpm"}}``),
     to keep memory small when only some signals are needed.
 
+    A file from another tool keeps what is usable: channels fswlog does not read (other
+    schemas or encodings, other topics, a channel whose schema does not fit its topic,
+    unmapped columns whose names are missing) are reported in one
+    :class:`~fswlog.errors.FswlogWarning` and left out.
+
     Raises
     ------
     McapError
-        Corrupt or not an fswlog weld log (no ``/weld`` channel).
+        Corrupt, or not an fswlog weld log: no ``/weld`` channel of schema
+        ``fswlog.WeldSample`` (protobuf) with a ``time_s`` field, a ``/weld`` payload that
+        does not match its schema, or a ``time_s`` that is not finite and strictly
+        increasing.
     """
     from . import mcapio
+    from .errors import warn
 
     p = os.fspath(path)
     c = mcapio.read(p, drop=drop)
-    if BASE_TOPIC not in c.columns:
-        found = ", ".join(sorted(ch.topic for ch in c.channels.values())) or "none"
-        raise McapError(f"has no {BASE_TOPIC} channel with schema fswlog.WeldSample "
-                        f"(channels found: {found})", path=p)
+    by_topic: dict[str, mcapio.ChannelInfo] = {}
+    for ch in sorted(c.channels.values(), key=lambda ch: ch.id):
+        by_topic.setdefault(ch.topic, ch)
+    base_info = by_topic.get(BASE_TOPIC)
+    if base_info is None or base_info.schema_name != _WELD_SCHEMA or BASE_TOPIC not in c.columns:
+        raise McapError(_no_base_channel(base_info, c), path=p)
     base = c.columns[BASE_TOPIC]
     if "time_s" not in base:
         raise McapError(f"channel {BASE_TOPIC} has no time_s field", path=p)
+    _check_fields(p, BASE_TOPIC, base)
+    _check_base_time(p, base["time_s"])
+    skipped: list[str] = []  # one text per channel that is left out
     log = WeldLog(time_s=base["time_s"], path=p, truncated_at=c.truncated_at)
     for s in LOG_SIGNALS[1:]:
         if s.name in base:
             log.signals[s.name] = base[s.name]
-        topic = f"{BASE_TOPIC}/{s.name}"
-        if topic in c.columns and s.name in c.columns[topic]:
-            cols = c.columns[topic]
-            log.sparse[s.name] = (cols["time_s"], cols[s.name])
-    chan_meta = {ch.topic: ch.metadata for ch in c.channels.values()}
-    if EXTRA_TOPIC in c.columns:
-        names = json.loads(chan_meta[EXTRA_TOPIC].get("columns", "[]"))
-        vals = c.columns[EXTRA_TOPIC]["values"]
-        n = min(len(vals), log.n_rows)
-        for i, name in enumerate(names):
-            log.extra[name] = vals[:n, i]
-    if EXTRA_TEXT_TOPIC in c.text_columns:
-        names = json.loads(chan_meta[EXTRA_TEXT_TOPIC].get("columns", "[]"))
+    for topic, cols in c.columns.items():
+        info = by_topic.get(topic)
+        expected = _expected_schema(topic)
+        if topic == BASE_TOPIC or expected is None or info is None:
+            continue
+        if info.schema_name != expected:
+            skipped.append(f"{topic} (schema {info.schema_name}, expected {expected})")
+            continue
+        if not topic.startswith(BASE_TOPIC + "/") or topic in (EXTRA_TOPIC, EXTRA_TEXT_TOPIC):
+            continue
+        name = topic[len(BASE_TOPIC) + 1:]
+        bad = _bad_fields(cols)
+        if "time_s" not in cols or name not in cols or bad:
+            why = (f"field {bad[0]} does not match the schema" if bad else
+                   f"no {'time_s' if 'time_s' not in cols else name} field")
+            skipped.append(f"{topic} ({why})")
+            continue
+        ts = cols["time_s"]
+        if not (np.all(np.isfinite(ts)) and np.all(ts[1:] > ts[:-1])):
+            skipped.append(f"{topic} (time_s is not finite and strictly increasing)")
+            continue
+        log.sparse[name] = (ts, cols[name])
+    chan_meta = {ch.topic: ch.metadata for ch in by_topic.values()}
+    if EXTRA_TOPIC in c.columns and EXTRA_TOPIC not in _skipped_topics(skipped):
+        names = _column_names(chan_meta[EXTRA_TOPIC])
+        vals = c.columns[EXTRA_TOPIC].get("values")
+        if names is None or vals is None or vals.ndim != 2 or vals.shape[1] != len(names):
+            width = "none" if vals is None else (vals.shape[1] if vals.ndim == 2 else 1)
+            skipped.append(f"{EXTRA_TOPIC} ({'no' if names is None else len(names)} column "
+                           f"names in its metadata for {width} values per message)")
+        else:
+            for i, name in enumerate(names):
+                log.extra[name] = vals[:, i]
+    if EXTRA_TEXT_TOPIC in c.text_columns and EXTRA_TEXT_TOPIC not in _skipped_topics(skipped):
+        names = _column_names(chan_meta[EXTRA_TEXT_TOPIC])
         rows = c.text_columns[EXTRA_TEXT_TOPIC]
-        for i, name in enumerate(names):
-            log.extra_text[name] = [r[i] if i < len(r) else "" for r in rows]
-    if REPLAY_TOPIC in c.columns:
+        if names is None:
+            skipped.append(f"{EXTRA_TEXT_TOPIC} (no column names in its metadata)")
+        else:
+            for i, name in enumerate(names):
+                log.extra_text[name] = [r[i] if i < len(r) else "" for r in rows]
+    if REPLAY_TOPIC in c.columns and REPLAY_TOPIC not in _skipped_topics(skipped):
         rep = c.columns[REPLAY_TOPIC]
-        log.replay = {k: v for k, v in rep.items() if k not in ("log_time_ns", "time_s")}
-    if c.truncated_at is not None:
-        # Keep the rows every dense channel still has (chunks end at different rows).
-        n = log.n_rows
-        for v in log.signals.values():
-            n = min(n, len(v))
-        if log.replay:
-            n = min(n, *(len(v) for v in log.replay.values()))
-        _truncate(log, n)
+        bad = _bad_fields(rep)
+        if bad:
+            skipped.append(f"{REPLAY_TOPIC} (field {bad[0]} does not match the schema)")
+        else:
+            log.replay = {k: v for k, v in rep.items() if k not in ("log_time_ns", "time_s")}
+    _align_rows(log, skipped)
     log.metadata = {k: v for k, v in c.metadata.items() if k not in PARAM_RECORDS}
     param_records = {k: v for k, v in c.metadata.items() if k in PARAM_RECORDS}
     if param_records:
         log.experiment = params_mod.from_metadata(param_records, path=p)
     log.metadata["_unknown_channels"] = {k: str(v) for k, v in c.unknown.items()}
+    for topic, count in c.unknown.items():
+        info = by_topic.get(topic)
+        kind = (f"schema {info.schema_name or '(none)'}, {info.message_encoding or 'no'} "
+                f"encoding" if info is not None else "no channel record")
+        skipped.append(f"{topic} ({kind}, {count} message{'s' if count != 1 else ''})")
+    for topic in c.columns:
+        if topic not in by_topic or _expected_schema(topic) is not None:
+            continue
+        skipped.append(f"{topic} (schema {by_topic[topic].schema_name}: not a topic fswlog "
+                       "reads)")
+    if skipped:
+        warn(f"kept {', '.join(_kept_topics(log))}; left out {len(skipped)} channel"
+             f"{'s' if len(skipped) != 1 else ''} fswlog does not read: "
+             f"{'; '.join(skipped)}", path=p)
     return log
+
+
+_WELD_SCHEMA = "fswlog.WeldSample"
+
+
+def _expected_schema(topic: str) -> str | None:
+    """The schema a topic fswlog reads must have, or None for a topic it does not read."""
+    if topic == EXTRA_TOPIC:
+        return "fswlog.ExtraSample"
+    if topic == EXTRA_TEXT_TOPIC:
+        return "fswlog.ExtraTextSample"
+    if topic == REPLAY_TOPIC:
+        return "fswlog.ReplaySample"
+    if topic == BASE_TOPIC or (topic.startswith(BASE_TOPIC + "/")
+                               and topic[len(BASE_TOPIC) + 1:] in LOG_BY_NAME):
+        return _WELD_SCHEMA
+    return None
+
+
+def _skipped_topics(skipped: list[str]) -> set[str]:
+    return {s.split(" ", 1)[0] for s in skipped}
+
+
+def _no_base_channel(info: Any, c: Any) -> str:
+    found = ", ".join(sorted({ch.topic for ch in c.channels.values()})) or "none"
+    if info is None:
+        return (f"has no {BASE_TOPIC} channel: not an fswlog weld log (channels found: "
+                f"{found})")
+    if info.schema_name != _WELD_SCHEMA:
+        return (f"channel {BASE_TOPIC} has schema {info.schema_name or '(none)'!r}, not "
+                f"{_WELD_SCHEMA}: not an fswlog weld log (channels found: {found})")
+    if info.message_encoding != "protobuf" or info.schema_encoding != "protobuf":
+        return (f"channel {BASE_TOPIC} has message encoding {info.message_encoding!r} and "
+                f"schema encoding {info.schema_encoding!r}; {_WELD_SCHEMA} is protobuf")
+    return f"channel {BASE_TOPIC} holds no message"
+
+
+def _bad_fields(cols: dict[str, np.ndarray]) -> list[str]:
+    """Fields of one decoded channel that are not one double per message (a payload that
+    does not match its schema, e.g. a packed field where a double belongs)."""
+    return [k for k, v in cols.items()
+            if k not in ("log_time_ns", "values") and (v.ndim != 1 or v.dtype != np.float64)]
+
+
+def _check_fields(path: str, topic: str, cols: dict[str, np.ndarray]) -> None:
+    bad = _bad_fields(cols)
+    if bad:
+        v = cols[bad[0]]
+        per = v.shape[1] if v.ndim == 2 else "not 1"
+        raise McapError(f"channel {topic}: field {bad[0]} holds {per} values per message "
+                        "instead of one double: the payload does not match its schema",
+                        path=path)
+
+
+def _check_base_time(path: str, t: np.ndarray) -> None:
+    if len(t) == 0:
+        raise McapError(f"channel {BASE_TOPIC} holds no message", path=path)
+    finite = np.isfinite(t)
+    if not finite.all():
+        i = int(np.argmin(finite))
+        raise McapError(f"time_s is not a finite number ({float(t[i])!r})", path=path,
+                        where=f"channel {BASE_TOPIC}, message {i + 1}")
+    ok = t[1:] > t[:-1]
+    if not ok.all():
+        j = int(np.argmin(ok)) + 1
+        raise McapError(f"time_s is not strictly increasing: t = {float(t[j])!r} s after "
+                        f"t = {float(t[j - 1])!r} s", path=path,
+                        where=f"channel {BASE_TOPIC}, message {j + 1}")
+
+
+def _column_names(meta: dict[str, str]) -> list[str] | None:
+    """The ``columns`` list of an extra channel's metadata (None if missing or bad)."""
+    try:
+        names = json.loads(meta.get("columns", ""))
+    except ValueError:
+        return None
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        return None
+    return names
+
+
+def _align_rows(log: WeldLog, skipped: list[str]) -> None:
+    """Give every per-row channel the rows of /weld. A truncated file keeps the rows every
+    dense channel still has (chunks end at different rows); otherwise a channel with
+    another number of rows is left out."""
+    n = log.n_rows
+    lengths = [len(v) for v in log.signals.values()]
+    lengths += [len(v) for v in log.extra.values()] + [len(v) for v in log.extra_text.values()]
+    lengths += [len(v) for v in (log.replay or {}).values()]
+    if log.truncated_at is not None:
+        _truncate(log, min([n, *lengths]))
+        return
+    for topic, group in ((EXTRA_TOPIC, log.extra), (EXTRA_TEXT_TOPIC, log.extra_text),
+                         (REPLAY_TOPIC, log.replay or {})):
+        rows = {len(v) for v in group.values()}
+        if rows and rows != {n}:
+            skipped.append(f"{topic} ({min(rows)} messages for {n} rows of {BASE_TOPIC})")
+            group.clear()
+    if log.replay is not None and not log.replay:
+        log.replay = None
+
+
+def _kept_topics(log: WeldLog) -> list[str]:
+    kept = [BASE_TOPIC] + [f"{BASE_TOPIC}/{k}" for k in log.sparse]
+    if log.extra:
+        kept.append(EXTRA_TOPIC)
+    if log.extra_text:
+        kept.append(EXTRA_TEXT_TOPIC)
+    if log.replay:
+        kept.append(REPLAY_TOPIC)
+    return kept
 
 
 def _truncate(log: WeldLog, n: int) -> None:

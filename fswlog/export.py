@@ -11,7 +11,7 @@ import os
 
 import numpy as np
 
-from .dataset import WeldLog
+from .dataset import WeldLog, check_not_input
 from .errors import InputError
 from .mcapio import atomic_output
 
@@ -77,6 +77,7 @@ def export(log: WeldLog, path: str | os.PathLike[str], *, force: bool = False,
     """
     p = os.fspath(path)
     fmt = export_format(p)
+    check_not_input(p, [log.path])
     tbl, held = table(log, hold=hold)
     with atomic_output(p, force=force) as f:
         if fmt == "csv":

@@ -6,8 +6,7 @@ import os
 from dataclasses import dataclass, field
 
 from . import params as params_mod
-from .dataset import WeldLog, from_raw, sidecar_toml, write_mcap
-from .errors import InputError
+from .dataset import WeldLog, check_not_input, from_raw, sidecar_toml, write_mcap
 from .mcapio import atomic_output
 
 
@@ -49,8 +48,7 @@ def ingest(raw_path: str, output: str, *, meta: str | None = None, mapping: str 
     from .io.mapping import load_mapping
     from .io.tabular import read_table
 
-    if os.path.abspath(raw_path) == os.path.abspath(output):
-        raise InputError("output would overwrite the input", path=output)
+    check_not_input(output, [raw_path])
     exp_file = meta or sidecar_toml(raw_path)
     exp = params_mod.load(exp_file) if exp_file else params_mod.Experiment()
     if overrides:

@@ -9,7 +9,6 @@ writes the result. The arithmetic itself lives in :mod:`fswlog.engine` and
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -17,7 +16,7 @@ import numpy as np
 
 from . import __version__
 from . import params as params_mod
-from .dataset import WeldLog, write_mcap, zero_order_hold
+from .dataset import WeldLog, check_not_input, write_mcap, zero_order_hold
 from .errors import InputError, VerificationError
 from .signals import CONTROLLER_REQUIRED, LOG_SIGNALS, TWIN_REQUIRED
 
@@ -26,6 +25,12 @@ from .signals import CONTROLLER_REQUIRED, LOG_SIGNALS, TWIN_REQUIRED
 JITTER_TOLERANCE = 0.25
 
 MODES = ("off", "closed_loop", "shadow")
+
+#: ``--resample`` may make at most this many times the log's rows, or
+#: :data:`RESAMPLE_MIN_LIMIT` rows if that is more: a longer uniform clock means a gap
+#: too long to fill (or a wrong sample period), and would not fit in memory.
+RESAMPLE_MAX_FACTOR = 10
+RESAMPLE_MIN_LIMIT = 1_000_000
 
 
 @dataclass
@@ -166,16 +171,45 @@ def check_timebase(log: WeldLog, *, resample: bool = False) -> tuple[WeldLog, Ti
 
 
 def tb_resampled(tb: Timebase, log: WeldLog, ts: float) -> Timebase:
-    n = int(np.floor((log.time_s[-1] - log.time_s[0]) / ts + 1e-9)) + 1
     tb.resampled = True
-    tb.resampled_rows = n
+    tb.resampled_rows = resampled_rows(log, ts)
     return tb
 
 
+def resampled_rows(log: WeldLog, ts: float) -> int:
+    """Rows of the log on the uniform clock t0 + k·T_s.
+
+    Raises
+    ------
+    InputError
+        When that is more than :data:`RESAMPLE_MAX_FACTOR` times the log's rows (and more
+        than :data:`RESAMPLE_MIN_LIMIT`): a gap too long to fill, or a wrong period.
+    """
+    span = float(log.time_s[-1] - log.time_s[0])
+    n = np.floor(span / ts + 1e-9) + 1
+    limit = max(RESAMPLE_MAX_FACTOR * log.n_rows, RESAMPLE_MIN_LIMIT)
+    if not n <= limit:
+        d = np.diff(log.time_s)
+        i = int(np.argmax(d))
+        raise InputError(
+            f"cannot resample: {span:.6g} s at the sample period {ts:g} s would be {n:.6g} "
+            f"rows from {log.n_rows}; the longest gap is {float(d[i]):.6g} s at t = "
+            f"{float(log.time_s[i]):.6g} s (row {i + 1} → {i + 2}): cut the log there, or "
+            "set [experiment] sample_period_s", path=log.path)
+    return int(n)
+
+
 def resample_log(log: WeldLog, ts: float) -> WeldLog:
-    """The log on the uniform clock t0 + k·T_s by zero-order hold (every channel)."""
+    """The log on the uniform clock t0 + k·T_s by zero-order hold (every channel).
+
+    Raises
+    ------
+    InputError
+        When the uniform clock would hold far more rows than the log (see
+        :func:`resampled_rows`).
+    """
     t0 = float(log.time_s[0])
-    n = int(np.floor((log.time_s[-1] - t0) / ts + 1e-9)) + 1
+    n = resampled_rows(log, ts)
     t = t0 + np.arange(n) * ts
     out = WeldLog(time_s=t, experiment=log.experiment, metadata=dict(log.metadata),
                   path=log.path)
@@ -387,8 +421,7 @@ def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
     from .dataset import BASE_TOPIC, PARAM_RECORDS, REPLAY_TOPIC
     from .signals import REPLAY_BY_NAME, REPLAY_SIGNALS
 
-    if os.path.abspath(in_path) == os.path.abspath(output or ""):
-        raise InputError("output would overwrite the input", path=output)
+    check_not_input(output, [in_path])
     exp_file = params_mod.load(meta) if meta else None
     st: dict[str, Any] = {"records": {}, "exp": None, "sess": None, "buf": [], "rows": 0,
                           "writer": None, "chan_map": {}, "fields": {}, "clock": None,
@@ -582,8 +615,7 @@ def write_replay(log: WeldLog, report: ReplayReport, output: str, *, force: bool
     """Write the input channels, the replay channel and the metadata atomically."""
     from .mcapio import atomic_output
 
-    if log.path and os.path.abspath(log.path) == os.path.abspath(output):
-        raise InputError("output would overwrite the input", path=output)
+    check_not_input(output, [log.path])
     chan_meta = {"mode": report.mode,
                  "controller_applied": "true" if report.mode == "closed_loop" else "false"}
     if report.mode == "shadow":

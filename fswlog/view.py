@@ -933,6 +933,9 @@ def save(paths: Sequence[str | os.PathLike[str]], out: str | os.PathLike[str], *
     """Prepare *paths* (on *jobs* worker processes; 0 = one per core), build one
     recording and write it to *out* (``.rrd``), headless. Returns the prepared logs
     (with the roots they were logged under)."""
+    from .dataset import check_not_input
+
+    check_not_input(out, list(paths))
     _check_output(out, force=force)  # before the replays, not after
     rec, prepared = _open(paths, meta=meta, overrides=overrides, compare=compare, mode=mode,
                           engine=engine, recording_id=recording_id, jobs=jobs,

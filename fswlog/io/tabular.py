@@ -539,8 +539,9 @@ def _warn_zero_stretches(path: str, t: np.ndarray, v: np.ndarray, res: Resolutio
                  if b > a and t[ok[b]] - t[ok[a]] >= LIFTED_MIN_S]
     if stretches:
         a, b = stretches[0]
-        warn(f"{name} is 0 over {_span(t, a, b)}{_more(len(stretches) - 1, 'stretch', 'stretches')}: "
-             f"{why}", path=path, where=f"{_span(t, a, b)}, {res.where(name)}")
+        more = _more(len(stretches) - 1, "stretch", "stretches")
+        warn(f"{name} is 0 over {_span(t, a, b)}{more}: {why}", path=path,
+             where=f"{_span(t, a, b)}, {res.where(name)}")
 
 
 def _warn_thermocouple_gaps(path: str, t: np.ndarray, T: np.ndarray, res: Resolution) -> None:
