@@ -15,8 +15,9 @@ from typing import Any
 
 import click
 
-#: Exit codes: 0 ok, 1 bad input or parameters, 2 usage error (click),
-#: 3 verification failed, 70 internal error (a bug: please report it).
+#: Exit codes: 0 ok, 1 bad input or parameters (or the system refused a read or write:
+#: disk full, read-only folder), 2 usage error (click), 3 verification failed,
+#: 70 internal error (a bug: please report it).
 EXIT_INTERNAL = 70
 
 
@@ -43,6 +44,12 @@ def handle_errors(func: Callable[..., Any]) -> Callable[..., Any]:
         except FswlogError as err:
             click.echo(f"error: {err}", err=True)
             sys.exit(err.exit_code)
+        except OSError as err:  # the system refused (disk full, read-only folder, ...)
+            if os.environ.get("FSWLOG_DEBUG"):
+                raise
+            name = f"{err.filename}: " if err.filename else ""
+            click.echo(f"error: {name}{err.strerror or err}", err=True)
+            sys.exit(1)
         except KeyboardInterrupt:
             click.echo("error: interrupted", err=True)
             sys.exit(130)

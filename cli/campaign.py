@@ -10,7 +10,7 @@ from ._common import echo, handle_errors, jobs_option, note, set_option
 
 
 @click.command()
-@click.argument("folder", type=click.Path(file_okay=False))
+@click.argument("folder", type=click.Path())
 @click.option("-o", "--output", "out_dir", required=True, type=click.Path(file_okay=False),
               metavar="OUT_DIR", help="Folder for the ingested, replayed and report files.")
 @set_option

@@ -8,7 +8,7 @@ from ._common import echo, force_option, handle_errors
 
 
 @click.command()
-@click.argument("file", type=click.Path(dir_okay=False))
+@click.argument("file", type=click.Path())
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
               metavar="OUT.csv|OUT.parquet", help="Table to write (format from the extension).")
 @click.option("--hold/--no-hold", default=True, show_default=True,

@@ -10,7 +10,7 @@ from ._common import echo, force_option, handle_errors, meta_option, set_option
 
 
 @click.command()
-@click.argument("file", type=click.Path(dir_okay=False))
+@click.argument("file", type=click.Path())
 @click.option("-o", "--output", type=click.Path(dir_okay=False), metavar="OUT.mcap",
               help="MCAP file to write: the input channels plus /replay. Optional with "
                    "--verify.")

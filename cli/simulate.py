@@ -61,10 +61,10 @@ def simulate(paper, exp_file, out_dir, duration, sample_period, seed, write_mcap
     custom = duration is not None or seed is not None or sample_period != 0.001 or overrides
     if paper == "all" and not custom and not write_mcap:
         # the shipped sample campaign, with its README of achieved figures
-        if not force and any(n.endswith((".csv.gz", ".toml")) for n in os.listdir(out_dir)):
-            raise click.UsageError(f"{out_dir} already holds logs; add --force to regenerate")
+        if not force:
+            sim.check_sample_outputs(out_dir)
         note("simulating the paper's 14 experiments (about half a minute) …")
-        for p in sim.write_sample_logs(out_dir):
+        for p in sim.write_sample_logs(out_dir, force=force):
             echo(f"wrote {p}")
         return
     jobs: list[tuple[str | None, object]] = []

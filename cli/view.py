@@ -17,7 +17,7 @@ from ._common import (
 
 
 @click.command()
-@click.argument("paths", nargs=-1, required=True, type=click.Path(dir_okay=False),
+@click.argument("paths", nargs=-1, required=True, type=click.Path(),
                 metavar="FILE...")
 @click.option("--save", "save_path", type=click.Path(dir_okay=False), metavar="OUT.rrd",
               help="Write the recording to OUT.rrd (headless; open it with `rerun OUT.rrd`).")

@@ -9,7 +9,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from .errors import FswlogError, InputError
+from .errors import FswlogError, InputError, OutputExistsError
 from .mcapio import atomic_output
 
 
@@ -36,6 +36,18 @@ def _stem(path: str) -> str:
         if low.endswith(ext):
             return name[: -len(ext)]
     return os.path.splitext(name)[0]
+
+
+def outputs_of(src: str, out_dir: str) -> list[str]:
+    """The files :func:`prepare_one` writes for *src*: ``<stem>.mcap`` (raw logs only)
+    and ``<stem>.replay.mcap``."""
+    stem = _stem(src)
+    out = [] if src.lower().endswith(".mcap") else [os.path.join(out_dir, stem + ".mcap")]
+    return out + [os.path.join(out_dir, stem + ".replay.mcap")]
+
+
+REPORT_FILES = ("rmspe.json", "rmspe.md", "rmspe.csv")
+RECORDING_FILE = "campaign.rrd"
 
 
 def prepare_one(src: str, out_dir: str, *, overrides: tuple[str, ...] = (),
@@ -82,6 +94,15 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
     if not sources:
         raise InputError("holds no weld logs (.csv, .csv.gz, .parquet, .mat, .mf4, .mcap)",
                          path=folder)
+    if not force:  # one error before any work, not one per weld after it
+        planned = [o for s in sources for o in outputs_of(s, out_dir)]
+        planned += [os.path.join(out_dir, n) for n in REPORT_FILES]
+        if view:
+            planned.append(os.path.join(out_dir, RECORDING_FILE))
+        there = [o for o in planned if os.path.exists(o) and o not in sources]
+        if there:
+            more = f" (and {len(there) - 1} more of an earlier run)" if len(there) > 1 else ""
+            raise OutputExistsError(f"exists{more}; use --force to overwrite", path=there[0])
     res = CampaignResult(out_dir=out_dir)
     say = progress or (lambda _msg: None)
     from functools import partial
@@ -90,9 +111,10 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
 
     done = [0]
 
-    def finished(i: int, _r: Any) -> None:
+    def finished(i: int, r: Any) -> None:
         done[0] += 1
-        say(f"[{done[0]}/{len(sources)}] ingested + replayed {os.path.basename(sources[i])}")
+        what = "ingested + replayed" if r[0] is not None else "failed:"
+        say(f"[{done[0]}/{len(sources)}] {what} {os.path.basename(sources[i])}")
 
     for out, err in map_ordered(partial(_prepare_safe, out_dir=out_dir, overrides=overrides,
                                         force=force), sources, jobs=jobs, on_done=finished):
@@ -105,18 +127,18 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
     say("report rmspe …")
     rep = report_mod.rmspe(res.replayed, jobs=jobs)
     res.report = rep
-    for fmt, name in (("json", "rmspe.json"), ("markdown", "rmspe.md"), ("csv", "rmspe.csv")):
+    for fmt, name in zip(("json", "markdown", "csv"), REPORT_FILES, strict=True):
         path = os.path.join(out_dir, name)
         text = report_mod.format_rows(rep, fmt)
-        with atomic_output(path, force=True) as f:
+        with atomic_output(path, force=force) as f:
             f.write((text if text.endswith("\n") else text + "\n").encode("utf-8"))
         res.outputs.append(path)
     if view:
         say("Rerun recording …")
         from . import view as view_mod
 
-        rrd = os.path.join(out_dir, "campaign.rrd")
-        view_mod.save(res.replayed, rrd, force=True, jobs=jobs)
+        rrd = os.path.join(out_dir, RECORDING_FILE)
+        view_mod.save(res.replayed, rrd, force=force, jobs=jobs)
         res.outputs.append(rrd)
     return res
 

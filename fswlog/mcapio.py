@@ -342,36 +342,43 @@ class Writer:
         self._t0 = t0 if self._t0 is None else min(self._t0, t0)
         self._t1 = t1 if self._t1 is None else max(self._t1, t1)
 
-    def add_raw_chunk(self, body: bytes, data: bytes) -> None:
+    def add_raw_chunk(self, body: bytes, data: bytes,
+                      skip_channels: frozenset[int] | set[int] = frozenset()) -> bool:
         """Copy one Chunk record verbatim (*body*: the record after opcode and length;
-        *data*: its decompressed records) and write fresh message indexes for it."""
+        *data*: its decompressed records) and write fresh message indexes for it.
+
+        A chunk holding only messages of *skip_channels* is left out (False); one that
+        mixes them with others raises ValueError (it cannot be copied as it is).
+        """
         from mcap.records import ChunkIndex
 
-        self._flush()
         t0, t1, usize, _crc = struct.unpack_from("<QQQI", body, 0)
         (clen,) = struct.unpack_from("<I", body, 28)
         comp = body[32:32 + clen].decode()
         (dlen,) = struct.unpack_from("<Q", body, 32 + clen)
-        index: dict[int, list[tuple[int, int]]] = {}
-        pos = 0
-        while pos + 9 <= len(data):
-            op = data[pos]
-            (length,) = struct.unpack_from("<Q", data, pos + 1)
-            if op == OP_MESSAGE:
-                ch, _seq, lt = struct.unpack_from("<HIQ", data, pos + 9)
-                index.setdefault(ch, []).append((lt, pos))
-            pos += 9 + length
+        index = _message_index(data)
+        if skip_channels and index.keys() & skip_channels:
+            if index.keys() <= skip_channels:
+                return False
+            raise ValueError("chunk mixes skipped and kept channels")
+        self._flush()
         chunk_start = self._pos
         self._emit(struct.pack("<BQ", OP_CHUNK, len(body)) + body)
         chunk_len = self._pos - chunk_start
         offsets = {}
         idx_start = self._pos
         for ch in sorted(index):
-            pairs = np.array(sorted(index[ch], key=lambda p: p[0]), dtype="<u8")
+            lts, offs = index[ch]
+            if len(lts) > 1 and np.any(lts[1:] < lts[:-1]):
+                order = np.argsort(lts, kind="stable")
+                lts, offs = lts[order], offs[order]
+            pairs = np.empty((len(lts), 2), dtype="<u8")
+            pairs[:, 0] = lts
+            pairs[:, 1] = offs
             offsets[ch] = self._pos
             rec = struct.pack("<HI", ch, pairs.nbytes) + pairs.tobytes()
             self._emit(struct.pack("<BQ", OP_MESSAGE_INDEX, len(rec)) + rec)
-            self._counts[ch] = self._counts.get(ch, 0) + len(index[ch])
+            self._counts[ch] = self._counts.get(ch, 0) + len(lts)
         self._chunk_indexes.append(ChunkIndex(
             message_start_time=t0, message_end_time=t1, chunk_start_offset=chunk_start,
             chunk_length=chunk_len, message_index_offsets=offsets,
@@ -380,6 +387,7 @@ class Writer:
         if index:
             self._t0 = t0 if self._t0 is None else min(self._t0, t0)
             self._t1 = t1 if self._t1 is None else max(self._t1, t1)
+        return True
 
     def add_raw_message(self, body: bytes) -> None:
         """Copy one Message record found outside chunks (it goes into its own chunk)."""
@@ -516,6 +524,7 @@ class ChannelInfo:
     schema_encoding: str
     message_encoding: str
     metadata: dict[str, str]
+    schema_id: int = 0
 
 
 @dataclass
@@ -729,6 +738,41 @@ class _ChannelDecoder:
         return out
 
 
+_HEADER_DTYPES: dict[int, np.dtype] = {}
+
+
+def _message_index(data: bytes) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Channel → (log times, offsets) of the Message records of a decompressed chunk.
+    Runs of equal-size records of one channel are indexed with numpy, not per message."""
+    buf = np.frombuffer(data, dtype=np.uint8)
+    n = len(data)
+    parts: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
+    pos = 0
+    while pos + 9 <= n:
+        op = data[pos]
+        (length,) = struct.unpack_from("<Q", data, pos + 1)
+        size = 9 + length
+        if op != OP_MESSAGE or size < _MSG_HEADER or pos + size > n:
+            pos += size
+            continue
+        (ch,) = struct.unpack_from("<H", data, pos + 9)
+        dt = _HEADER_DTYPES.get(size)
+        if dt is None:
+            dt = np.dtype({"names": ["op", "len", "ch", "lt"],
+                           "formats": ["u1", "<u8", "<u2", "<u8"],
+                           "offsets": [0, 1, 9, 15], "itemsize": size})
+            _HEADER_DTYPES[size] = dt
+        count = (n - pos) // size
+        view = np.ndarray((count,), dtype=dt, buffer=buf, offset=pos)
+        ok = (view["op"] == OP_MESSAGE) & (view["len"] == length) & (view["ch"] == ch)
+        run = count if ok.all() else max(1, int(np.argmin(ok)))
+        offs = pos + np.arange(run, dtype="<u8") * np.uint64(size)
+        parts.setdefault(ch, []).append((view["lt"][:run].astype("<u8"), offs))
+        pos += run * size
+    return {ch: (np.concatenate([p[0] for p in ps]), np.concatenate([p[1] for p in ps]))
+            for ch, ps in parts.items()}
+
+
 class _NeedsSync(Exception):
     """A chunk defines schemas or channels: decode it in order, on the main thread."""
 
@@ -819,7 +863,7 @@ def _chunk_job(body: bytes, where: str, decoders: dict[int, _ChannelDecoder],
     except (struct.error, UnicodeDecodeError, IndexError) as err:
         raise McapError(f"malformed chunk record: {err}", where=where) from err
     try:
-        return t1, _decode_chunk_records(data, dict(decoders), None, skipped), None
+        return t1, _decode_chunk_records(data, dict(decoders), None, skipped), data
     except _NeedsSync:
         return t1, None, data
 
@@ -856,11 +900,13 @@ def read(path: str | os.PathLike[str], *, topics: set[str] | None = None,
 
 
 def scan(path: str | os.PathLike[str], *, on_block: Any, on_metadata: Any = None,
-         on_channel: Any = None, topics: set[str] | None = None) -> McapContents:
+         on_channel: Any = None, on_chunk: Any = None,
+         topics: set[str] | None = None) -> McapContents:
     """Stream an MCAP file: like :func:`read`, but every decoded block is handed to
     ``on_block(topic, columns)`` in file order instead of being kept (constant memory).
     ``on_metadata(name, values)`` and ``on_channel(ChannelInfo)`` are called as the
-    records are met. Returns the contents without columns."""
+    records are met; ``on_chunk(record_body, decompressed)`` with each CRC-checked chunk,
+    before its blocks. Returns the contents without columns."""
     p = os.fspath(path)
     try:
         f = open(p, "rb")
@@ -870,7 +916,8 @@ def scan(path: str | os.PathLike[str], *, on_block: Any, on_metadata: Any = None
         raise McapError(f"cannot read: {err.strerror or err}", path=p) from err
     with f:
         try:
-            return _read_stream(f, p, topics, hooks=(on_block, on_metadata, on_channel))
+            return _read_stream(f, p, topics,
+                                hooks=(on_block, on_metadata, on_channel, on_chunk))
         except McapError as err:
             if err.path is None:
                 raise McapError(err.message, path=p, where=err.where) from err
@@ -878,9 +925,9 @@ def scan(path: str | os.PathLike[str], *, on_block: Any, on_metadata: Any = None
 
 
 def _read_stream(f: IO[bytes], p: str, topics: set[str] | None,
-                 hooks: tuple[Any, Any, Any] | None = None,
+                 hooks: tuple[Any, Any, Any, Any] | None = None,
                  drop: dict[str, set[str]] | None = None) -> McapContents:
-    on_block, on_metadata, on_channel = hooks or (None, None, None)
+    on_block, on_metadata, on_channel, on_chunk = hooks or (None, None, None, None)
     size = os.fstat(f.fileno()).st_size
     head = f.read(8)
     if len(head) < 8 or head != MAGIC:
@@ -915,7 +962,8 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None,
 
     def register_channel(ch: Channel) -> None:
         sname, senc = schemas.get(ch.schema_id, ("", ""))
-        info = ChannelInfo(ch.id, ch.topic, sname, senc, ch.message_encoding, dict(ch.metadata))
+        info = ChannelInfo(ch.id, ch.topic, sname, senc, ch.message_encoding, dict(ch.metadata),
+                           ch.schema_id)
         channels[ch.id] = info
         if topics is not None and ch.topic not in topics:
             skipped.add(ch.id)
@@ -949,6 +997,8 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None,
         nonlocal sync_mode
         body, where, fut = pending.popleft()
         t1, items, data = fut.result()
+        if on_chunk is not None:
+            on_chunk(body, data)
         if items is None:  # schemas/channels inside: decode in order from here on
             sync_mode = True
             _apply_items(_decode_chunk_records(data, decoders, on_record, skipped),
@@ -959,6 +1009,8 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None,
             for b, w, fu in rest:
                 fu.cancel()
                 _t0, t1b, d = _chunk_data(b, w)
+                if on_chunk is not None:
+                    on_chunk(b, d)
                 _apply_items(_decode_chunk_records(d, decoders, on_record, skipped),
                              decoders, unknown_counts)
                 done_chunk(t1b)
@@ -1000,6 +1052,8 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None,
                 if pool is None or sync_mode:
                     drain()
                     _t0, t1, data = _chunk_data(body, where)
+                    if on_chunk is not None:
+                        on_chunk(body, data)
                     _apply_items(_decode_chunk_records(data, decoders, on_record, skipped),
                                  decoders, unknown_counts)
                     done_chunk(t1)
@@ -1009,6 +1063,8 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None,
                     while len(pending) > 2 * workers:
                         finish_one()
             elif op == OP_MESSAGE and not in_summary:
+                if on_chunk is not None:
+                    on_chunk(None, body)  # a message outside any chunk
                 (ch,) = struct.unpack_from("<H", body, 0)
                 dec = decoders.get(ch)
                 if dec is None:

@@ -347,8 +347,10 @@ def validate(exp: Experiment, *, path: str | None = None) -> None:
     need(m.T_m_c > m.T_inf_c, "material", "T_m_c", "must be above T_inf_c")
     need(tw.friction in FRICTION_VARIANTS, "twin", "friction",
          f"must be one of {', '.join(repr(v) for v in FRICTION_VARIANTS)}")
-    for key in ("K_p", "K_i", "tau_d_s", "inertia_kg_m2", "sensitivity_threshold_nm_per_k"):
+    for key in ("K_p", "K_i"):
         need(getattr(tw, key) >= 0, "twin", key, "must be ≥ 0 (a negative gain is not allowed)")
+    for key in ("tau_d_s", "inertia_kg_m2", "sensitivity_threshold_nm_per_k"):
+        need(getattr(tw, key) >= 0, "twin", key, "must be ≥ 0")
     if tw.T_init_c is not None:
         need(m.T_inf_c <= tw.T_init_c <= m.T_m_c, "twin", "T_init_c",
              f"must lie in [T_inf_c, T_m_c] = [{m.T_inf_c:g}, {m.T_m_c:g}] °C")

@@ -64,11 +64,13 @@ def _save(fig: Any, canvas_cls: Any, path: str) -> None:
         with open(tmp, "wb") as f:
             fig.savefig(f, format="png", dpi=DPI, metadata={"Software": None})
         os.replace(tmp, path)
-    except OSError as err:
+    except BaseException as err:  # no temporary file left behind, whatever went wrong
         with contextlib.suppress(OSError):
             os.unlink(tmp)
-        raise FswlogError(f"cannot write the figure: {err.strerror or err}",
-                          path=path) from err
+        if isinstance(err, OSError):
+            raise FswlogError(f"cannot write the figure: {err.strerror or err}",
+                              path=path) from err
+        raise
 
 
 def _shade(ax: Any, series: PlotSeries, *, labels: bool) -> None:

@@ -425,14 +425,16 @@ def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
     exp_file = params_mod.load(meta) if meta else None
     st: dict[str, Any] = {"records": {}, "exp": None, "sess": None, "buf": [], "rows": 0,
                           "writer": None, "chan_map": {}, "fields": {}, "clock": None,
-                          "tb": None, "mode": None, "first_time": None, "early": []}
+                          "tb": None, "mode": None, "first_time": None, "early": [],
+                          "old_replay_ids": set(), "early_chunks": []}
     channels: dict[str, Any] = {}
     ctx = mcapio.atomic_output(output, force=force) if output else None
     f = ctx.__enter__() if ctx else None
 
     def on_channel(info: Any) -> None:
         if info.topic == REPLAY_TOPIC:
-            return  # an older replay is replaced
+            st["old_replay_ids"].add(info.id)  # an older replay is replaced
+            return
         if info.topic.startswith(BASE_TOPIC + "/") and info.topic[len(BASE_TOPIC) + 1:] in (
                 *TWIN_REQUIRED, "spindle_speed_set_rpm", "controller_active",
                 "temperature_set_c", "temperature_hat_c"):
@@ -440,13 +442,8 @@ def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
         if info.schema_name not in mcapio.FSWLOG_SCHEMAS:
             raise _NotStreamable
         channels[info.topic] = info
-        w = st["writer"]
-        if w is not None:  # a channel declared after the data started
-            from . import schema as sch
-
-            sid = w.add_schema(info.schema_name, sch.file_descriptor_set())
-            st["chan_map"][info.topic] = w.add_channel(info.topic, sid, metadata=info.metadata)
-            st["fields"][info.topic] = sch.field_numbers(info.schema_name)
+        if st["writer"] is not None:  # a channel declared after the data started
+            raise _NotStreamable
 
     def on_metadata(name: str, values: dict[str, str]) -> None:
         if st["writer"] is not None:
@@ -477,16 +474,18 @@ def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
             return
         w = mcapio.Writer(f, library=f"fswlog {__version__}")
         fds = schema.file_descriptor_set()
-        sids: dict[str, int] = {}
+        # the input's channels keep their ids: their chunks are copied byte for byte
+        sids: dict[int, int] = {}
         for topic, info in channels.items():
-            if info.schema_name not in sids:
-                sids[info.schema_name] = w.add_schema(info.schema_name, fds)
-            st["chan_map"][topic] = w.add_channel(topic, sids[info.schema_name],
-                                                  metadata=info.metadata)
-            st["fields"][topic] = schema.field_numbers(info.schema_name)
+            if info.schema_id not in sids:
+                sids[info.schema_id] = w.add_schema(info.schema_name, fds, id=info.schema_id)
+            st["chan_map"][topic] = w.add_channel(topic, info.schema_id,
+                                                  metadata=info.metadata, id=info.id)
+        used_ids = set(sids) | {i.id for i in channels.values()} | st["old_replay_ids"]
+        next_id = max(used_ids, default=0) + 1
         rnames = ["time_s"] + [s.name for s in REPLAY_SIGNALS[1:]
                                if m != "off" or s.name not in _CONTROLLER_ONLY]
-        rsid = w.add_schema(schema.REPLAY, fds)
+        rsid = w.add_schema(schema.REPLAY, fds, id=next_id)
         import json
 
         rmeta = {"fswlog.role": "replay", "fields": ",".join(rnames),
@@ -497,30 +496,32 @@ def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
             rmeta["note"] = ("shadow mode: what the controller would have commanded; "
                              "NOT applied to the plant")
         st["replay_names"] = rnames
-        st["replay_channel"] = w.add_channel(REPLAY_TOPIC, rsid, metadata=rmeta)
+        st["replay_channel"] = w.add_channel(REPLAY_TOPIC, rsid, metadata=rmeta, id=next_id)
         out_records = {k: v for k, v in recs.items() if k not in PARAM_RECORDS
                        and k != "replay"}
         out_records.update(params_mod.to_metadata(exp))
         for name in sorted(out_records):
             w.add_metadata(name, out_records[name])
         st["writer"] = w
+        for body, data in st["early_chunks"]:
+            copy_chunk(body, data)
+        st["early_chunks"].clear()
 
-    def write_block(topic: str, block: dict[str, np.ndarray]) -> None:
-        w = st["writer"]
-        if w is None:
+    def copy_chunk(body: bytes, data: bytes) -> None:
+        try:
+            st["writer"].add_raw_chunk(body, data, skip_channels=st["old_replay_ids"])
+        except ValueError:
+            raise _NotStreamable from None
+
+    def on_chunk(body: bytes | None, data: bytes) -> None:
+        if body is None:
+            raise _NotStreamable  # a message outside chunks
+        if f is None:
             return
-        cid = st["chan_map"][topic]
-        lt = block["log_time_ns"]
-        if "text_values" in block:
-            cls = schema.message_class(schema.EXTRA_TEXT)
-            payloads = [cls(values=v).SerializeToString(deterministic=True)
-                        for v in block["text_values"]]
-            w.write_messages(cid, [int(x) for x in lt], payloads)
-            return
-        nums = st["fields"][topic]
-        cols = [(k, nums[k], v) for k, v in block.items() if k != "log_time_ns"]
-        cols.sort(key=lambda c: c[1])
-        w.write_columns(cid, lt, cols)
+        if st["writer"] is None:
+            st["early_chunks"].append((body, data))
+        else:
+            copy_chunk(body, data)
 
     def process() -> None:
         if not st["buf"]:
@@ -535,10 +536,6 @@ def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
         if not st["clock"].ok():
             raise st["clock"].error()
         out = st["sess"].block(cols)
-        write_block(BASE_TOPIC, cols)
-        for topic, early in st["early"]:
-            write_block(topic, early)
-        st["early"].clear()
         if st["writer"] is not None:
             rnames = st["replay_names"]
             st["writer"].write_columns(
@@ -553,23 +550,15 @@ def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
             if st["rows"] >= block_rows:
                 process()
             return
-        if topic == REPLAY_TOPIC:
-            return
-        if st["sess"] is None:
-            # other channels' blocks before the first base block is replayed: keep them
-            # (small: the first block of rows), so the period estimate sees the same
-            # rows as the in-memory replay
-            st["early"].append((topic, {k: np.array(v) if isinstance(v, np.ndarray) else v
-                                        for k, v in block.items()}))
-            return
-        write_block(topic, block)
+        # other channels travel as copied chunks (on_chunk)
 
     try:
         try:
             contents = mcapio.scan(in_path, on_block=on_block, on_metadata=on_metadata,
-                                   on_channel=on_channel)
+                                   on_channel=on_channel, on_chunk=on_chunk,
+                                   topics={BASE_TOPIC})  # the rest is copied, not decoded
             process()
-            if st["early"] and st["sess"] is None:
+            if st["early_chunks"] and st["sess"] is None:
                 raise _NotStreamable  # other channels but no base samples
         except _NotStreamable:
             if ctx:

@@ -204,6 +204,10 @@ def _ramp(t: np.ndarray, t0: float, t1: float) -> np.ndarray:
     return np.clip((t - t0) / (t1 - t0), 0.0, 1.0)
 
 
+#: Most samples one simulated weld may have (about 5.5 h at 1 kHz; memory grows with it).
+MAX_SAMPLES = 20_000_000
+
+
 def schedule(exp: Experiment, p: pl.PlantParams, sample_period_s: float,
              duration_s: float | None = None) -> Schedule:
     """Phases and set points of a simulated weld (approach, plunge, dwell, weld,
@@ -218,7 +222,12 @@ def schedule(exp: Experiment, p: pl.PlantParams, sample_period_s: float,
     total = t_retract_end + p.post_s
     if duration_s is not None:
         total = min(total, float(duration_s))
-    n = int(round(total / sample_period_s))
+    n = round(total / sample_period_s)
+    if n > MAX_SAMPLES:
+        raise ParameterError(f"{total:g} s at the sample period {sample_period_s:g} s would be "
+                             f"{n:.3g} samples, more than {MAX_SAMPLES:.3g}: give a longer "
+                             "sample period or a shorter duration")
+    n = int(n)
     t = np.arange(n) * sample_period_s
     eng = _ramp(t, t_plunge, t_dwell) * (1.0 - _ramp(t, w1, t_retract_end))
     force_set = F_nom * eng
@@ -548,7 +557,7 @@ def write_raw(result: SimResult, out_dir: str | os.PathLike[str], *,
     if not force:
         for path in (csv_path, toml_path):
             if path.exists():
-                raise OutputExistsError("exists (use --force to overwrite)", path=path)
+                raise OutputExistsError("exists; use --force to overwrite it", path=path)
     raw = csv_text(result).encode("utf-8")
     buf = io.BytesIO()
     with gzip.GzipFile(filename="", mode="wb", fileobj=buf, compresslevel=9, mtime=0) as gz:
@@ -564,11 +573,31 @@ def write_raw(result: SimResult, out_dir: str | os.PathLike[str], *,
     return [csv_path, toml_path]
 
 
-def write_sample_logs(out_dir: str | os.PathLike[str], *,
-                      numbers: Iterable[int] = range(1, 15)) -> list[Path]:
-    """Simulate the paper's experiments *numbers*, write them and a ``README.md`` with the
-    figures :func:`evaluate` achieves. Returns every written path."""
+def check_sample_outputs(out_dir: str | os.PathLike[str],
+                         numbers: Iterable[int] = range(1, 15)) -> None:
+    """Refuse to overwrite: raise :class:`OutputExistsError` if one of the files
+    :func:`write_sample_logs` would write exists."""
     out = Path(out_dir)
+    for path in [out / f"exp{int(n):02d}_simulated{ext}" for n in numbers
+                 for ext in (".csv.gz", ".toml")] + [out / "README.md"]:
+        if path.exists():
+            raise OutputExistsError("exists; use --force to overwrite it", path=path)
+
+
+def write_sample_logs(out_dir: str | os.PathLike[str], *,
+                      numbers: Iterable[int] = range(1, 15), force: bool = True) -> list[Path]:
+    """Simulate the paper's experiments *numbers*, write them and a ``README.md`` with the
+    figures :func:`evaluate` achieves. Returns every written path.
+
+    Raises
+    ------
+    OutputExistsError
+        If *force* is false and one of the files exists (checked before any is written).
+    """
+    out = Path(out_dir)
+    numbers = list(numbers)
+    if not force:
+        check_sample_outputs(out, numbers)
     paths: list[Path] = []
     rows: list[tuple[int, dict[str, Any], list[Path]]] = []
     for number in numbers:
@@ -774,6 +803,7 @@ __all__ = [
     "simulate",
     "write_raw",
     "write_sample_logs",
+    "check_sample_outputs",
     "csv_text",
     "evaluate",
     "main",

@@ -945,6 +945,8 @@ def read_csv(
                              path=path, where=lines.where(int(filled[0])))
         notes.append(f"column {i + 1} has no header and no values: ignored")
     del table
+    col = None
+    pa.default_memory_pool().release_unused()  # Arrow's allocator keeps freed pages
     return assemble(path=path, source_format="csv", n_rows=n_rows, resolution=res, data=data,
                     extra=extra, notes=notes, locate=lines.where)
 

@@ -297,7 +297,8 @@ def test_mapped_header_units(tmp_path):
 def test_empty_vs_nan_vs_whitespace_cells(tmp_path):
     text = (TWIN + ",temperature_c,extra\n0,1,1,8300,,\n1,1,1,8300,nan,x\n2,1,1,8300,  ,\n"
             "3,1,1,8300,-inf, \n4,1,1,8300,\"\",7\n")
-    t = read_table(write(tmp_path, text))
+    with pytest.warns(FswlogWarning, match="temperature_c has no finite value in any row"):
+        t = read_table(write(tmp_path, text))
     assert t.present["temperature_c"].tolist() == [False, True, False, True, False]
     assert np.isnan(t.columns["temperature_c"]).all()
     assert t.extra["extra"].tolist() == ["", "x", "", " ", "7"]
