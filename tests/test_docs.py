@@ -1,0 +1,54 @@
+"""The documentation matches the code: every canonical signal and every experiment-file
+key is on the nomenclature page, every library module on the architecture map, and the
+README's Quick start has exactly the two commands CI and users run."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from fswlog import params
+from fswlog.signals import LOG_SIGNALS, REPLAY_SIGNALS
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def test_nomenclature_lists_every_signal_and_key():
+    page = (REPO / "docs" / "nomenclature.md").read_text(encoding="utf-8")
+    for s in (*LOG_SIGNALS, *REPLAY_SIGNALS):
+        assert f"`{s.name}`" in page, s.name
+    for section, keys in params._TYPES.items():
+        assert f"`[{section}]`" in page, section
+        for key in keys:
+            assert f"`{key}`" in page, f"[{section}] {key}"
+
+
+def test_architecture_map_names_every_module():
+    page = (REPO / "docs" / "architecture.md").read_text(encoding="utf-8")
+    for path in sorted((REPO / "fswlog").rglob("*.py")):
+        rel = path.relative_to(REPO).as_posix()
+        if path.name == "__init__.py":
+            continue
+        assert f"`{rel}`" in page, rel
+
+
+def test_quick_start_has_two_commands_and_ci_runs_the_second():
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    block = readme.split("## Quick start", 1)[1].split("```bash", 1)[1].split("```", 1)[0]
+    commands = [ln for ln in block.splitlines() if ln.strip() and not ln.startswith("#")]
+    assert len(commands) == 2
+    ci = (REPO / ".ci" / "run").read_text(encoding="utf-8")
+    assert commands[1].strip() in ci
+    assert "sample_logs" in commands[0] and "campaign" in commands[0]
+
+
+def _cli_names():
+    from fswlog.cli.main import COMMANDS
+
+    return list(COMMANDS)
+
+
+def test_readme_lists_every_command():
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    for name in _cli_names():
+        assert re.search(rf"`fswlog {name}\b", readme), name
