@@ -57,7 +57,6 @@ def simulate(paper, exp_file, out_dir, duration, sample_period, seed, write_mcap
 
     if bool(paper) == bool(exp_file):
         raise click.UsageError("give exactly one of --paper N or --experiment EXP.toml")
-    os.makedirs(out_dir, exist_ok=True)
     custom = duration is not None or seed is not None or sample_period != 0.001 or overrides
     if paper == "all" and not custom and not write_mcap:
         # the shipped sample campaign, with its README of achieved figures
@@ -81,7 +80,8 @@ def simulate(paper, exp_file, out_dir, duration, sample_period, seed, write_mcap
         if overrides:
             what = params.with_overrides(
                 sim.paper_experiment(what) if isinstance(what, int) else what, list(overrides))
-        res = sim.simulate(what, duration_s=duration, sample_period_s=sample_period, seed=seed)
+        res = sim.simulate(what, duration_s=duration, sample_period_s=sample_period, seed=seed,
+                           path=exp_file)
         paths = sim.write_raw(res, out_dir, stem=stem, force=force)
         stem = os.path.basename(str(paths[0]))[: -len(".csv.gz")]
         if write_mcap:

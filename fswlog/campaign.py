@@ -89,7 +89,6 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
 
     if not os.path.isdir(folder):
         raise InputError("is not a folder of weld logs", path=folder)
-    os.makedirs(out_dir, exist_ok=True)
     sources = report_mod.folder_logs(folder)
     if not sources:
         raise InputError("holds no weld logs (.csv, .csv.gz, .parquet, .mat, .mf4, .mcap)",
@@ -103,6 +102,7 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
         if there:
             more = f" (and {len(there) - 1} more of an earlier run)" if len(there) > 1 else ""
             raise OutputExistsError(f"exists{more}; use --force to overwrite", path=there[0])
+    os.makedirs(out_dir, exist_ok=True)  # only once the run can start
     res = CampaignResult(out_dir=out_dir)
     say = progress or (lambda _msg: None)
     from functools import partial

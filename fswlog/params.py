@@ -46,6 +46,9 @@ IDLE_TORQUE_TABLE: tuple[tuple[float, float], ...] = (
 
 FRICTION_VARIANTS = ("seed", "coulomb")
 
+#: Largest tool dimension accepted [mm] (FSW shoulders are some 5–40 mm in radius).
+MAX_TOOL_MM = 1000.0
+
 SPEC_ID = "twin-and-controller v1.2"
 
 
@@ -332,6 +335,9 @@ def validate(exp: Experiment, *, path: str | None = None) -> None:
     if e.weld_start_s is not None and e.weld_end_s is not None:
         need(e.weld_end_s > e.weld_start_s, "experiment", "weld_end_s",
              "must be after weld_start_s")
+    for key in ("r_s_mm", "r_p_mm", "l_p_mm"):  # a unit slip (m as mm, µm): not a tool
+        need(getattr(t, key) <= MAX_TOOL_MM, "tool", key,
+             f"must be ≤ {MAX_TOOL_MM:g} mm (tool dimensions are in mm)")
     need(t.r_s_mm > 0, "tool", "r_s_mm", "must be > 0")
     need(t.r_p_mm > 0, "tool", "r_p_mm", "must be > 0")
     need(t.l_p_mm >= 0, "tool", "l_p_mm", "must be ≥ 0")

@@ -27,6 +27,7 @@ Regenerate the sample campaign::
 
 from __future__ import annotations
 
+import contextlib
 import gzip
 import io
 import math
@@ -43,7 +44,7 @@ import numpy as np
 from . import __version__
 from . import params as params_mod
 from . import plant as pl
-from .errors import OutputExistsError, ParameterError
+from .errors import FswlogError, OutputExistsError, ParameterError
 from .params import Experiment
 
 DEFAULT_SAMPLE_PERIOD_S = 0.001
@@ -306,7 +307,7 @@ def _quantise(x: np.ndarray, decimals: int) -> np.ndarray:
 
 def simulate(experiment: int | Experiment, *, duration_s: float | None = None,
              sample_period_s: float = DEFAULT_SAMPLE_PERIOD_S,
-             seed: int | None = None) -> SimResult:
+             seed: int | None = None, path: str | os.PathLike[str] | None = None) -> SimResult:
     """Simulate one weld.
 
     Parameters
@@ -323,6 +324,8 @@ def simulate(experiment: int | Experiment, *, duration_s: float | None = None,
         0.001 s). [s]
     seed
         Seed of the numpy Generator (default ``[plant] seed``).
+    path
+        The experiment file *experiment* was read from, named in errors about it.
 
     Returns
     -------
@@ -341,7 +344,7 @@ def simulate(experiment: int | Experiment, *, duration_s: float | None = None,
     if duration_s is not None and not duration_s > 0:
         raise ParameterError(f"duration_s must be > 0, got {duration_s!r}")
     if exp.controller.enabled and exp.controller.T_set_c is None:
-        raise ParameterError("a closed-loop simulation needs a set point",
+        raise ParameterError("a closed-loop simulation needs a set point", path=path,
                              where="[controller] T_set_c")
     plant = dict(exp.plant)
     if "heat_index_k" not in plant and exp.experiment.alloy in pl.HEAT_INDEX_K:
@@ -352,7 +355,7 @@ def simulate(experiment: int | Experiment, *, duration_s: float | None = None,
             float(exp.experiment.axial_force_n or 0.0), exp.experiment.alloy)
     if seed is not None:
         plant["seed"] = int(seed)
-    p = pl.plant_params(plant)
+    p = pl.plant_params(plant, path=os.fspath(path) if path is not None else None)
     info = replace(exp.experiment, simulated=True, sample_period_s=sample_period_s)
     exp = replace(exp, experiment=info, plant={**pl.plant_dict(p)})
     ts = sample_period_s
@@ -514,8 +517,14 @@ def csv_text(result: SimResult) -> str:
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    """Write *data* to a temporary file beside *path*, then rename it over *path*; on
+    any error remove the temporary file. An OSError (disk full, read-only folder)
+    becomes a :class:`FswlogError` naming *path*."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as err:
+        raise FswlogError(f"cannot write: {err.strerror or err}", path=path) from err
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
@@ -523,11 +532,11 @@ def _atomic_write(path: Path, data: bytes) -> None:
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
-    except BaseException:
-        try:
+    except BaseException as err:
+        with contextlib.suppress(OSError):
             os.unlink(tmp)
-        except FileNotFoundError:
-            pass
+        if isinstance(err, OSError):
+            raise FswlogError(f"cannot write: {err.strerror or err}", path=path) from err
         raise
 
 

@@ -877,6 +877,8 @@ def write_rrd(rec: rr.RecordingStream, out: str | os.PathLike[str], *,
     ------
     OutputExistsError
         *out* exists and not *force*, or its folder does not exist.
+    FswlogError
+        The file cannot be written (disk full, read-only folder).
     """
     import uuid
 
@@ -892,9 +894,11 @@ def write_rrd(rec: rr.RecordingStream, out: str | os.PathLike[str], *,
             raise FswlogError("Rerun wrote nothing: logging is disabled (environment "
                               "variable RERUN=off?)", path=p)
         os.replace(tmp, p)
-    except BaseException:
+    except BaseException as err:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
+        if isinstance(err, OSError):
+            raise FswlogError(f"cannot write: {err.strerror or err}", path=p) from err
         raise
 
 

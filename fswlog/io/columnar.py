@@ -253,6 +253,34 @@ def _mdf_samples(samples: np.ndarray) -> np.ndarray:
     return np.asarray(out, dtype=object)
 
 
+def _open_mdf(MDF: Any, path: str) -> Any:
+    """``MDF(path)``, or an :class:`InputError` for a file asammdf cannot open.
+
+    When asammdf fails half way (a truncated file from a logger that crashed), the
+    half-built object's ``__del__`` raises too, and Python would print that traceback
+    on stderr; it is dropped here, while the object is freed."""
+    import gc
+    import sys
+
+    message = None
+    previous = sys.unraisablehook
+
+    def hook(unraisable: Any) -> None:
+        if "asammdf" not in (getattr(unraisable.object, "__module__", None) or ""):
+            previous(unraisable)
+
+    sys.unraisablehook = hook
+    try:
+        try:
+            return MDF(path)
+        except Exception as err:  # asammdf raises many types on corrupt files
+            message = f"not a readable MF4/MDF file: {err}"
+        gc.collect()  # the traceback is gone: free the half-built object now
+    finally:
+        sys.unraisablehook = previous
+    raise InputError(message, path=path)
+
+
 def read_mf4(path: str, *, mapping: Mapping | None = None,
              required: Sequence[str] = ("time_s",)) -> RawTable:
     """Read an ASAM MDF (MF4) weld log. See :func:`fswlog.io.tabular.read_table`."""
@@ -261,10 +289,7 @@ def read_mf4(path: str, *, mapping: Mapping | None = None,
         magic = f.read(8)
     if magic not in (b"MDF     ", b"UnFinMF "):
         raise InputError("not an MF4/MDF file: no MDF identification block", path=path)
-    try:
-        mdf = MDF(path)
-    except Exception as err:  # asammdf raises many types on corrupt files
-        raise InputError(f"not a readable MF4/MDF file: {err}", path=path) from err
+    mdf = _open_mdf(MDF, path)
     try:
         groups: list[tuple[str, np.ndarray, list[tuple[str, str, np.ndarray]]]] = []
         for gi, grp in enumerate(mdf.groups):

@@ -15,7 +15,8 @@ first anyway are hoisted. Exponents (m, j, 1/j) stay run-time values: a compile-
 ``x ** 2.0`` would be turned into ``x*x`` by LLVM, which differs from libm's ``pow`` in
 the last bit. No fastmath. The only shortcut is exact: when (τ_f/τ_s)^j ≥ 20,
 tanh(·) rounds to 1.0 and 1.0^(1/j) = 1.0, so τ_c = τ_s is taken without evaluating
-them (and ∂τ_c/∂τ_s = 1).
+them (and ∂τ_c/∂τ_s = 1). Where (τ_f/τ_s)^j is below the smallest normal double, both
+paths take the sliding limit τ_c = τ_f, ∂τ_c/∂τ_s = 0 (:data:`torque.SLIDING_LIMIT_ARG`).
 """
 
 from __future__ import annotations
@@ -29,6 +30,8 @@ from ..params import Experiment
 from . import controller as _controller
 from . import spindle, torque
 
+#: (τ_f/τ_s)^j below this: the sliding limit τ_c = τ_f (a compile-time constant).
+SLIDING_LIMIT = torque.SLIDING_LIMIT_ARG
 # --- state layout (float64 array, in and out) ------------------------------------------
 
 STATE_FIELDS: tuple[str, ...] = (
@@ -261,15 +264,19 @@ def replay(M_s, n, F_z, n_set_log, active, r, p, idle_x, idle_y, idle_s, state, 
                     dtau_c = 1.0
                 else:
                     pj = (tau_f / tau_s) ** j
-                    t = math.tanh(pj)
-                    h = t ** inv_j
-                    tau_c = tau_s * h
-                    if t >= 1.0:
-                        dtau_c = 1.0
-                    elif t <= 0.0:
+                    if pj < SLIDING_LIMIT:  # see torque.SLIDING_LIMIT_ARG
+                        tau_c = tau_f
                         dtau_c = 0.0
                     else:
-                        dtau_c = h * (1.0 - pj * ((1.0 - t) * (1.0 + t)) / t)
+                        t = math.tanh(pj)
+                        h = t ** inv_j
+                        tau_c = tau_s * h
+                        if t >= 1.0:
+                            dtau_c = 1.0
+                        elif t <= 0.0:
+                            dtau_c = 0.0
+                        else:
+                            dtau_c = h * (1.0 - pj * ((1.0 - t) * (1.0 + t)) / t)
             else:
                 tau_c = 0.0
                 dtau_c = 0.0

@@ -35,6 +35,21 @@ from ..params import FRICTION_VARIANTS, Material, Tool
 #: The compiled kernel skips tanh and pow there; the reference path does not need to.
 TANH_SATURATION_ARG = 20.0
 
+#: Sliding limit of the contact condition: where (τ_f/τ_s)^j is below the smallest normal
+#: double it has lost its precision or underflowed to 0, and tanh(·)^(1/j) would give
+#: τ_c = 0 where eq. (3) tends to τ_f. There τ_c = τ_f (and ∂τ_c/∂τ_s = 0) is taken, so
+#: M_p stays non-increasing in T for every j > 0. (For j = 2 this only happens at
+#: τ_f/τ_s < 1.5e-154, never for a measured force.)
+SLIDING_LIMIT_ARG = 2.2250738585072014e-308  # sys.float_info.min
+
+
+def _pow(q: float, j: float) -> float:
+    """q^j for q > 0 as C's pow computes it: inf where it overflows (CPython raises)."""
+    try:
+        return q ** j
+    except OverflowError:
+        return math.inf
+
 _INV_SQRT3 = 1.0 / math.sqrt(3.0)
 _TWO_PI = 2.0 * math.pi
 
@@ -313,13 +328,18 @@ def contact_shear_stress_mpa(tau_s_mpa: ArrayLike, tau_f_mpa: ArrayLike, j: floa
     ts, tf = _arr(tau_s_mpa), _arr(tau_f_mpa)
     if _is_scalar(ts, tf):
         if ts > 0.0 and tf > 0.0:
-            return ts * math.tanh((tf / ts) ** j) ** (1.0 / j)
+            p = _pow(tf / ts, j)
+            if p < SLIDING_LIMIT_ARG:
+                return tf
+            return ts * math.tanh(p) ** (1.0 / j)
         return 0.0
     ts, tf = np.broadcast_arrays(np.asarray(ts, float), np.asarray(tf, float))
     out = np.zeros(ts.shape)
     ok = (ts > 0.0) & (tf > 0.0)
     s, f = ts[ok], tf[ok]
-    out[ok] = s * np.tanh((f / s) ** j) ** (1.0 / j)
+    with np.errstate(over="ignore"):
+        p = (f / s) ** j
+    out[ok] = np.where(p < SLIDING_LIMIT_ARG, f, s * np.tanh(p) ** (1.0 / j))
     return out
 
 
@@ -433,7 +453,9 @@ def contact_stress_derivative(tau_s_mpa: ArrayLike, tau_f_mpa: ArrayLike, j: flo
     if _is_scalar(ts, tf):
         if not (ts > 0.0 and tf > 0.0):
             return 0.0
-        p = (tf / ts) ** j
+        p = _pow(tf / ts, j)
+        if p < SLIDING_LIMIT_ARG:
+            return 0.0
         t = math.tanh(p)
         if t >= 1.0:
             return 1.0
@@ -443,11 +465,13 @@ def contact_stress_derivative(tau_s_mpa: ArrayLike, tau_f_mpa: ArrayLike, j: flo
     ts, tf = np.broadcast_arrays(np.asarray(ts, float), np.asarray(tf, float))
     out = np.zeros(ts.shape)
     ok = (ts > 0.0) & (tf > 0.0)
-    p = (tf[ok] / ts[ok]) ** j
+    with np.errstate(over="ignore"):
+        p = (tf[ok] / ts[ok]) ** j
     t = np.tanh(p)
     with np.errstate(divide="ignore", invalid="ignore"):
         d = t ** (1.0 / j) * (1.0 - p * ((1.0 - t) * (1.0 + t)) / t)
-    out[ok] = np.where(t >= 1.0, 1.0, np.where(t <= 0.0, 0.0, d))
+    out[ok] = np.where((t >= 1.0) & (p >= SLIDING_LIMIT_ARG), 1.0,
+                       np.where((t <= 0.0) | (p < SLIDING_LIMIT_ARG), 0.0, d))
     return out
 
 
@@ -512,6 +536,7 @@ def process_torque_sensitivity_nm_per_k(T_c: ArrayLike, n_rpm: ArrayLike, F_z_n:
 
 __all__ = [
     "TANH_SATURATION_ARG",
+    "SLIDING_LIMIT_ARG",
     "theta",
     "strain",
     "strain_hardening_stress_mpa",
