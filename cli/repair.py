@@ -8,7 +8,7 @@ from ._common import echo, force_option, handle_errors
 
 
 @click.command()
-@click.argument("file", type=click.Path(dir_okay=False))
+@click.argument("file", type=click.Path())
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
               metavar="OUT.mcap", help="Repaired MCAP file to write.")
 @force_option

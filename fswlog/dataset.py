@@ -414,6 +414,12 @@ def read_mcap(path: str | os.PathLike[str], *,
             skipped.append(f"{topic} (time_s is not finite and strictly increasing)")
             continue
         log.sparse[name] = (ts, cols[name])
+    for topic, info in by_topic.items():
+        # a multi-rate signal without a single sample (a column of empty cells) is kept
+        name = topic[len(BASE_TOPIC) + 1:]
+        if (info.metadata.get("fswlog.role") == "multi_rate" and topic not in c.columns
+                and name in LOG_BY_NAME and name not in log.sparse and c.truncated_at is None):
+            log.sparse[name] = (np.empty(0), np.empty(0))
     chan_meta = {ch.topic: ch.metadata for ch in by_topic.values()}
     if EXTRA_TOPIC in c.columns and EXTRA_TOPIC not in _skipped_topics(skipped):
         names = _column_names(chan_meta[EXTRA_TOPIC])

@@ -507,6 +507,12 @@ def atomic_output(path: str | os.PathLike[str], *, force: bool = False) -> Itera
         with os.fdopen(fd, "wb") as f:
             yield f
         os.replace(tmp, p)
+    except OSError as err:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        from .errors import FswlogError
+
+        raise FswlogError(f"cannot write: {err.strerror or err}", path=p) from err
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
@@ -590,6 +596,47 @@ def _parse_fields(payload: bytes) -> list[tuple[int, int, int]] | None:
     return out
 
 
+def _wire_types(payload: bytes) -> list[tuple[int, int]]:
+    """(field number, wire type) of every field of a protobuf payload, as far as it can be
+    walked (a malformed tail is left to the protobuf library's error)."""
+    out: list[tuple[int, int]] = []
+    i, n = 0, len(payload)
+
+    def varint() -> int | None:
+        nonlocal i
+        v, shift = 0, 0
+        while i < n:
+            b = payload[i]
+            i += 1
+            v |= (b & 0x7F) << shift
+            shift += 7
+            if not b & 0x80:
+                return v
+        return None
+
+    while i < n:
+        key = varint()
+        if key is None:
+            break
+        num, wt = key >> 3, key & 7
+        out.append((num, wt))
+        if wt == 0:
+            if varint() is None:
+                break
+        elif wt == 1:
+            i += 8
+        elif wt == 2:
+            ln = varint()
+            if ln is None:
+                break
+            i += ln
+        elif wt == 5:
+            i += 4
+        else:
+            break
+    return out
+
+
 class _ChannelDecoder:
     """Collects decoded blocks of one channel."""
 
@@ -599,6 +646,9 @@ class _ChannelDecoder:
         self.info = info
         self.numbers = field_numbers(info.schema_name)
         self.by_number = {v: k for k, v in self.numbers.items()}
+        #: wire type per field number: 1 for a double, 2 for packed / repeated values
+        self.expected_wt = {num: (2 if name == "values" else 1)
+                            for name, num in self.numbers.items()}
         self.text = info.schema_name == EXTRA_TEXT
         self.known = info.schema_name in (WELD, REPLAY, EXTRA, EXTRA_TEXT)
         del WELD, REPLAY, EXTRA
@@ -613,10 +663,28 @@ class _ChannelDecoder:
         self._layout: _Layout | None = None
         self._layout_key: bytes | None = None
 
+    def check_wire_types(self, payload: bytes, log_time: int | None = None) -> None:
+        """A field of the schema encoded with another wire type is not silently dropped
+        (as the protobuf library would): McapError naming the field."""
+        for num, wt in _wire_types(payload):
+            want = self.expected_wt.get(num)
+            if want is not None and wt != want:
+                at = "" if log_time is None else f" (message at log time {log_time / 1e9:.9g} s)"
+                kind = {0: "a varint", 1: "a double", 2: "a length-delimited field",
+                        5: "a 32-bit value"}.get(wt, f"wire type {wt}")
+                raise McapError(
+                    f"channel {self.info.topic!r}: field {self.by_number[num]!r} (field "
+                    f"{num}) is encoded as {kind}, but schema {self.info.schema_name} says "
+                    f"{'double' if want == 1 else 'repeated (length-delimited)'}{at}")
+
     def layout_for(self, payload: bytes) -> _Layout | None:
         parsed = _parse_fields(payload)
         if parsed is None:
             return None
+        for num, wt, _cnt in parsed:
+            want = self.expected_wt.get(num)
+            if want is not None and wt != want:
+                self.check_wire_types(payload)
         kinds = ["f8" if wt == 1 else f"p{cnt}" for _num, wt, cnt in parsed]
         names = [self.by_number.get(num, f"field_{num}") for num, _wt, _c in parsed]
         return _Layout(names, [p[0] for p in parsed], kinds)
@@ -629,7 +697,9 @@ class _ChannelDecoder:
         try:
             msg = cls.FromString(payload)
         except Exception as err:  # noqa: BLE001 - protobuf raises DecodeError subclasses
-            raise McapError(f"channel {self.info.topic!r}: undecodable message ({err})") from err
+            raise McapError(f"channel {self.info.topic!r}: undecodable message at log time "
+                            f"{log_time / 1e9:.9g} s ({err})") from err
+        self.check_wire_types(payload, log_time)
         if self.text:
             if self.sink is not None:
                 self.sink(self.info.topic, {"log_time_ns": np.array([log_time], dtype=np.uint64),
@@ -987,7 +1057,7 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None,
 
     pending: deque = deque()
     sync_mode = False
-    state = {"nchunks": 0, "last": None}
+    state = {"nchunks": 0, "last": None, "loose": 0}
 
     def done_chunk(t1: int) -> None:
         state["nchunks"] += 1
@@ -1063,6 +1133,7 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None,
                     while len(pending) > 2 * workers:
                         finish_one()
             elif op == OP_MESSAGE and not in_summary:
+                state["loose"] += 1
                 if on_chunk is not None:
                     on_chunk(None, body)  # a message outside any chunk
                 (ch,) = struct.unpack_from("<H", body, 0)
@@ -1110,13 +1181,15 @@ def _read_stream(f: IO[bytes], p: str, topics: set[str] | None,
     if pool is not None:
         pool.shutdown()
     nchunks, last_good_time = state["nchunks"], state["last"]
-    if (truncated_at is not None or not saw_footer) and nchunks == 0 and not any(
-            d.blocks or d.text_rows for d in decoders.values()) and on_block is None:
+    if (truncated_at is not None or not saw_footer) and nchunks == 0 and not state["loose"]:
         raise McapError(f"is truncated at byte {truncated_at if truncated_at is not None else pos}"
                         " before any complete data (no chunk, no message)")
     if (truncated_at is not None or not saw_footer) and not saw_footer:
-        lost = "" if last_good_time is None else (
-            f"; data after log time {last_good_time / 1e9:.6f} s is lost")
+        if in_summary:
+            lost = "; every data record was read (only the summary or footer is missing)"
+        else:
+            lost = "" if last_good_time is None else (
+                f"; data after log time {last_good_time / 1e9:.6f} s is lost")
         warn(f"truncated at byte {truncated_at if truncated_at is not None else pos} "
              f"(no footer): kept {nchunks} complete chunk(s){lost}", path=p)
         truncated_at = truncated_at if truncated_at is not None else pos

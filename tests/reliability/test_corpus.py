@@ -202,7 +202,8 @@ def _(tmp, big):
     p = foreign_mcap(tmp / "acme.mcap", payload=lambda i, d: extra(
         time_s=i * 0.01, values=[1.0, 2.0]).SerializeToString())
     return ["report", "rmspe", p], [
-        f"{p}: channel /weld: field spindle_torque_nm holds 2 values per message"]
+        f"{p}: channel '/weld': field 'spindle_torque_nm' (field 2) is encoded as a "
+        "length-delimited field, but schema fswlog.WeldSample says double"]
 
 
 @bad("mcap: /weld time going backwards (another tool)")
