@@ -385,6 +385,19 @@ def _inputs(c: dict[str, np.ndarray], controller: bool):
                                temperature_set_c=c["temperature_set_c"])
 
 
+BLOCK_ROWS = 65536  # the block size of the streaming replay (fswlog.replay.STREAM_BLOCK_ROWS)
+
+
+def _slice_inputs(inp: Any, a: int, b: int) -> Any:
+    import dataclasses
+
+    from fswlog import engine
+
+    kw = {f.name: (None if getattr(inp, f.name) is None else getattr(inp, f.name)[a:b])
+          for f in dataclasses.fields(inp)}
+    return engine.ReplayInputs(**kw)
+
+
 def bench_kernel(sizes: tuple[int, ...], data: Data, tmp: Path) -> dict[str, Any]:
     from fswlog import engine
 
@@ -407,10 +420,25 @@ def bench_kernel(sizes: tuple[int, ...], data: Data, tmp: Path) -> dict[str, Any
             doc["saturated_fraction"] = float(np.mean(o["observer_saturated"]))
             doc["ill_conditioned_fraction"] = float(np.mean(o["soft_sensor_ill_conditioned"]))
             doc["skipped_steps"] = r.skipped_steps
+            del r, o
+            # as `fswlog replay` runs it: blocks of 64 k rows with the state carried, so the
+            # outputs are small reused buffers instead of fresh multi-100 MB arrays
+            if n > BLOCK_ROWS:
+                blocks = [_slice_inputs(inp, a, min(n, a + BLOCK_ROWS))
+                          for a in range(0, n, BLOCK_ROWS)]
+
+                def blockwise(blocks=blocks, ctl=ctl) -> None:
+                    state = None
+                    for b in blocks:
+                        state = engine.run(b, exp, T_s, controller=ctl, state=state).state
+
+                bw, bc = repeat(blockwise, reps)
+                doc["blockwise"] = timing_doc(n, bw, bc)
             res["compiled"].setdefault(mode, {})[str(n)] = doc
             progress(f"kernel {mode:8s} n={n:>9,}: {doc['rate_best'] / 1e6:7.2f} M samples/s "
-                     f"(best of {reps}; median {doc['rate_median'] / 1e6:.2f})")
-            del r, o
+                     f"(best of {reps}; median {doc['rate_median'] / 1e6:.2f})"
+                     + (f"; in 64 k blocks {doc['blockwise']['rate_best'] / 1e6:.2f} M/s"
+                        if "blockwise" in doc else ""))
     # reference path on the REF_ROWS log (a whole generated weld of that length), once
     c = data.cols(REF_ROWS)
     for mode, ctl in (("twin", False), ("twin_l1", True)):
@@ -794,6 +822,12 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
             add(f"{label}, {_fmt_n(int(n))} samples", _fmt_rate(doc["rate_best"]),
                 f"≥ {TARGETS[tkey] / 1e6:g} M/s per core", met,
                 f"{note}; {doc.get('ratio_to_reference', float('nan')):.0f}× the reference path")
+            if "blockwise" in doc:
+                bw = doc["blockwise"]["rate_best"]
+                met_b, note_b = _at_least(bw, TARGETS[tkey])
+                add(f"{label}, {_fmt_n(int(n))} samples in 64 k blocks (as `fswlog replay` "
+                    "streams)", _fmt_rate(bw), f"≥ {TARGETS[tkey] / 1e6:g} M/s per core",
+                    met_b, f"{note_b}; state carried across blocks, same bits")
         ref = k.get("reference", {}).get(mode)
         if ref:
             add(f"{label}, reference path ({_fmt_n(ref['n'])} log)", _fmt_rate(ref["rate_best"]),
