@@ -3,17 +3,27 @@
 from __future__ import annotations
 
 import json
+import os
+import sys
 
 import click
 
-from ._common import echo, force_option, handle_errors, meta_option, set_option
+from ._common import (
+    ProgressBar,
+    echo,
+    force_option,
+    handle_errors,
+    jobs_option,
+    meta_option,
+    set_option,
+)
 
 
 @click.command()
-@click.argument("file", type=click.Path())
-@click.option("-o", "--output", type=click.Path(dir_okay=False), metavar="OUT.mcap",
-              help="MCAP file to write: the input channels plus /replay. Optional with "
-                   "--verify.")
+@click.argument("files", nargs=-1, required=True, type=click.Path())
+@click.option("-o", "--output", type=click.Path(), metavar="OUT.mcap|DIR",
+              help="MCAP file to write (the input channels plus /replay); with several "
+                   "FILES a folder for <stem>.replay.mcap. Optional with --verify.")
 @meta_option
 @set_option
 @click.option("--resample", is_flag=True,
@@ -33,86 +43,83 @@ from ._common import echo, force_option, handle_errors, meta_option, set_option
               show_default=True, help="Compiled kernel (numba) or the plain reference path.")
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
               show_default=True, help="Report format on stdout.")
+@jobs_option
 @force_option
 @handle_errors
-def replay(file, output, meta, overrides, resample, mode, do_verify, tolerance, engine, fmt,
-           force):
-    """Replay the digital twin (and the L1 controller) step-exact over FILE.
+def replay(files, output, meta, overrides, resample, mode, do_verify, tolerance, engine, fmt,
+           jobs, force):
+    """Replay the digital twin (and the L1 controller) step-exact over FILES.
 
-    FILE is an MCAP weld log (or a raw log with its experiment file). Parameters come
-    from the stored experiment, --meta, and --set overrides, in that order. Writes the
-    input channels plus the replay outputs (temperature_hat_replay_c, the torque terms,
-    the observer flags and, with the controller, spindle_speed_set_replay_rpm and the
-    L1 internals) and a metadata record with every parameter used.
+    Each FILE is an MCAP weld log (or a raw log with its experiment file). Parameters
+    come from the stored experiment, --meta, and --set overrides, in that order. Writes
+    the input channels plus the replay outputs (temperature_hat_replay_c, the torque
+    terms, the observer flags and, with the controller, spindle_speed_set_replay_rpm and
+    the L1 internals) and a metadata record with every parameter used. An MCAP file is
+    replayed block by block, so memory does not grow with the log.
     """
-    from fswlog import params
-    from fswlog.dataset import load
-    from fswlog.errors import VerificationError
-    from fswlog.replay import replay_log, stream_replay, verify, write_replay
+    from fswlog.errors import FswlogError
+    from fswlog.replay import replay_file, replay_files
 
     if not output and not do_verify:
         raise click.UsageError("give -o OUT.mcap (or --verify to only compare)")
-    res = None
-    if str(file).lower().endswith(".mcap") and not resample:
-        # constant memory: block by block, bit-identical to the in-memory replay
-        res = stream_replay(file, output, meta=meta, overrides=overrides, engine=engine,
-                            mode=None if mode == "auto" else mode, do_verify=do_verify,
-                            tolerance=tolerance, force=force)
-    if res is not None:
-        rep, exp, ver, ver_err = res
+    kwargs = dict(meta=meta, overrides=tuple(overrides), engine=engine,
+                  mode=None if mode == "auto" else mode, resample=resample,
+                  do_verify=do_verify, tolerance=tolerance, force=force)
+    if len(files) == 1:
+        outcomes = [replay_file(files[0], output, **kwargs)]
     else:
-        log = load(file, meta=meta, overrides=overrides)
-        log, rep = replay_log(log, engine=engine, resample=resample,
-                              mode=None if mode == "auto" else mode)
-        exp = log.experiment
-        ver = None
-        ver_err = None
-        if do_verify:
-            try:
-                ver = verify(log, tolerance)
-            except VerificationError as err:
-                ver_err = err
-                ver = getattr(err, "result", None)
-            rep.verify = ver
         if output:
-            write_replay(log, rep, output, force=force)
-    info = {
-        "file": file, "output": output, "mode": rep.mode,
-        "controller_applied": rep.mode == "closed_loop",
-        "sample_period_s": rep.timebase.sample_period_s,
-        "sample_period_source": rep.timebase.source,
-        "resampled": rep.timebase.resampled, "steps": rep.n_steps,
-        "held_input_steps": rep.held_steps, "skipped_steps": rep.skipped_steps,
-        "zero_order_hold_rows": rep.zoh_held,
-        "online_temperature_hat_max_abs_diff_c": rep.online_max_abs_diff_c,
-        "verify": ver, "parameters": params.flat(exp),
-    }
+            os.makedirs(output, exist_ok=True)
+        outcomes = replay_files(list(files), output, jobs=jobs, progress=ProgressBar(),
+                                **kwargs)
+    failed = 0
+    verify_failed = None
+    infos = []
+    for o in outcomes:
+        if isinstance(o, FswlogError):
+            click.echo(f"error: {o}", err=True)
+            failed += 1
+            continue
+        infos.append(o.info())
+        if fmt == "text":
+            _print(o)
+        if o.verify_error is not None:
+            verify_failed = o.verify_error
     if fmt == "json":
-        echo(json.dumps(info, indent=2, ensure_ascii=False))
-    else:
-        mode_txt = {"off": "twin only", "closed_loop": "twin + controller (closed loop)",
-                    "shadow": "twin + controller in SHADOW mode (not applied to the plant)"}
-        echo(f"replayed {file}: {rep.n_steps} steps at T_s = {rep.timebase.sample_period_s:g} s "
-             f"({rep.timebase.source}), {mode_txt[rep.mode]}")
-        if rep.timebase.resampled:
-            echo(f"  resampled onto a uniform clock by zero-order hold: "
-                 f"{rep.timebase.resampled_rows} rows")
-        echo(f"  non-finite inputs: {rep.held_steps} step(s) used a held input, "
-             f"{rep.skipped_steps} step(s) skipped")
-        for k, v in rep.zoh_held.items():
-            echo(f"  {k}: {v} rows held on the base clock (multi-rate signal)")
-        if rep.online_max_abs_diff_c is not None:
-            echo(f"  online temperature_hat_c vs replay: largest difference "
-                 f"{rep.online_max_abs_diff_c:.6g} K")
-        for w in rep.warnings:
-            echo(f"  note: {w}")
-        if ver:
-            for name, e in ver["signals"].items():
-                status = "OK" if e["first_step"] is None else (
-                    f"DIFFERS from step {e['first_step']} (t = {e['first_time_s']:.6g} s), "
-                    f"{e['steps_differing']} step(s)")
-                echo(f"  verify {name}: largest deviation {e['max_abs_diff']:.6g}, {status}")
-        if output:
-            echo(f"wrote {output}")
-    if ver_err is not None:
-        raise ver_err
+        echo(json.dumps(infos[0] if len(files) == 1 and infos else infos, indent=2,
+                        ensure_ascii=False))
+    if verify_failed is not None:
+        if len(files) == 1:
+            raise verify_failed
+        click.echo(f"error: {verify_failed}", err=True)
+        sys.exit(verify_failed.exit_code)
+    if failed:
+        sys.exit(1)
+
+
+def _print(o) -> None:
+    rep = o.report
+    mode_txt = {"off": "twin only", "closed_loop": "twin + controller (closed loop)",
+                "shadow": "twin + controller in SHADOW mode (not applied to the plant)"}
+    echo(f"replayed {o.file}: {rep.n_steps} steps at T_s = {rep.timebase.sample_period_s:g} s "
+         f"({rep.timebase.source}), {mode_txt[rep.mode]}")
+    if rep.timebase.resampled:
+        echo(f"  resampled onto a uniform clock by zero-order hold: "
+             f"{rep.timebase.resampled_rows} rows")
+    echo(f"  non-finite inputs: {rep.held_steps} step(s) used a held input, "
+         f"{rep.skipped_steps} step(s) skipped")
+    for k, v in rep.zoh_held.items():
+        echo(f"  {k}: {v} rows held on the base clock (multi-rate signal)")
+    if rep.online_max_abs_diff_c is not None:
+        echo(f"  online temperature_hat_c vs replay: largest difference "
+             f"{rep.online_max_abs_diff_c:.6g} K")
+    for w in rep.warnings:
+        echo(f"  note: {w}")
+    if o.verify:
+        for name, e in o.verify["signals"].items():
+            status = "OK" if e["first_step"] is None else (
+                f"DIFFERS from step {e['first_step']} (t = {e['first_time_s']:.6g} s), "
+                f"{e['steps_differing']} step(s)")
+            echo(f"  verify {name}: largest deviation {e['max_abs_diff']:.6g}, {status}")
+    if o.output:
+        echo(f"wrote {o.output}")

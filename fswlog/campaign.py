@@ -52,10 +52,10 @@ RECORDING_FILE = "campaign.rrd"
 
 def prepare_one(src: str, out_dir: str, *, overrides: tuple[str, ...] = (),
                 force: bool = False) -> str:
-    """Ingest (raw logs) and replay one weld into *out_dir*; returns the replay file."""
-    from .dataset import load
+    """Ingest (raw logs) and replay one weld into *out_dir* (streaming, see
+    :func:`fswlog.replay.replay_file`); returns the replay file."""
     from .ingest import ingest
-    from .replay import replay_log, write_replay
+    from .replay import replay_file
 
     stem = _stem(src)
     if src.lower().endswith(".mcap"):
@@ -64,9 +64,7 @@ def prepare_one(src: str, out_dir: str, *, overrides: tuple[str, ...] = (),
         mcap_in = os.path.join(out_dir, stem + ".mcap")
         ingest(src, mcap_in, force=force)
     out = os.path.join(out_dir, stem + ".replay.mcap")
-    log = load(mcap_in, overrides=overrides)
-    log, rep = replay_log(log)
-    write_replay(log, rep, out, force=force)
+    replay_file(mcap_in, out, overrides=overrides, force=force)
     return out
 
 

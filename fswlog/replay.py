@@ -9,6 +9,7 @@ writes the result. The arithmetic itself lives in :mod:`fswlog.engine` and
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -17,7 +18,7 @@ import numpy as np
 from . import __version__
 from . import params as params_mod
 from .dataset import WeldLog, check_not_input, write_mcap, zero_order_hold
-from .errors import InputError, VerificationError
+from .errors import FswlogError, InputError, VerificationError
 from .signals import CONTROLLER_REQUIRED, LOG_SIGNALS, TWIN_REQUIRED
 
 #: Largest allowed deviation of a time step from the nominal period, as a fraction of
@@ -628,3 +629,103 @@ __all__ = [
     "write_replay",
     "LOG_SIGNALS",
 ]
+
+
+@dataclass
+class ReplayOutcome:
+    """What :func:`replay_file` did (picklable, for the process pool)."""
+
+    file: str
+    output: str | None
+    report: ReplayReport
+    parameters: dict[str, Any]
+    verify: dict[str, Any] | None = None
+    verify_error: VerificationError | None = None
+    streamed: bool = False
+
+    def info(self) -> dict[str, Any]:
+        rep = self.report
+        return {
+            "file": self.file, "output": self.output, "mode": rep.mode,
+            "controller_applied": rep.mode == "closed_loop", "streamed": self.streamed,
+            "sample_period_s": rep.timebase.sample_period_s,
+            "sample_period_source": rep.timebase.source,
+            "resampled": rep.timebase.resampled, "steps": rep.n_steps,
+            "held_input_steps": rep.held_steps, "skipped_steps": rep.skipped_steps,
+            "zero_order_hold_rows": rep.zoh_held,
+            "online_temperature_hat_max_abs_diff_c": rep.online_max_abs_diff_c,
+            "verify": self.verify, "warnings": rep.warnings, "parameters": self.parameters,
+        }
+
+
+def replay_file(file: str, output: str | None, *, meta: str | None = None,
+                overrides: tuple[str, ...] | list[str] = (), engine: str = "compiled",
+                mode: str | None = None, resample: bool = False, do_verify: bool = False,
+                tolerance: float = 0.0, force: bool = False) -> ReplayOutcome:
+    """Replay one file: an MCAP file streams block by block (constant memory); a raw log,
+    ``resample`` or a layout the stream cannot take use the in-memory replay. Both give
+    the same outputs to the bit. A verification failure is returned, not raised."""
+    from .dataset import load
+
+    if output is None and not do_verify:
+        raise InputError("nothing to do: give an output file or ask to verify", path=file)
+    res = None
+    if str(file).lower().endswith(".mcap") and not resample:
+        res = stream_replay(file, output, meta=meta, overrides=overrides, engine=engine,
+                            mode=mode, do_verify=do_verify, tolerance=tolerance, force=force)
+    if res is not None:
+        rep, exp, ver, ver_err = res
+        return ReplayOutcome(file, output, rep, params_mod.flat(exp), ver, ver_err, True)
+    log = load(file, meta=meta, overrides=overrides)
+    log, rep = replay_log(log, engine=engine, resample=resample, mode=mode)
+    ver = ver_err = None
+    if do_verify:
+        try:
+            ver = verify(log, tolerance)
+        except VerificationError as err:
+            ver_err, ver = err, getattr(err, "result", None)
+        rep.verify = ver
+    if output:
+        write_replay(log, rep, output, force=force)
+    return ReplayOutcome(file, output, rep, params_mod.flat(log.experiment), ver, ver_err)
+
+
+def _replay_one(item: tuple[str, str | None], **kwargs: Any) -> ReplayOutcome | FswlogError:
+    try:
+        return replay_file(item[0], item[1], **kwargs)
+    except FswlogError as err:
+        return err
+
+
+def replay_files(files: list[str], out_dir: str | None, *, jobs: int | None = 0,
+                 progress: Any = None, **kwargs: Any) -> list[ReplayOutcome | FswlogError]:
+    """Replay several files on *jobs* processes (0 = one per core) into *out_dir* as
+    ``<stem>.replay.mcap``; results (or each file's error) in input order."""
+    from functools import partial
+
+    from .parallel import map_ordered
+
+    items: list[tuple[str, str | None]] = []
+    for f in files:
+        out = None
+        if out_dir is not None:
+            name = os.path.basename(f)
+            for ext in (".replay.mcap", ".mcap", ".csv.gz", ".csv", ".tsv", ".txt",
+                        ".parquet", ".mat", ".mf4", ".mdf"):
+                if name.lower().endswith(ext):
+                    name = name[: -len(ext)]
+                    break
+            out = os.path.join(out_dir, name + ".replay.mcap")
+        items.append((f, out))
+    outs = [o for _f, o in items if o]
+    if len(set(outs)) != len(outs):
+        raise InputError("two inputs would write the same output name; replay them "
+                         "separately", path=out_dir)
+    done = [0]
+
+    def finished(i: int, _r: Any) -> None:
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], len(items), items[i][0])
+
+    return map_ordered(partial(_replay_one, **kwargs), items, jobs=jobs, on_done=finished)

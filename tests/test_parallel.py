@@ -39,3 +39,23 @@ def test_parallel_report_equals_serial(two_welds):
     assert serial.ok and parallel.ok and len(serial.files) == 2
     for fmt in ("json", "csv"):
         assert report.format_rows(serial, fmt) == report.format_rows(parallel, fmt)
+
+
+def test_replay_of_many_files_in_parallel_equals_serial(tmp_path, two_welds):
+    from fswlog.ingest import ingest
+    from fswlog.replay import ReplayOutcome, replay_files
+
+    mcaps = []
+    for csv in sorted(two_welds.glob("*.csv.gz")):
+        out = tmp_path / (csv.name[:-7] + ".mcap")
+        ingest(str(csv), str(out))
+        mcaps.append(str(out))
+    (tmp_path / "serial").mkdir()
+    (tmp_path / "parallel").mkdir()
+    a = replay_files(mcaps, str(tmp_path / "serial"), jobs=1)
+    b = replay_files(mcaps, str(tmp_path / "parallel"), jobs=2)
+    assert all(isinstance(x, ReplayOutcome) for x in a + b)
+    assert [x.report.mode for x in a] == ["off", "closed_loop"]
+    for name in ("exp01_simulated.replay.mcap", "exp11_simulated.replay.mcap"):
+        assert (tmp_path / "serial" / name).read_bytes() == \
+            (tmp_path / "parallel" / name).read_bytes()
