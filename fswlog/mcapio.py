@@ -166,6 +166,7 @@ class Writer:
         self._schemas: list[Any] = []
         self._channels: list[Any] = []
         self._layouts: dict[int, _Layout] = {}
+        self._templates: dict[int, tuple[Any, np.ndarray]] = {}
         self._seq: dict[int, int] = {}
         self._counts: dict[int, int] = {}
         self._chunk_indexes: list[Any] = []
@@ -237,27 +238,36 @@ class Writer:
         n_chunks = -(-n // rows_per_chunk)
         rows_per_chunk = -(-n // n_chunks)  # even chunks, no small remainder
         lt = np.ascontiguousarray(log_time_ns, dtype="<u8")
+        template = self._template(channel_id, layout, rows_per_chunk)
         for start in range(0, n, rows_per_chunk):
             stop = min(n, start + rows_per_chunk)
-            rec = np.empty(stop - start, dtype=layout.dtype)
-            rec["op"] = OP_MESSAGE
-            rec["len"] = layout.dtype.itemsize - 9
-            rec["ch"] = channel_id
+            rec = template[: stop - start].copy()  # constant bytes (opcode, tags) in one copy
             seq0 = self._seq[channel_id]
             rec["seq"] = np.arange(seq0, seq0 + (stop - start), dtype="<u4")
             rec["lt"] = lt[start:stop]
             rec["pt"] = lt[start:stop]
-            for i, ((_nm, _num, vals), tag, lenb) in enumerate(
-                    zip(columns, layout.tags, layout.lens, strict=False)):
-                rec[f"tag{i}"] = np.void(tag)
-                if layout.kinds[i] != "f8":
-                    rec[f"n{i}"] = np.void(lenb)
-                    if vals.shape[1]:
-                        rec[f"v{i}"] = vals[start:stop]
-                else:
+            for i, (_nm, _num, vals) in enumerate(columns):
+                if layout.kinds[i] == "f8" or vals.shape[1]:
                     rec[f"v{i}"] = vals[start:stop]
             self._seq[channel_id] = seq0 + (stop - start)
             self._write_chunk(channel_id, rec, lt[start:stop])
+
+    def _template(self, channel_id: int, layout: _Layout, rows: int) -> np.ndarray:
+        """Records with every constant byte set (opcode, length, channel, field tags)."""
+        key = (channel_id, layout.dtype, rows)
+        cached = self._templates.get(channel_id)
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        t = np.zeros(rows, dtype=layout.dtype)
+        t["op"] = OP_MESSAGE
+        t["len"] = layout.dtype.itemsize - 9
+        t["ch"] = channel_id
+        for i, (tag, lenb) in enumerate(zip(layout.tags, layout.lens, strict=True)):
+            t[f"tag{i}"] = np.void(tag)
+            if layout.kinds[i] != "f8":
+                t[f"n{i}"] = np.void(lenb)
+        self._templates[channel_id] = (key, t)
+        return t
 
     def write_messages(self, channel_id: int, log_time_ns: list[int],
                        payloads: list[bytes]) -> None:

@@ -769,6 +769,25 @@ _UNUSED_FIELDS = {
 }
 
 
+#: Inputs of the replay that no report reads once a stored replay is used.
+_REPLAY_ONLY_INPUTS = {"spindle_torque_nm", "axial_force_set_n"}
+
+
+def _load_for_report(path: str, options: ReportOptions) -> WeldLog:
+    """Load only what the report reads: without overrides a stored replay is used, so
+    the replay's own inputs need not be decoded; a file without a replay is loaded
+    again in full (it is replayed on the fly)."""
+    from .dataset import load
+
+    if options.overrides or not str(path).lower().endswith(".mcap"):
+        return load(path, overrides=options.overrides, drop=_UNUSED_FIELDS)
+    lean = {**_UNUSED_FIELDS, "/weld": set(_REPLAY_ONLY_INPUTS)}
+    log = load(path, drop=lean)
+    if log.replay:
+        return log
+    return load(path, drop=_UNUSED_FIELDS)
+
+
 def report_file(source: Source | str, options: ReportOptions) -> FileReport | FileError | Skipped:
     """Report one file: load it (with ``options.overrides``), replay it if needed, and
     evaluate it. A file that cannot be reported comes back as a :class:`FileError` (no
@@ -791,7 +810,7 @@ def report_file(source: Source | str, options: ReportOptions) -> FileReport | Fi
                 raise InputError("no such file or folder", path=path)
             if os.path.isdir(path):
                 raise InputError("is a folder", path=path)
-            log = load(path, overrides=options.overrides, drop=_UNUSED_FIELDS)
+            log = _load_for_report(path, options)
             if options.kind == "rmspe":
                 result: FileReport | FileError | Skipped = _file_rmspe(log, path, options)
             else:
