@@ -155,20 +155,29 @@ def check_not_input(output: str | os.PathLike[str] | None,
 # --- from a raw table ---------------------------------------------------------------
 
 
-def file_provenance(path: str, *, fmt: str, notes: list[str] | None = None,
-                    units: dict[str, str] | None = None,
-                    mapping: str | None = None) -> dict[str, str]:
-    """The provenance record of a source file (name, size, SHA-256, fswlog version)."""
+def file_digest(path: str) -> tuple[str, int]:
+    """SHA-256 (hex) and size [bytes] of a file, read in 1 MiB blocks (hashlib releases
+    the GIL, so this can run on a thread while the file is parsed)."""
     h = hashlib.sha256()
     size = 0
     with open(path, "rb") as f:
         for block in iter(lambda: f.read(1 << 20), b""):
             h.update(block)
             size += len(block)
+    return h.hexdigest(), size
+
+
+def file_provenance(path: str, *, fmt: str, notes: list[str] | None = None,
+                    units: dict[str, str] | None = None,
+                    mapping: str | None = None,
+                    digest: tuple[str, int] | None = None) -> dict[str, str]:
+    """The provenance record of a source file (name, size, SHA-256, fswlog version);
+    *digest* is a :func:`file_digest` computed already."""
+    sha, size = digest if digest is not None else file_digest(path)
     rec = {
         "source_file": os.path.basename(path),
         "source_size_bytes": str(size),
-        "source_sha256": h.hexdigest(),
+        "source_sha256": sha,
         "source_format": fmt,
         "fswlog_version": __version__,
     }
@@ -181,7 +190,8 @@ def file_provenance(path: str, *, fmt: str, notes: list[str] | None = None,
     return rec
 
 
-def from_raw(raw: Any, experiment: params_mod.Experiment | None = None) -> WeldLog:
+def from_raw(raw: Any, experiment: params_mod.Experiment | None = None, *,
+             digest: tuple[str, int] | None = None) -> WeldLog:
     """Build a :class:`WeldLog` from a :class:`fswlog.io.tabular.RawTable`.
 
     A canonical signal with a value on every row is dense; one with empty cells is
@@ -204,7 +214,8 @@ def from_raw(raw: Any, experiment: params_mod.Experiment | None = None) -> WeldL
         else:
             log.extra[name] = np.asarray(col, dtype=np.float64)
     log.metadata["provenance"] = file_provenance(
-        raw.path, fmt=raw.source_format, notes=list(raw.notes), units=dict(raw.units))
+        raw.path, fmt=raw.source_format, notes=list(raw.notes), units=dict(raw.units),
+        digest=digest)
     return log
 
 

@@ -54,8 +54,18 @@ def ingest(raw_path: str, output: str, *, meta: str | None = None, mapping: str 
     if overrides:
         exp = params_mod.with_overrides(exp, list(overrides))
     mp = load_mapping(mapping) if mapping else None
-    raw = read_table(raw_path, mapping=mp, delimiter=delimiter, decimal=decimal)
-    log = from_raw(raw, exp)
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .dataset import file_digest
+
+    with ThreadPoolExecutor(1) as pool:  # hash the source while it is parsed
+        digest = pool.submit(file_digest, raw_path)
+        raw = read_table(raw_path, mapping=mp, delimiter=delimiter, decimal=decimal)
+        try:
+            dig = digest.result()
+        except OSError:
+            dig = None  # read_table already read it: a race with the file changing
+    log = from_raw(raw, exp, digest=dig)
     if mapping:
         log.metadata["provenance"]["mapping_file"] = os.path.basename(mapping)
     if exp_file:

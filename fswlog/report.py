@@ -795,7 +795,6 @@ def report_file(source: Source | str, options: ReportOptions) -> FileReport | Fi
     ``options.kind``). Warnings become notes of the result. Top-level and with
     picklable arguments and results, for a process pool.
     """
-    from .dataset import load
     from .errors import FswlogWarning
 
     src = source if isinstance(source, Source) else Source(os.fspath(source))
