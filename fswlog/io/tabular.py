@@ -745,13 +745,15 @@ class _Lines:
         self.first_line = first_line
         self.delimiter = delimiter
         self._simple: bool | None = None
+        self.quoted: bool | None = None  # set by the reader when it has scanned for quotes
 
     @property
     def simple(self) -> bool:
         """No quotes and no blank lines: row k is physical line first_line + k."""
         if self._simple is None:
             b, s = self.raw, self.start
-            self._simple = not (b.find(b'"', s) >= 0 or b.find(b"\n\n", s) >= 0
+            quoted = self.quoted if self.quoted is not None else b.find(b'"', s) >= 0
+            self._simple = not (quoted or b.find(b"\n\n", s) >= 0
                                 or b.find(b"\n\r\n", s) >= 0
                                 or b.startswith((b"\n", b"\r\n"), s))
         return self._simple
@@ -880,6 +882,7 @@ def read_csv(
     canon = {r.index: r for r in res.signals.values()}
     as_string = {i for i in range(ncols) if i not in canon}
     quoted = raw.find(b'"', pos) >= 0  # a quoted value may hold a line break
+    lines.quoted = quoted  # known: `simple` need not scan the buffer for quotes again
 
     while True:
         types = {names[i]: (pa.string() if i in as_string else pa.float64())
