@@ -963,6 +963,12 @@ def read(path: str | os.PathLike[str], *, topics: set[str] | None = None,
     McapError
         Not an MCAP file, a CRC mismatch, a malformed record, an unknown compression.
     """
+    return _with_file(path, lambda f, p: _read_stream(f, p, topics, drop=drop))
+
+
+def _with_file(path: str | os.PathLike[str], fn: Any) -> Any:
+    """Open *path* for reading and run ``fn(file, path)``; every McapError raised names
+    the file."""
     p = os.fspath(path)
     try:
         f = open(p, "rb")
@@ -972,7 +978,7 @@ def read(path: str | os.PathLike[str], *, topics: set[str] | None = None,
         raise McapError(f"cannot read: {err.strerror or err}", path=p) from err
     with f:
         try:
-            return _read_stream(f, p, topics, drop=drop)
+            return fn(f, p)
         except McapError as err:
             if err.path is None:
                 raise McapError(err.message, path=p, where=err.where) from err
@@ -987,21 +993,8 @@ def scan(path: str | os.PathLike[str], *, on_block: Any, on_metadata: Any = None
     ``on_metadata(name, values)`` and ``on_channel(ChannelInfo)`` are called as the
     records are met; ``on_chunk(record_body, decompressed)`` with each CRC-checked chunk,
     before its blocks. Returns the contents without columns."""
-    p = os.fspath(path)
-    try:
-        f = open(p, "rb")
-    except IsADirectoryError:
-        raise McapError("is a directory, not an MCAP file", path=p) from None
-    except OSError as err:
-        raise McapError(f"cannot read: {err.strerror or err}", path=p) from err
-    with f:
-        try:
-            return _read_stream(f, p, topics,
-                                hooks=(on_block, on_metadata, on_channel, on_chunk))
-        except McapError as err:
-            if err.path is None:
-                raise McapError(err.message, path=p, where=err.where) from err
-            raise
+    return _with_file(path, lambda f, p: _read_stream(
+        f, p, topics, hooks=(on_block, on_metadata, on_channel, on_chunk)))
 
 
 def _read_stream(f: IO[bytes], p: str, topics: set[str] | None,

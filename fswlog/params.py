@@ -300,22 +300,36 @@ def load(path: str | os.PathLike[str]) -> Experiment:
         If the file cannot be read, is not TOML, or fails validation.
     """
     p = os.fspath(path)
+    return from_dict(read_toml_file(p, kind="experiment file"), path=p)
+
+
+def read_toml_file(path: str, *, kind: str, missing: str | None = None,
+                   cannot_read: str = "cannot read", encoding: str = "utf-8") -> dict[str, Any]:
+    """Parse a TOML file; every failure is a :class:`ParameterError` naming the file.
+
+    *kind* names the file in messages ("experiment file", "MAP file"); *missing* is the
+    message for a file that does not exist (default: the system's).
+    """
     try:
-        with open(p, "rb") as f:
+        with open(path, "rb") as f:
             raw = f.read()
+    except FileNotFoundError as err:
+        if missing:
+            raise ParameterError(missing, path=path) from None
+        raise ParameterError(f"{cannot_read}: {err.strerror or err}", path=path) from err
     except IsADirectoryError:
-        raise ParameterError("is a directory, not an experiment file", path=p) from None
+        raise ParameterError(f"is a directory, not an {kind}" if kind[0] in "aeiou"
+                             else f"is a directory, not a {kind}", path=path) from None
     except OSError as err:
-        raise ParameterError(f"cannot read: {err.strerror or err}", path=p) from err
+        raise ParameterError(f"{cannot_read}: {err.strerror or err}", path=path) from err
     try:
-        text = raw.decode("utf-8")
+        text = raw.decode(encoding)
     except UnicodeDecodeError as err:
-        raise ParameterError(f"not UTF-8 text (byte {err.start})", path=p) from err
+        raise ParameterError(f"not UTF-8 text (byte {err.start})", path=path) from err
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise ParameterError(f"invalid TOML: {err}", path=p) from err
-    return from_dict(data, path=p)
+        raise ParameterError(f"invalid TOML: {err}", path=path) from err
 
 
 def validate(exp: Experiment, *, path: str | None = None) -> None:

@@ -57,7 +57,7 @@ def repair(in_path: str, output: str, *, force: bool = False) -> RepairResult:
         Not an MCAP file, or nothing recoverable (no complete record after the header).
     """
     from mcap.data_stream import ReadDataStream
-    from mcap.records import Attachment, Channel, Metadata, Schema
+    from mcap.records import Attachment, Metadata
 
     if os.path.abspath(in_path) == os.path.abspath(output):
         raise InputError("output would overwrite the input", path=output)
@@ -99,17 +99,8 @@ def repair(in_path: str, output: str, *, force: bool = False) -> RepairResult:
                     in_summary = True
                 elif op == mcapio.OP_FOOTER:
                     saw_footer = True
-                elif op == mcapio.OP_SCHEMA:
-                    s = Schema.read(ReadDataStream(mcapio._BytesIO(body)))
-                    if s.id not in seen_schema:
-                        seen_schema.add(s.id)
-                        w.add_schema(s.name, s.data, s.encoding, id=s.id)
-                elif op == mcapio.OP_CHANNEL:
-                    c = Channel.read(ReadDataStream(mcapio._BytesIO(body)))
-                    if c.id not in seen_channel:
-                        seen_channel.add(c.id)
-                        w.add_channel(c.topic, c.schema_id, metadata=dict(c.metadata),
-                                      message_encoding=c.message_encoding, id=c.id)
+                elif op in (mcapio.OP_SCHEMA, mcapio.OP_CHANNEL):
+                    _copy_definition(op, body, w, seen_schema, seen_channel)
                 elif in_summary:
                     continue
                 elif op == mcapio.OP_CHUNK:
@@ -154,23 +145,30 @@ def _define_inside(data: bytes, w: mcapio.Writer, seen_schema: set[int],
                    seen_channel: set[int]) -> None:
     """Schemas and channels declared inside a chunk (other writers do that) are also
     declared outside it, before the chunk, so the summary lists them."""
-    from mcap.data_stream import ReadDataStream
-    from mcap.records import Channel, Schema
-
     pos = 0
     while pos + 9 <= len(data):
         op = data[pos]
         (length,) = struct.unpack_from("<Q", data, pos + 1)
-        body = data[pos + 9: pos + 9 + length]
-        if op == mcapio.OP_SCHEMA:
-            s = Schema.read(ReadDataStream(mcapio._BytesIO(body)))
-            if s.id not in seen_schema:
-                seen_schema.add(s.id)
-                w.add_schema(s.name, s.data, s.encoding, id=s.id)
-        elif op == mcapio.OP_CHANNEL:
-            c = Channel.read(ReadDataStream(mcapio._BytesIO(body)))
-            if c.id not in seen_channel:
-                seen_channel.add(c.id)
-                w.add_channel(c.topic, c.schema_id, metadata=dict(c.metadata),
-                              message_encoding=c.message_encoding, id=c.id)
+        if op in (mcapio.OP_SCHEMA, mcapio.OP_CHANNEL):
+            _copy_definition(op, data[pos + 9: pos + 9 + length], w, seen_schema,
+                             seen_channel)
         pos += 9 + length
+
+
+def _copy_definition(op: int, body: bytes, w: mcapio.Writer, seen_schema: set[int],
+                     seen_channel: set[int]) -> None:
+    """Declare a Schema or Channel record in the output once, with its own id."""
+    from mcap.data_stream import ReadDataStream
+    from mcap.records import Channel, Schema
+
+    if op == mcapio.OP_SCHEMA:
+        s = Schema.read(ReadDataStream(mcapio._BytesIO(body)))
+        if s.id not in seen_schema:
+            seen_schema.add(s.id)
+            w.add_schema(s.name, s.data, s.encoding, id=s.id)
+    else:
+        c = Channel.read(ReadDataStream(mcapio._BytesIO(body)))
+        if c.id not in seen_channel:
+            seen_channel.add(c.id)
+            w.add_channel(c.topic, c.schema_id, metadata=dict(c.metadata),
+                          message_encoding=c.message_encoding, id=c.id)

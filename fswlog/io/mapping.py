@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import difflib
 import os
-import tomllib
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -166,24 +165,11 @@ def load_mapping(path: str | os.PathLike[str]) -> Mapping:
     ParameterError
         If the file cannot be read, is not UTF-8 TOML, or fails validation.
     """
+    from ..params import read_toml_file
+
     p = os.fspath(path)
-    try:
-        with open(p, "rb") as f:
-            raw = f.read()
-    except FileNotFoundError:
-        raise ParameterError("MAP file does not exist", path=p) from None
-    except IsADirectoryError:
-        raise ParameterError("is a directory, not a MAP file", path=p) from None
-    except OSError as err:
-        raise ParameterError(f"cannot read MAP file: {err.strerror or err}", path=p) from err
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as err:
-        raise ParameterError(f"not UTF-8 text (byte {err.start})", path=p) from err
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ParameterError(f"invalid TOML: {err}", path=p) from err
+    data = read_toml_file(p, kind="MAP file", missing="MAP file does not exist",
+                          cannot_read="cannot read MAP file", encoding="utf-8-sig")
     return mapping_from_dict(data, path=p)
 
 
