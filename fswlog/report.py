@@ -601,10 +601,7 @@ def _base(log: WeldLog, path: str, options: ReportOptions) -> dict[str, Any]:
                          path=path)
     phases = find_phases(log)
     window, wsrc = resolve_window(options.window, phases, log.time_s, path=path)
-    notes = []
-    if log.truncated_at is not None:
-        notes.append(f"file is truncated (byte {log.truncated_at}): the complete part "
-                     f"up to t = {float(log.time_s[-1]):g} s is reported")
+    notes: list[str] = []  # (a truncated file: the reader's warning says what was lost)
     return {"id": _experiment_id(log, path), "phases": phases, "window": window,
             "window_source": wsrc, "info": _describe(log, window), "notes": notes,
             "parameters": params_mod.flat(log.experiment or params_mod.Experiment())}
