@@ -122,3 +122,22 @@ def test_stream_of_a_truncated_file_keeps_the_complete_chunks(tmp_path, closed_l
     assert any("truncated" in w for w in rep.warnings)
     got = dataset.read_mcap(tmp_path / "o.mcap")
     assert 0 < got.n_rows < 12000
+
+
+def test_replaying_a_replayed_file_replaces_its_replay(tmp_path, closed_loop_mcap):
+    first = tmp_path / "r1.mcap"
+    second = tmp_path / "r2.mcap"
+    replay.stream_replay(str(closed_loop_mcap), str(first))
+    res = replay.stream_replay(str(first), str(second), overrides=("twin.K_i=900",))
+    assert res is not None  # streamed, not the in-memory fallback
+    from fswlog import mcapio
+
+    c = mcapio.read(second)
+    assert [ch.topic for ch in c.channels.values()].count("/replay") == 1
+    got = dataset.read_mcap(second)
+    assert got.experiment.twin.K_i == 900.0
+    ref = dataset.read_mcap(closed_loop_mcap)
+    ref.experiment = replay.params_mod.with_overrides(ref.experiment, ["twin.K_i=900"])
+    mem, _ = replay.replay_log(ref)
+    for k, v in mem.replay.items():
+        assert np.array_equal(got.replay[k], v, equal_nan=True), k
