@@ -424,9 +424,11 @@ def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
 
     check_not_input(output, [in_path])
     exp_file = params_mod.load(meta) if meta else None
+    # state of the scan callbacks: metadata records met, the session, the base-channel
+    # rows waiting for a block, the writer, the old replay channel's ids, chunks met
+    # before the writer exists
     st: dict[str, Any] = {"records": {}, "exp": None, "sess": None, "buf": [], "rows": 0,
-                          "writer": None, "chan_map": {}, "fields": {}, "clock": None,
-                          "tb": None, "mode": None, "first_time": None, "early": [],
+                          "writer": None, "clock": None, "tb": None, "mode": None,
                           "old_replay_ids": set(), "early_chunks": []}
     channels: dict[str, Any] = {}
     ctx = mcapio.atomic_output(output, force=force) if output else None
@@ -480,8 +482,7 @@ def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
         for topic, info in channels.items():
             if info.schema_id not in sids:
                 sids[info.schema_id] = w.add_schema(info.schema_name, fds, id=info.schema_id)
-            st["chan_map"][topic] = w.add_channel(topic, info.schema_id,
-                                                  metadata=info.metadata, id=info.id)
+            w.add_channel(topic, info.schema_id, metadata=info.metadata, id=info.id)
         used_ids = set(sids) | {i.id for i in channels.values()} | st["old_replay_ids"]
         next_id = max(used_ids, default=0) + 1
         rnames = ["time_s"] + [s.name for s in REPLAY_SIGNALS[1:]
