@@ -22,7 +22,7 @@ Library API (the ``fswlog simulate`` command wraps it)::
 
 Regenerate the sample campaign::
 
-    .venv/bin/python -m fswlog.simulate sample_logs
+    .venv/bin/fswlog simulate --paper all -o sample_logs --force
 """
 
 from __future__ import annotations
@@ -757,7 +757,7 @@ them is described in `docs/simulator.md`.
 
 Regenerate (deterministic bytes: same seed, same files):
 
-    .venv/bin/python -m fswlog.simulate sample_logs
+    .venv/bin/fswlog simulate --paper all -o sample_logs --force
 
 Each experiment has a gzip-compressed CSV (`#` comment lines, then a header row of
 canonical fswlog signal names, one row per 1 ms step) and an experiment file (TOML) with
