@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 from conftest import rerun_check
-from fswlog.cli import main
 
 from fswlog import dataset, mcapio
+from fswlog.cli import main
 from fswlog.errors import McapError, OutputExistsError
 from fswlog.repair import repair
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
+
 from fswlog.cli import main
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"

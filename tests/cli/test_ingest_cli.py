@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
+
 from fswlog.cli import main
 
 DATA = Path(__file__).resolve().parent.parent / "data"

@@ -10,9 +10,9 @@ import sys
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from fswlog.cli import main
 
 from fswlog import params
+from fswlog.cli import main
 from fswlog.dataset import WeldLog, write_mcap
 
 

@@ -10,6 +10,7 @@ import numpy as np
 import pyarrow.csv as pacsv
 import pytest
 from click.testing import CliRunner
+
 from fswlog.cli import main
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"

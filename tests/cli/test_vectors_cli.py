@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from fswlog.cli import main
 from test_vectors import _load, assert_close
 
+from fswlog.cli import main
 from fswlog.io.tabular import read_table
 
 

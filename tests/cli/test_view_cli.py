@@ -6,10 +6,10 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
-from fswlog.cli import main
 from rerun.chunk import RrdReader
 
 from fswlog import view as lib
+from fswlog.cli import main
 
 DATA = Path(__file__).resolve().parent.parent / "data"
 CANONICAL = DATA / "raw" / "canonical.csv"

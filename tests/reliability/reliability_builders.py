@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 from click.testing import CliRunner, Result
-from fswlog.cli import main
 
 from fswlog import schema
+from fswlog.cli import main
 
 TWIN_HEADER = "time_s,spindle_torque_nm,spindle_speed_rpm,axial_force_n"
 FDS = schema.file_descriptor_set()
