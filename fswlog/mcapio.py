@@ -497,10 +497,9 @@ class Writer:
         self._f.write(MAGIC)
 
 
-@contextlib.contextmanager
-def atomic_output(path: str | os.PathLike[str], *, force: bool = False) -> Iterator[IO[bytes]]:
-    """Open a temporary file next to *path*; on success rename it over *path*, on any
-    error delete it. Refuse an existing *path* unless *force*."""
+def check_output(path: str | os.PathLike[str], *, force: bool = False) -> str:
+    """The output path, if it may be written: not a directory, not an existing file
+    (unless *force*), in a folder that exists. Otherwise OutputExistsError."""
     p = os.fspath(path)
     if os.path.isdir(p):
         raise OutputExistsError("is a directory", path=p)
@@ -509,6 +508,15 @@ def atomic_output(path: str | os.PathLike[str], *, force: bool = False) -> Itera
     d = os.path.dirname(os.path.abspath(p))
     if not os.path.isdir(d):
         raise OutputExistsError(f"output folder {d} does not exist", path=p)
+    return p
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | os.PathLike[str], *, force: bool = False) -> Iterator[IO[bytes]]:
+    """Open a temporary file next to *path*; on success rename it over *path*, on any
+    error delete it. Refuse an existing *path* unless *force*."""
+    p = check_output(path, force=force)
+    d = os.path.dirname(os.path.abspath(p))
     fd, tmp = tempfile.mkstemp(prefix=".fswlog-", suffix=".part", dir=d)
     umask = os.umask(0)
     os.umask(umask)

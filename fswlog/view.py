@@ -46,7 +46,6 @@ from .errors import (
     FswlogError,
     FswlogWarning,
     InputError,
-    OutputExistsError,
     ParameterError,
     warn,
 )
@@ -857,15 +856,9 @@ def blueprint(prepared: Sequence[PreparedLog]) -> rrb.Blueprint:
 
 
 def _check_output(out: str | os.PathLike[str], *, force: bool) -> str:
-    p = os.fspath(out)
-    if os.path.isdir(p):
-        raise OutputExistsError("is a directory", path=p)
-    if os.path.exists(p) and not force:
-        raise OutputExistsError("exists; use --force to overwrite it", path=p)
-    d = os.path.dirname(os.path.abspath(p))
-    if not os.path.isdir(d):
-        raise OutputExistsError(f"output folder {d} does not exist", path=p)
-    return p
+    from .mcapio import check_output
+
+    return check_output(out, force=force)
 
 
 def write_rrd(rec: rr.RecordingStream, out: str | os.PathLike[str], *,
