@@ -24,7 +24,6 @@ from __future__ import annotations
 import contextlib
 import os
 import struct
-import tempfile
 import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -512,29 +511,42 @@ def check_output(path: str | os.PathLike[str], *, force: bool = False) -> str:
 
 
 @contextlib.contextmanager
-def atomic_output(path: str | os.PathLike[str], *, force: bool = False) -> Iterator[IO[bytes]]:
-    """Open a temporary file next to *path*; on success rename it over *path*, on any
-    error delete it. Refuse an existing *path* unless *force*."""
+def atomic_path(path: str | os.PathLike[str], *, force: bool = False,
+                what: str = "") -> Iterator[str]:
+    """A temporary path beside *path* to write to; on success it is renamed over *path*,
+    on any error it is removed (nothing is left behind). Refuses an existing *path*
+    unless *force* (:func:`check_output`). An OSError while writing (disk full,
+    read-only folder) becomes one :class:`~fswlog.errors.FswlogError` naming *path*.
+    The temporary file gets the usual permissions of the umask."""
+    import uuid
+
+    from .errors import FswlogError
+
     p = check_output(path, force=force)
-    d = os.path.dirname(os.path.abspath(p))
-    fd, tmp = tempfile.mkstemp(prefix=".fswlog-", suffix=".part", dir=d)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; outputs get the usual mode
+    tmp = os.path.join(os.path.dirname(os.path.abspath(p)),
+                       f".fswlog-{uuid.uuid4().hex}.part")
     try:
-        with os.fdopen(fd, "wb") as f:
-            yield f
+        yield tmp
+        if not os.path.exists(tmp):
+            raise FswlogError(f"nothing was written{what}", path=p)
         os.replace(tmp, p)
     except OSError as err:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
-        from .errors import FswlogError
-
-        raise FswlogError(f"cannot write: {err.strerror or err}", path=p) from err
+        raise FswlogError(f"cannot write{what}: {err.strerror or err}", path=p) from err
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | os.PathLike[str], *, force: bool = False) -> Iterator[IO[bytes]]:
+    """Open a temporary file next to *path* for writing; on success rename it over
+    *path*, on any error delete it (see :func:`atomic_path`). Refuse an existing *path*
+    unless *force*."""
+    with atomic_path(path, force=force) as tmp, open(tmp, "xb") as f:
+        yield f
 
 
 # --- reading ---------------------------------------------------------------------------

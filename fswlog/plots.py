@@ -18,7 +18,6 @@ doi:10.3390/met10070914 — Figs. 4–6.
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
 from collections.abc import Sequence
@@ -55,22 +54,13 @@ def require_matplotlib() -> tuple[Any, Any]:
 
 
 def _save(fig: Any, canvas_cls: Any, path: str) -> None:
-    """Render on the Agg canvas and write the PNG atomically (temporary file beside
-    *path*, then rename; the file gets the usual permissions of the umask)."""
+    """Render on the Agg canvas and write the PNG atomically
+    (:func:`fswlog.mcapio.atomic_path`; figures of the same name are overwritten)."""
+    from .mcapio import atomic_path
+
     canvas_cls(fig)
-    tmp = os.path.join(os.path.dirname(os.path.abspath(path)),
-                       f".{os.path.basename(path)}.{os.getpid()}.part")
-    try:
-        with open(tmp, "wb") as f:
-            fig.savefig(f, format="png", dpi=DPI, metadata={"Software": None})
-        os.replace(tmp, path)
-    except BaseException as err:  # no temporary file left behind, whatever went wrong
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        if isinstance(err, OSError):
-            raise FswlogError(f"cannot write the figure: {err.strerror or err}",
-                              path=path) from err
-        raise
+    with atomic_path(path, force=True, what=" the figure") as tmp, open(tmp, "xb") as f:
+        fig.savefig(f, format="png", dpi=DPI, metadata={"Software": None})
 
 
 def _shade(ax: Any, series: PlotSeries, *, labels: bool) -> None:

@@ -27,13 +27,11 @@ Regenerate the sample campaign::
 
 from __future__ import annotations
 
-import contextlib
 import gzip
 import io
 import math
 import os
 import sys
-import tempfile
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -517,27 +515,16 @@ def csv_text(result: SimResult) -> str:
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
-    """Write *data* to a temporary file beside *path*, then rename it over *path*; on
-    any error remove the temporary file. An OSError (disk full, read-only folder)
-    becomes a :class:`FswlogError` naming *path*."""
+    """Write *data* to *path* atomically (:func:`fswlog.mcapio.atomic_path`), creating
+    its folder if needed; an OSError becomes a :class:`FswlogError` naming *path*."""
+    from .mcapio import atomic_path
+
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     except OSError as err:
         raise FswlogError(f"cannot write: {err.strerror or err}", path=path) from err
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException as err:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        if isinstance(err, OSError):
-            raise FswlogError(f"cannot write: {err.strerror or err}", path=path) from err
-        raise
+    with atomic_path(path, force=True) as tmp, open(tmp, "xb") as f:
+        f.write(data)
 
 
 def default_stem(result: SimResult) -> str:

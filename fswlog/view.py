@@ -29,7 +29,6 @@ strings, so files can be prepared in a process pool and logged in the parent.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import os
 import re
@@ -873,26 +872,16 @@ def write_rrd(rec: rr.RecordingStream, out: str | os.PathLike[str], *,
     FswlogError
         The file cannot be written (disk full, read-only folder).
     """
-    import uuid
+    from .mcapio import atomic_path
 
-    p = _check_output(out, force=force)
-    d = os.path.dirname(os.path.abspath(p))
-    # rerun creates the file itself (umask permissions); a unique name, renamed at the end
-    tmp = os.path.join(d, f".fswlog-{uuid.uuid4().hex}.rrd.part")
-    try:
+    # rerun creates the temporary file itself; it is renamed over *out* at the end
+    with atomic_path(out, force=force) as tmp:
         rec.save(tmp)
         rec.flush()
         rec.disconnect()
         if not os.path.exists(tmp):
             raise FswlogError("Rerun wrote nothing: logging is disabled (environment "
-                              "variable RERUN=off?)", path=p)
-        os.replace(tmp, p)
-    except BaseException as err:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        if isinstance(err, OSError):
-            raise FswlogError(f"cannot write: {err.strerror or err}", path=p) from err
-        raise
+                              "variable RERUN=off?)", path=os.fspath(out))
 
 
 def _open(paths: Sequence[str | os.PathLike[str]], *, meta: str | None,
