@@ -332,16 +332,8 @@ class Writer:
         self._emit(struct.pack("<BQ", OP_CHUNK, body_len) + head)
         self._emit(comp)
         chunk_len = self._pos - chunk_start
-        # message index: (timestamp, offset) pairs sorted by time (stable)
-        if len(lt) > 1 and np.any(lt[1:] < lt[:-1]):
-            order = np.argsort(lt, kind="stable")
-            lt, offsets = lt[order], offsets[order]
-        pairs = np.empty((len(lt), 2), dtype="<u8")
-        pairs[:, 0] = lt
-        pairs[:, 1] = offsets
-        idx_body = struct.pack("<HI", channel_id, pairs.nbytes) + pairs.tobytes()
         idx_start = self._pos
-        self._emit(struct.pack("<BQ", OP_MESSAGE_INDEX, len(idx_body)) + idx_body)
+        self._emit_message_index(channel_id, lt, offsets)
         self._chunk_indexes.append(ChunkIndex(
             message_start_time=t0, message_end_time=t1, chunk_start_offset=chunk_start,
             chunk_length=chunk_len, message_index_offsets={channel_id: idx_start},
@@ -350,6 +342,18 @@ class Writer:
         self._counts[channel_id] += len(lt)
         self._t0 = t0 if self._t0 is None else min(self._t0, t0)
         self._t1 = t1 if self._t1 is None else max(self._t1, t1)
+
+    def _emit_message_index(self, channel_id: int, lt: np.ndarray,
+                            offsets: np.ndarray) -> None:
+        """One MessageIndex record: (log time, offset in the chunk) pairs, by time."""
+        if len(lt) > 1 and np.any(lt[1:] < lt[:-1]):
+            order = np.argsort(lt, kind="stable")
+            lt, offsets = lt[order], offsets[order]
+        pairs = np.empty((len(lt), 2), dtype="<u8")
+        pairs[:, 0] = lt
+        pairs[:, 1] = offsets
+        body = struct.pack("<HI", channel_id, pairs.nbytes) + pairs.tobytes()
+        self._emit(struct.pack("<BQ", OP_MESSAGE_INDEX, len(body)) + body)
 
     def add_raw_chunk(self, body: bytes, data: bytes,
                       skip_channels: frozenset[int] | set[int] = frozenset()) -> bool:
@@ -378,15 +382,8 @@ class Writer:
         idx_start = self._pos
         for ch in sorted(index):
             lts, offs = index[ch]
-            if len(lts) > 1 and np.any(lts[1:] < lts[:-1]):
-                order = np.argsort(lts, kind="stable")
-                lts, offs = lts[order], offs[order]
-            pairs = np.empty((len(lts), 2), dtype="<u8")
-            pairs[:, 0] = lts
-            pairs[:, 1] = offs
             offsets[ch] = self._pos
-            rec = struct.pack("<HI", ch, pairs.nbytes) + pairs.tobytes()
-            self._emit(struct.pack("<BQ", OP_MESSAGE_INDEX, len(rec)) + rec)
+            self._emit_message_index(ch, lts, offs)
             self._counts[ch] = self._counts.get(ch, 0) + len(lts)
         self._chunk_indexes.append(ChunkIndex(
             message_start_time=t0, message_end_time=t1, chunk_start_offset=chunk_start,
