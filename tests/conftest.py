@@ -33,3 +33,21 @@ _hsettings.register_profile("fswlog", derandomize=True, deadline=None, print_blo
 _hsettings.register_profile("random", deadline=None, print_blob=True)
 _hsettings.load_profile("random" if os.environ.get("FSWLOG_HYPOTHESIS") == "random"
                         else "fswlog")
+
+
+def cli(*args):
+    """Run ``fswlog ARGS...`` in-process (click's CliRunner); returns the result."""
+    from click.testing import CliRunner
+
+    from fswlog.cli import main
+
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def one_error_line(result) -> str:
+    """The single ``error: …`` line of a failed command (no traceback)."""
+    assert result.exit_code != 0
+    errors = [ln for ln in result.stderr.strip().splitlines() if ln.startswith("error:")]
+    assert len(errors) == 1, result.stderr
+    assert "Traceback" not in result.stderr
+    return errors[0]

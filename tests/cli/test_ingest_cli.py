@@ -9,24 +9,12 @@ import sys
 from pathlib import Path
 
 import pytest
-from click.testing import CliRunner
-
-from fswlog.cli import main
+from conftest import cli, one_error_line
 
 DATA = Path(__file__).resolve().parent.parent / "data"
 
 
-def run(*args):
-    return CliRunner().invoke(main, [str(a) for a in args])
-
-
-def one_error_line(result):
-    assert result.exit_code != 0
-    err = result.stderr.strip().splitlines()
-    errors = [line for line in err if line.startswith("error:")]
-    assert len(errors) == 1, result.stderr
-    assert "Traceback" not in result.stderr
-    return errors[0]
+run = cli  # the shared helpers of tests/conftest.py
 
 
 def test_ingest_info_export(tmp_path):

@@ -5,11 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from click.testing import CliRunner
+from conftest import cli, one_error_line
 from rerun.chunk import RrdReader
 
 from fswlog import view as lib
-from fswlog.cli import main
 
 DATA = Path(__file__).resolve().parent.parent / "data"
 CANONICAL = DATA / "raw" / "canonical.csv"
@@ -17,17 +16,7 @@ CANONICAL = DATA / "raw" / "canonical.csv"
 pytestmark = pytest.mark.filterwarnings("ignore:.*the force plateau")
 
 
-def run(*args):
-    return CliRunner().invoke(main, [str(a) for a in args])
-
-
-def one_error_line(result):
-    assert result.exit_code != 0
-    err = result.stderr.strip().splitlines()
-    errors = [line for line in err if line.startswith("error:")]
-    assert len(errors) == 1, result.stderr
-    assert "Traceback" not in result.stderr
-    return errors[0]
+run = cli  # the shared helpers of tests/conftest.py
 
 
 def entities(path) -> set[str]:
