@@ -51,3 +51,10 @@ def one_error_line(result) -> str:
     assert len(errors) == 1, result.stderr
     assert "Traceback" not in result.stderr
     return errors[0]
+
+
+def cli_ok(*args):
+    """``cli(...)`` that must succeed (exit 0)."""
+    r = cli(*args)
+    assert r.exit_code == 0, r.output
+    return r

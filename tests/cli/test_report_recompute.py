@@ -9,17 +9,12 @@ from pathlib import Path
 import numpy as np
 import pyarrow.csv as pacsv
 import pytest
-from click.testing import CliRunner
-
-from fswlog.cli import main
+from conftest import cli_ok
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 
 
-def run(*args):
-    r = CliRunner().invoke(main, [str(a) for a in args])
-    assert r.exit_code == 0, r.output
-    return r
+run = cli_ok  # tests/conftest.py
 
 
 @pytest.fixture(scope="module")

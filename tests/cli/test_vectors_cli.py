@@ -8,10 +8,9 @@ import math
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
+from conftest import cli_ok
 from test_vectors import _load, assert_close
 
-from fswlog.cli import main
 from fswlog.io.tabular import read_table
 
 
@@ -46,10 +45,7 @@ def write_case(tmp_path, case, *, empty_nan: bool):
     return csv
 
 
-def run(*args):
-    r = CliRunner().invoke(main, [str(a) for a in args])
-    assert r.exit_code == 0, r.output
-    return r
+run = cli_ok  # tests/conftest.py
 
 
 CASES = (_load() or {}).get("sequences", [])
