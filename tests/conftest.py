@@ -1,23 +1,14 @@
-"""Shared test helpers."""
+"""pytest configuration: fixtures and the hypothesis profile. Helpers live in tests/helpers.py."""
 
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import settings as _hsettings
 
-REPO = Path(__file__).resolve().parent.parent
-DATA = REPO / "tests" / "data"
-
-
-def rerun_check(path) -> subprocess.CompletedProcess:
-    """`rerun mcap check FILE` with the rerun CLI shipped in rerun-sdk."""
-    exe = Path(sys.executable).parent / "rerun"
-    return subprocess.run([str(exe), "mcap", "check", str(path)], capture_output=True,
-                          text=True, timeout=120)
+from tests.helpers import DATA
 
 
 @pytest.fixture
@@ -27,34 +18,7 @@ def data_dir() -> Path:
 
 # Property tests run the same examples on every run (a red CI is reproducible); set
 # FSWLOG_HYPOTHESIS=random to explore new examples locally.
-from hypothesis import settings as _hsettings  # noqa: E402
-
 _hsettings.register_profile("fswlog", derandomize=True, deadline=None, print_blob=True)
 _hsettings.register_profile("random", deadline=None, print_blob=True)
 _hsettings.load_profile("random" if os.environ.get("FSWLOG_HYPOTHESIS") == "random"
                         else "fswlog")
-
-
-def cli(*args):
-    """Run ``fswlog ARGS...`` in-process (click's CliRunner); returns the result."""
-    from click.testing import CliRunner
-
-    from fswlog.cli import main
-
-    return CliRunner().invoke(main, [str(a) for a in args])
-
-
-def one_error_line(result) -> str:
-    """The single ``error: …`` line of a failed command (no traceback)."""
-    assert result.exit_code != 0
-    errors = [ln for ln in result.stderr.strip().splitlines() if ln.startswith("error:")]
-    assert len(errors) == 1, result.stderr
-    assert "Traceback" not in result.stderr
-    return errors[0]
-
-
-def cli_ok(*args):
-    """``cli(...)`` that must succeed (exit 0)."""
-    r = cli(*args)
-    assert r.exit_code == 0, r.output
-    return r

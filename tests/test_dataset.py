@@ -6,7 +6,7 @@ import hashlib
 
 import numpy as np
 import pytest
-from conftest import DATA, rerun_check
+from tests.helpers import DATA, rerun_check
 
 from fswlog import dataset, params
 from fswlog.export import export

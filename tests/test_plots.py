@@ -6,7 +6,7 @@ import os
 import sys
 
 import pytest
-from test_report import control_log, hand_log, step_log, write
+from tests.test_report import control_log, hand_log, step_log, write
 
 from fswlog import plots, report
 from fswlog.errors import FswlogError

@@ -8,7 +8,7 @@ import warnings
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from conftest import rerun_check
+from tests.helpers import rerun_check
 
 from fswlog import dataset, mcapio
 from fswlog.cli import main

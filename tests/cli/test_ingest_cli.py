@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import cli, one_error_line
+from tests.helpers import cli, one_error_line
 
 DATA = Path(__file__).resolve().parent.parent / "data"
 
@@ -103,7 +103,7 @@ def test_cli_is_installed_under_the_fswlog_namespace(tmp_path):
 
 
 def test_replay_output_passes_rerun_check(tmp_path):
-    from conftest import rerun_check
+    from tests.helpers import rerun_check
 
     out = tmp_path / "c.mcap"
     assert run("ingest", DATA / "raw" / "canonical.csv", "-o", out).exit_code == 0

@@ -8,8 +8,8 @@ import math
 
 import numpy as np
 import pytest
-from conftest import cli_ok
-from test_vectors import _load, assert_close
+from tests.helpers import cli_ok
+from tests.test_vectors import _load, assert_close
 
 from fswlog.io.tabular import read_table
 

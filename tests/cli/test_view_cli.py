@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from conftest import cli, one_error_line
+from tests.helpers import cli, one_error_line
 from rerun.chunk import RrdReader
 
 from fswlog import view as lib

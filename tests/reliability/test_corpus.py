@@ -9,7 +9,7 @@ tool, a thermocouple gap, force in kN labelled N) is a warning, never an error, 
 still ingests, replays and reports. A truncated MCAP is salvaged: ``replay``, ``report``
 and ``export`` keep every complete chunk and warn about the lost part.
 
-Every input is built in tmp_path (see reliability_builders.py). The commands run in
+Every input is built in tmp_path (see builders.py). The commands run in
 this process through click's CliRunner (fast); ``test_real_process`` runs two of them as
 real processes to check what a shell sees. docs/bad-input.md is the user-facing table of
 the same cases.
@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from reliability_builders import (
+from tests.reliability.builders import (
     TWIN_HEADER,
     assert_nothing_left,
     chunk_indexes,
@@ -439,7 +439,7 @@ def _(tmp, big):
 def _(tmp, big):
     """asammdf's half-built object once printed a traceback from its __del__."""
     pytest.importorskip("asammdf")
-    from conftest import DATA
+    from tests.helpers import DATA
 
     raw = (DATA / "raw" / "foreign.mf4").read_bytes()
     src = _csv_with(tmp, "w.mf4", raw[: len(raw) // 2])

@@ -45,7 +45,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
-from reliability_builders import cli, csv_text, weld_columns
+from tests.reliability.builders import cli, csv_text, weld_columns
 
 from fswlog import dataset, engine, mcapio, params, replay, schema
 from fswlog.errors import FswlogError, FswlogWarning
