@@ -26,15 +26,21 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 
-from . import __version__
+from . import __version__, mcapio, schema
 from . import params as params_mod
-from .errors import InputError, McapError
+from .errors import InputError, McapError, warn
+from .io import RawTable, load_mapping, read_table
+from .io.suffixes import is_mcap, is_raw_log, log_stem
 from .signals import LOG_BY_NAME, LOG_SIGNALS, REPLAY_BY_NAME, REPLAY_SIGNALS
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 BASE_TOPIC = "/weld"
 EXTRA_TOPIC = "/weld/extra"
@@ -92,10 +98,10 @@ class WeldLog:
                 if h:
                     held[s.name] = h
         if include_extra:
-            for k, v in self.extra.items():
-                out[k] = v
-            for k, v in self.extra_text.items():
-                out[k] = np.asarray(v, dtype=object)
+            for k, values in self.extra.items():
+                out[k] = values
+            for k, texts in self.extra_text.items():
+                out[k] = np.asarray(texts, dtype=object)
         if include_replay and self.replay:
             for s in REPLAY_SIGNALS[1:]:
                 if s.name in self.replay:
@@ -167,35 +173,84 @@ def file_digest(path: str) -> tuple[str, int]:
     return h.hexdigest(), size
 
 
-def file_provenance(path: str, *, fmt: str, notes: list[str] | None = None,
+@dataclass(frozen=True, slots=True)
+class Provenance:
+    """Where a log came from; stored as the ``provenance`` metadata record.
+
+    Attributes
+    ----------
+    source_file
+        The source log's file name (no folder).
+    source_size_bytes
+        Its size [bytes].
+    source_sha256
+        Its SHA-256, hex.
+    source_format
+        ``"csv"``, ``"parquet"``, ``"mat"`` or ``"mf4"``.
+    fswlog_version
+        The fswlog that read it.
+    notes
+        The reader's notes (conversions, comments, dialect).
+    source_units
+        Canonical name -> the unit as found in the source.
+    mapping_file, experiment_file
+        File names of the MAP file and the experiment file used, if any.
+    """
+
+    source_file: str
+    source_size_bytes: int
+    source_sha256: str
+    source_format: str
+    fswlog_version: str = __version__
+    notes: tuple[str, ...] = ()
+    source_units: dict[str, str] = field(default_factory=dict)
+    mapping_file: str | None = None
+    experiment_file: str | None = None
+
+    def to_metadata(self) -> dict[str, str]:
+        """The metadata record (str -> str; empty fields left out)."""
+        rec = {
+            "source_file": self.source_file,
+            "source_size_bytes": str(self.source_size_bytes),
+            "source_sha256": self.source_sha256,
+            "source_format": self.source_format,
+            "fswlog_version": self.fswlog_version,
+        }
+        if self.notes:
+            rec["notes"] = "\n".join(self.notes)
+        if self.source_units:
+            rec["source_units"] = json.dumps(self.source_units, ensure_ascii=False,
+                                             sort_keys=True)
+        if self.mapping_file:
+            rec["mapping_file"] = self.mapping_file
+        if self.experiment_file:
+            rec["experiment_file"] = self.experiment_file
+        return rec
+
+
+def file_provenance(path: str, *, fmt: str, notes: Sequence[str] = (),
                     units: dict[str, str] | None = None,
-                    mapping: str | None = None,
-                    digest: tuple[str, int] | None = None) -> dict[str, str]:
-    """The provenance record of a source file (name, size, SHA-256, fswlog version);
-    *digest* is a :func:`file_digest` computed already."""
+                    mapping_file: str | None = None, experiment_file: str | None = None,
+                    digest: tuple[str, int] | None = None) -> Provenance:
+    """The provenance of source file *path* (name, size, SHA-256, fswlog version, and the
+    MAP and experiment files by name); *digest* is a :func:`file_digest` computed
+    already."""
     sha, size = digest if digest is not None else file_digest(path)
-    rec = {
-        "source_file": os.path.basename(path),
-        "source_size_bytes": str(size),
-        "source_sha256": sha,
-        "source_format": fmt,
-        "fswlog_version": __version__,
-    }
-    if notes:
-        rec["notes"] = "\n".join(notes)
-    if units:
-        rec["source_units"] = json.dumps(units, ensure_ascii=False, sort_keys=True)
-    if mapping:
-        rec["mapping_file"] = os.path.basename(mapping)
-    return rec
+    return Provenance(
+        source_file=os.path.basename(path), source_size_bytes=size, source_sha256=sha,
+        source_format=fmt, notes=tuple(notes), source_units=dict(units or {}),
+        mapping_file=os.path.basename(mapping_file) if mapping_file else None,
+        experiment_file=os.path.basename(experiment_file) if experiment_file else None)
 
 
-def from_raw(raw: Any, experiment: params_mod.Experiment | None = None, *,
-             digest: tuple[str, int] | None = None) -> WeldLog:
-    """Build a :class:`WeldLog` from a :class:`fswlog.io.tabular.RawTable`.
+def from_raw(raw: RawTable, experiment: params_mod.Experiment | None = None, *,
+             digest: tuple[str, int] | None = None, mapping_file: str | None = None,
+             experiment_file: str | None = None) -> WeldLog:
+    """Build a :class:`WeldLog` from a :class:`fswlog.io.RawTable`.
 
     A canonical signal with a value on every row is dense; one with empty cells is
-    multi-rate and keeps only its native samples.
+    multi-rate and keeps only its native samples. The ``provenance`` record names the
+    source (hashed unless *digest* is given) and the MAP and experiment files.
     """
     t = np.asarray(raw.columns["time_s"], dtype=np.float64)
     log = WeldLog(time_s=t, experiment=experiment, path=raw.path)
@@ -214,8 +269,9 @@ def from_raw(raw: Any, experiment: params_mod.Experiment | None = None, *,
         else:
             log.extra[name] = np.asarray(col, dtype=np.float64)
     log.metadata["provenance"] = file_provenance(
-        raw.path, fmt=raw.source_format, notes=list(raw.notes), units=dict(raw.units),
-        digest=digest)
+        raw.path, fmt=raw.source_format, notes=raw.notes, units=raw.units,
+        mapping_file=mapping_file, experiment_file=experiment_file,
+        digest=digest).to_metadata()
     return log
 
 
@@ -258,7 +314,13 @@ def log_time_origin(log: WeldLog) -> float:
     return origin
 
 
-def write_mcap(log: WeldLog, stream: Any, *, attachments: list[tuple[str, bytes, str]] = (),
+#: Writes the rows [a, b) of one channel: (a, b, time of row a, time of row b (inf past
+#: the end), first block, last block).
+_BlockWriter = Callable[[int, int, float, float, bool, bool], None]
+
+
+def write_mcap(log: WeldLog, stream: IO[bytes], *,
+               attachments: Sequence[tuple[str, bytes, str]] = (),
                extra_metadata: dict[str, dict[str, str]] | None = None,
                replay_channel_metadata: dict[str, str] | None = None) -> None:
     """Write *log* to an open binary stream as MCAP (deterministic bytes).
@@ -267,8 +329,6 @@ def write_mcap(log: WeldLog, stream: Any, *, attachments: list[tuple[str, bytes,
     the data, then the ``replay`` record — so a reader meets everything it needs to
     interpret the data before the data (the streaming replay relies on it).
     """
-    from . import mcapio, schema
-
     w = mcapio.Writer(stream, library=f"fswlog {__version__}")
     fds = schema.file_descriptor_set()
     sid = w.add_schema(schema.WELD, fds)
@@ -284,10 +344,10 @@ def write_mcap(log: WeldLog, stream: Any, *, attachments: list[tuple[str, bytes,
     # samples of a block before the next block, so a file cut short by a crash loses
     # only its tail (for every channel), and a streaming reader meets the channels
     # together.
-    writers: list[Any] = []  # callables (a, b, ta, tb, last) writing rows a..b
+    writers: list[_BlockWriter] = []
     cid = w.add_channel(BASE_TOPIC, sid, metadata=meta)
 
-    def base(a: int, b: int, *_: Any) -> None:
+    def base(a: int, b: int, *_: object) -> None:
         w.write_columns(cid, lt[a:b], [("time_s", 1, log.time_s[a:b])] + [
             (n, LOG_BY_NAME[n].field_number, log.signals[n][a:b]) for n in base_names[1:]])
 
@@ -323,16 +383,17 @@ def write_mcap(log: WeldLog, stream: Any, *, attachments: list[tuple[str, bytes,
             "fswlog.role": "extra_text", "columns": json.dumps(tnames, ensure_ascii=False)})
         cls = schema.message_class(schema.EXTRA_TEXT)
 
-        def text(a: int, b: int, *_: Any) -> None:
+        def text(a: int, b: int, *_: object) -> None:
             payloads = [cls(time_s=float(log.time_s[i]),
                             values=[log.extra_text[n][i] for n in tnames]).SerializeToString(
                                 deterministic=True) for i in range(a, b)]
             w.write_messages(tc, [int(x) for x in lt[a:b]], payloads)
 
         writers.append(text)
-    if log.replay:
+    replay = log.replay
+    if replay:
         rsid = w.add_schema(schema.REPLAY, fds)
-        rnames = ["time_s"] + [s.name for s in REPLAY_SIGNALS[1:] if s.name in log.replay]
+        rnames = ["time_s"] + [s.name for s in REPLAY_SIGNALS[1:] if s.name in replay]
         rmeta = {"fswlog.role": "replay", "fields": ",".join(rnames),
                  "units": json.dumps({n: REPLAY_BY_NAME[n].unit for n in rnames},
                                      ensure_ascii=False)}
@@ -340,7 +401,7 @@ def write_mcap(log: WeldLog, stream: Any, *, attachments: list[tuple[str, bytes,
         rc = w.add_channel(REPLAY_TOPIC, rsid, metadata=rmeta)
         writers.append(lambda a, b, *_: w.write_columns(
             rc, lt[a:b], [("time_s", 1, log.time_s[a:b])] + [
-                (n, REPLAY_BY_NAME[n].field_number, log.replay[n][a:b]) for n in rnames[1:]]))
+                (n, REPLAY_BY_NAME[n].field_number, replay[n][a:b]) for n in rnames[1:]]))
     records = dict(log.metadata)
     if log.experiment is not None:
         records.update(params_mod.to_metadata(log.experiment))
@@ -382,9 +443,6 @@ def read_mcap(path: str | os.PathLike[str], *,
         does not match its schema, or a ``time_s`` that is not finite and strictly
         increasing.
     """
-    from . import mcapio
-    from .errors import warn
-
     p = os.fspath(path)
     c = mcapio.read(p, drop=drop)
     by_topic: dict[str, mcapio.ChannelInfo] = {}
@@ -501,7 +559,7 @@ def _skipped_topics(skipped: list[str]) -> set[str]:
     return {s.split(" ", 1)[0] for s in skipped}
 
 
-def _no_base_channel(info: Any, c: Any) -> str:
+def _no_base_channel(info: mcapio.ChannelInfo | None, c: mcapio.McapContents) -> str:
     found = ", ".join(sorted({ch.topic for ch in c.channels.values()})) or "none"
     if info is None:
         return (f"has no {BASE_TOPIC} channel: not an fswlog weld log (channels found: "
@@ -611,26 +669,17 @@ def load(path: str | os.PathLike[str], *, meta: str | None = None, mapping: str 
     """
     p = os.fspath(path)
     exp = params_mod.load(meta) if meta else None
-    if p.lower().endswith(".mcap"):
+    if is_mcap(p):
         log = read_mcap(p, drop=drop)
         if exp is not None:
             log.experiment = exp
     else:
-        from .io.tabular import read_table
-
         if exp is None:
             side = sidecar_toml(p)
             if side:
                 exp = params_mod.load(side)
-        mp = None
-        if mapping:
-            from .io.mapping import load_mapping
-
-            mp = load_mapping(mapping)
-        raw = read_table(p, mapping=mp)
-        log = from_raw(raw, exp)
-        if mapping:
-            log.metadata["provenance"]["mapping_file"] = os.path.basename(mapping)
+        mp = load_mapping(mapping) if mapping else None
+        log = from_raw(read_table(p, mapping=mp), exp, mapping_file=mapping)
     if log.experiment is None:
         log.experiment = params_mod.Experiment()
     if overrides:
@@ -639,26 +688,24 @@ def load(path: str | os.PathLike[str], *, meta: str | None = None, mapping: str 
 
 
 def sidecar_toml(path: str) -> str | None:
-    """The experiment file next to a raw log: same stem, ``.toml``."""
+    """The experiment file next to a raw log: same stem, ``.toml``
+    (``exp01.csv.gz`` → ``exp01.toml``; endings from :mod:`fswlog.io.suffixes`), or
+    None when there is none."""
     d, name = os.path.split(path)
-    stem = name
-    for ext in (".csv.gz", ".csv", ".tsv", ".txt", ".parquet", ".mat", ".mf4", ".mdf"):
-        if stem.lower().endswith(ext):
-            stem = stem[: -len(ext)]
-            break
+    stem = log_stem(name) if is_raw_log(name) else name
     cand = os.path.join(d, stem + ".toml")
     return cand if os.path.isfile(cand) else None
 
 
-def to_dataframe(log: WeldLog):
+def to_dataframe(log: WeldLog) -> pd.DataFrame:
     """The log on its base clock as a pandas DataFrame (canonical column names)."""
-    import pandas as pd
+    import pandas as pd  # heavy, and only for this
 
     cols, _held = log.on_base_clock()
     return pd.DataFrame(cols)
 
 
-def read(path: str | os.PathLike[str], **kwargs: Any):
+def read(path: str | os.PathLike[str], **kwargs: Any) -> tuple[pd.DataFrame, dict[str, Any]]:
     """``fswlog.read``: (DataFrame on the base clock, metadata dict)."""
     log = load(path, **kwargs)
     meta: dict[str, Any] = {k: v for k, v in log.metadata.items() if not k.startswith("_")}

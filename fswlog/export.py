@@ -10,12 +10,16 @@ from __future__ import annotations
 import os
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pcsv
+import pyarrow.parquet as pq
 
 from .dataset import WeldLog, check_not_input
 from .errors import InputError
 from .mcapio import atomic_output
 
-FORMATS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
+#: Output file ending -> export format.
+FORMATS: dict[str, str] = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
 
 
 def export_format(path: str) -> str:
@@ -37,14 +41,12 @@ def native_rows(log: WeldLog, name: str) -> np.ndarray:
     return hit
 
 
-def table(log: WeldLog, *, hold: bool = True):
+def table(log: WeldLog, *, hold: bool = True) -> tuple[pa.Table, dict[str, int]]:
     """The base-clock table as a pyarrow Table and the held-sample counts. With
     *hold* false, multi-rate signals keep their native samples only (empty cells in
     between, as in a source CSV) instead of the zero-order hold."""
-    import pyarrow as pa
-
     cols, held = log.on_base_clock()
-    arrays = {}
+    arrays: dict[str, pa.Array] = {}
     for name, v in cols.items():
         if v.dtype == object:
             arrays[name] = pa.array(list(v), type=pa.string())
@@ -81,13 +83,9 @@ def export(log: WeldLog, path: str | os.PathLike[str], *, force: bool = False,
     tbl, held = table(log, hold=hold)
     with atomic_output(p, force=force) as f:
         if fmt == "csv":
-            import pyarrow.csv as pcsv
-
             f.write((",".join(_csv_field(n) for n in tbl.column_names) + "\n").encode("utf-8"))
             pcsv.write_csv(tbl, f, write_options=pcsv.WriteOptions(
                 include_header=False, quoting_style="needed"))
         else:
-            import pyarrow.parquet as pq
-
             pq.write_table(tbl, f, compression="zstd")
     return held

@@ -3,16 +3,30 @@
 from __future__ import annotations
 
 import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 from . import params as params_mod
-from .dataset import WeldLog, check_not_input, from_raw, sidecar_toml, write_mcap
+from .dataset import WeldLog, check_not_input, file_digest, from_raw, sidecar_toml, write_mcap
+from .io import load_mapping, read_table
 from .mcapio import atomic_output
 
 
-@dataclass
+@dataclass(frozen=True)
 class IngestResult:
-    """What ``ingest`` wrote."""
+    """What ``ingest`` wrote.
+
+    Attributes
+    ----------
+    output
+        The MCAP file.
+    log
+        The log as written.
+    experiment_file
+        The experiment file used, or None for the defaults.
+    notes
+        The reader's notes (conversions, comments, dialect).
+    """
 
     output: str
     log: WeldLog
@@ -20,6 +34,7 @@ class IngestResult:
     notes: list[str] = field(default_factory=list)
 
     def summary_lines(self) -> list[str]:
+        """What was written, one line per channel group, for the command line."""
         log = self.log
         dur = float(log.time_s[-1] - log.time_s[0]) if log.n_rows else 0.0
         lines = [f"wrote {self.output}: {log.n_rows} rows over {dur:.3f} s"]
@@ -45,19 +60,13 @@ def ingest(raw_path: str, output: str, *, meta: str | None = None, mapping: str 
     defaults. Parameters and provenance (source name, size, SHA-256, fswlog version)
     travel as metadata records; *attach_source* stores the raw file as an attachment.
     """
-    from .io.mapping import load_mapping
-    from .io.tabular import read_table
-
     check_not_input(output, [raw_path])
     exp_file = meta or sidecar_toml(raw_path)
     exp = params_mod.load(exp_file) if exp_file else params_mod.Experiment()
     if overrides:
         exp = params_mod.with_overrides(exp, list(overrides))
     mp = load_mapping(mapping) if mapping else None
-    from concurrent.futures import ThreadPoolExecutor
-
-    from .dataset import file_digest
-
+    dig: tuple[str, int] | None
     with ThreadPoolExecutor(1) as pool:  # hash the source while it is parsed
         digest = pool.submit(file_digest, raw_path)
         raw = read_table(raw_path, mapping=mp, delimiter=delimiter, decimal=decimal)
@@ -65,11 +74,7 @@ def ingest(raw_path: str, output: str, *, meta: str | None = None, mapping: str 
             dig = digest.result()
         except OSError:
             dig = None  # read_table already read it: a race with the file changing
-    log = from_raw(raw, exp, digest=dig)
-    if mapping:
-        log.metadata["provenance"]["mapping_file"] = os.path.basename(mapping)
-    if exp_file:
-        log.metadata["provenance"]["experiment_file"] = os.path.basename(exp_file)
+    log = from_raw(raw, exp, digest=dig, mapping_file=mapping, experiment_file=exp_file)
     attachments = []
     if attach_source:
         with open(raw_path, "rb") as f:

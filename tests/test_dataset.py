@@ -45,7 +45,7 @@ def test_csv_mcap_export_round_trip_is_bit_exact(tmp_path):
     cols = write_canonical_csv(src)
     ingest(str(src), str(tmp_path / "w.mcap"))
     export(dataset.read_mcap(tmp_path / "w.mcap"), tmp_path / "out.csv")
-    from fswlog.io.tabular import read_table
+    from fswlog.io import read_table
 
     back = read_table(str(tmp_path / "out.csv"))
     assert list(back.columns) == [s.name for s in LOG_SIGNALS]  # data-model order

@@ -1,8 +1,9 @@
 """Column-oriented raw logs: Parquet (pyarrow), MATLAB ``.mat`` (scipy.io) and ASAM MF4
 (asammdf, an optional extra: ``pip install 'fswlog[mf4]'``).
 
-Each reader turns the file into named source columns and hands them to
-:func:`fswlog.io.tabular.assemble`, so header units, MAP files, sign folding, the clock
+Each reader turns the file into named source columns, matches them with
+:func:`~fswlog.io.resolve.resolve_columns` and hands them to
+:func:`~fswlog.io.table.assemble`, so header units, MAP files, sign folding, the clock
 checks and the plausibility warnings work exactly as for CSV. Places in these files are
 0-based row indices (``"row index 11"``).
 
@@ -23,22 +24,22 @@ checks and the plausibility warnings work exactly as for CSV. Places in these fi
 
 from __future__ import annotations
 
+import gc
+import sys
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
 
 from ..errors import InputError
+from .cells import BadCell, cell_text, extra_column, strings_to_float
+from .checks import check_time
 from .mapping import Mapping
-from .tabular import (
-    BadCell,
-    RawTable,
-    assemble,
-    check_time,
-    extra_column,
-    resolve_columns,
-    strings_to_float,
-)
+from .resolve import resolve_columns
+from .table import RawTable, assemble
 
 
 def _row(i: int) -> str:
@@ -46,8 +47,7 @@ def _row(i: int) -> str:
 
 
 def _text_error(path: str, header: str, bad: BadCell) -> InputError:
-    text = bad.text if len(bad.text) <= 60 else bad.text[:60] + "..."
-    return InputError(f"text {text!r} in a number column", path=path,
+    return InputError(f"text {cell_text(bad.text)} in a number column", path=path,
                       where=f"{_row(bad.index)}, column {header!r}")
 
 
@@ -58,11 +58,9 @@ def _unnamed_note(i: int) -> str:
 # --- Parquet ------------------------------------------------------------------------------------
 
 
-def _arrow_numbers(col: Any, header: str, path: str) -> tuple[np.ndarray, np.ndarray]:
+def _arrow_numbers(col: pa.ChunkedArray, header: str, path: str) -> tuple[np.ndarray,
+                                                                         np.ndarray]:
     """A pyarrow column as (float64 values with NaN for null, present mask)."""
-    import pyarrow as pa
-    import pyarrow.compute as pc
-
     t = col.type
     if pa.types.is_dictionary(t):
         col = col.cast(t.value_type)
@@ -84,9 +82,8 @@ def _arrow_numbers(col: Any, header: str, path: str) -> tuple[np.ndarray, np.nda
     return np.array(values, dtype=np.float64), present
 
 
-def _arrow_extra(col: Any) -> np.ndarray:
-    import pyarrow as pa
-
+def _arrow_extra(col: pa.ChunkedArray) -> np.ndarray:
+    """An unmapped Parquet column: float64 for numbers, else an object array of str."""
     t = col.type
     if pa.types.is_dictionary(t):
         col = col.cast(t.value_type)
@@ -101,10 +98,7 @@ def _arrow_extra(col: Any) -> np.ndarray:
 
 def read_parquet(path: str, *, mapping: Mapping | None = None,
                  required: Sequence[str] = ("time_s",)) -> RawTable:
-    """Read a Parquet weld log. See :func:`fswlog.io.tabular.read_table`."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
+    """Read a Parquet weld log. See :func:`fswlog.io.read_table`."""
     try:
         table = pq.read_table(path)
     except (pa.ArrowException, OSError, ValueError) as err:
@@ -164,7 +158,8 @@ def _mat_vector(value: Any) -> np.ndarray | None:
     return None
 
 
-def _describe(value: Any) -> str:
+def _mat_kind(value: Any) -> str:
+    """What a MAT value that is no column is, for the note that skips it."""
     a = np.asarray(value) if not isinstance(value, list) else None
     if a is None:
         return f"cell array of {len(value)}"
@@ -175,8 +170,8 @@ def _describe(value: Any) -> str:
 
 def read_mat(path: str, *, mapping: Mapping | None = None,
              required: Sequence[str] = ("time_s",)) -> RawTable:
-    """Read a MATLAB .mat weld log. See :func:`fswlog.io.tabular.read_table`."""
-    import scipy.io
+    """Read a MATLAB .mat weld log. See :func:`fswlog.io.read_table`."""
+    import scipy.io  # heavy (half a second): only for .mat files
 
     try:
         mat = scipy.io.loadmat(path, simplify_cells=True)
@@ -190,7 +185,7 @@ def read_mat(path: str, *, mapping: Mapping | None = None,
     for name, value in candidates:
         vec = _mat_vector(value)
         if vec is None:
-            notes.append(f"mat: variable {name!r} ({_describe(value)}) is not a column: "
+            notes.append(f"mat: variable {name!r} ({_mat_kind(value)}) is not a column: "
                          f"not read")
         else:
             vectors.append((name, vec))
@@ -204,8 +199,6 @@ def read_mat(path: str, *, mapping: Mapping | None = None,
             raise InputError(f"variable has {len(vec)} values but time_s has {n_rows}",
                              path=path, where=f"variable {r.header!r}")
         if vec.dtype == object:
-            import pyarrow as pa
-
             try:
                 data[name] = strings_to_float(pa.array(list(vec), type=pa.string()))
             except BadCell as bad:
@@ -218,8 +211,6 @@ def read_mat(path: str, *, mapping: Mapping | None = None,
         if len(vec) != n_rows:
             notes.append(f"mat: variable {h!r} has {len(vec)} values, not {n_rows}: not read")
         elif vec.dtype == object:
-            import pyarrow as pa
-
             extra[h] = extra_column(pa.array(list(vec), type=pa.string()))
         else:
             extra[h] = vec.astype(np.float64)
@@ -259,13 +250,10 @@ def _open_mdf(MDF: Any, path: str) -> Any:
     When asammdf fails half way (a truncated file from a logger that crashed), the
     half-built object's ``__del__`` raises too, and Python would print that traceback
     on stderr; it is dropped here, while the object is freed."""
-    import gc
-    import sys
-
     message = None
     previous = sys.unraisablehook
 
-    def hook(unraisable: Any) -> None:
+    def hook(unraisable: sys.UnraisableHookArgs) -> None:
         if "asammdf" not in (getattr(unraisable.object, "__module__", None) or ""):
             previous(unraisable)
 
@@ -283,7 +271,7 @@ def _open_mdf(MDF: Any, path: str) -> Any:
 
 def read_mf4(path: str, *, mapping: Mapping | None = None,
              required: Sequence[str] = ("time_s",)) -> RawTable:
-    """Read an ASAM MDF (MF4) weld log. See :func:`fswlog.io.tabular.read_table`."""
+    """Read an ASAM MDF (MF4) weld log. See :func:`fswlog.io.read_table`."""
     MDF = _import_mdf()
     with open(path, "rb") as f:
         magic = f.read(8)

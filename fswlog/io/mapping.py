@@ -21,7 +21,7 @@ annotation (``"Kraft"``). Every key is checked when the file is loaded: an unkno
 section, key or canonical name, a unit that does not fit the signal's quantity, or a
 source header claimed twice raises :class:`~fswlog.errors.ParameterError` naming the
 file and the key. Whether each source header exists is checked when a log is read
-(:func:`fswlog.io.tabular.read_table`), as an :class:`~fswlog.errors.InputError` naming
+(:func:`fswlog.io.read_table`), as an :class:`~fswlog.errors.InputError` naming
 the MAP file and the key.
 """
 
@@ -29,10 +29,12 @@ from __future__ import annotations
 
 import difflib
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import InputError, ParameterError
+from ..params import read_toml_file
 from ..signals import LOG_BY_NAME
 from ..units import conversion
 
@@ -75,7 +77,7 @@ class Mapping:
     path: str | None = None
 
 
-def _suggest(word: str, choices: Any) -> str:
+def _suggest(word: str, choices: Iterable[str]) -> str:
     close = difflib.get_close_matches(word, list(choices), n=1)
     return f" (did you mean {close[0]!r}?)" if close else ""
 
@@ -165,8 +167,6 @@ def load_mapping(path: str | os.PathLike[str]) -> Mapping:
     ParameterError
         If the file cannot be read, is not UTF-8 TOML, or fails validation.
     """
-    from ..params import read_toml_file
-
     p = os.fspath(path)
     data = read_toml_file(p, kind="MAP file", missing="MAP file does not exist",
                           cannot_read="cannot read MAP file", encoding="utf-8-sig")

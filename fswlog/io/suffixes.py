@@ -8,6 +8,7 @@ table, so adding a format here adds it everywhere.
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
 
 #: Raw-log endings per source format (lower case; ``.gz`` is read transparently).
 RAW_SUFFIXES: dict[str, tuple[str, ...]] = {
@@ -20,7 +21,7 @@ RAW_SUFFIXES: dict[str, tuple[str, ...]] = {
 MCAP_SUFFIXES: tuple[str, ...] = (".replay.mcap", ".mcap")
 
 
-def _longest_first(suffixes) -> tuple[str, ...]:
+def _longest_first(suffixes: Iterable[str]) -> tuple[str, ...]:
     return tuple(sorted(suffixes, key=len, reverse=True))
 
 
@@ -30,7 +31,7 @@ ALL_RAW: tuple[str, ...] = _longest_first(s for suf in RAW_SUFFIXES.values() for
 ALL_LOGS: tuple[str, ...] = _longest_first(ALL_RAW + MCAP_SUFFIXES)
 
 
-def raw_format(path: str | os.PathLike) -> str | None:
+def raw_format(path: str | os.PathLike[str]) -> str | None:
     """The source format (a key of :data:`RAW_SUFFIXES`) of *path* by its name, or
     ``None`` when it is not a raw log fswlog reads."""
     low = os.path.basename(os.fspath(path)).lower()
@@ -40,17 +41,17 @@ def raw_format(path: str | os.PathLike) -> str | None:
     return None
 
 
-def is_raw_log(path: str | os.PathLike) -> bool:
+def is_raw_log(path: str | os.PathLike[str]) -> bool:
     """True when *path* names a raw log (CSV, Parquet, MAT, MF4) by its ending."""
     return raw_format(path) is not None
 
 
-def is_mcap(path: str | os.PathLike) -> bool:
+def is_mcap(path: str | os.PathLike[str]) -> bool:
     """True when *path* names an MCAP file by its ending."""
     return os.fspath(path).lower().endswith(".mcap")
 
 
-def log_suffix(path: str | os.PathLike) -> str:
+def log_suffix(path: str | os.PathLike[str]) -> str:
     """The weld-log ending of *path* as written (``"exp01.CSV.gz"`` → ``".CSV.gz"``);
     for an unknown ending the last extension (``os.path.splitext``)."""
     name = os.path.basename(os.fspath(path))
@@ -61,7 +62,7 @@ def log_suffix(path: str | os.PathLike) -> str:
     return os.path.splitext(name)[1]
 
 
-def log_stem(path: str | os.PathLike) -> str:
+def log_stem(path: str | os.PathLike[str]) -> str:
     """The file name of *path* without its weld-log ending
     (``exp01.csv.gz`` → ``exp01``, ``exp01.replay.mcap`` → ``exp01``)."""
     name = os.path.basename(os.fspath(path))

@@ -11,7 +11,7 @@ import pytest
 from tests.helpers import cli_ok
 from tests.test_vectors import _load, assert_close
 
-from fswlog.io.tabular import read_table
+from fswlog.io import read_table
 
 
 def _cell(x: float, empty_nan: bool) -> str:

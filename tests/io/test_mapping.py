@@ -9,7 +9,7 @@ import pytest
 
 from fswlog.errors import InputError, ParameterError
 from fswlog.io.mapping import Mapping, load_mapping, mapping_from_dict
-from fswlog.io.tabular import read_table
+from fswlog.io import read_table
 
 RAW = Path(__file__).resolve().parent.parent / "data" / "raw"
 

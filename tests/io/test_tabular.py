@@ -18,7 +18,8 @@ from hypothesis import strategies as st
 
 from fswlog.errors import FswlogWarning, InputError
 from fswlog.io.mapping import Mapping, load_mapping
-from fswlog.io.tabular import RawTable, read_table, sniff_decimal, sniff_delimiter
+from fswlog.io import RawTable, read_table
+from fswlog.io.delimited import sniff_decimal, sniff_delimiter
 
 RAW = Path(__file__).resolve().parent.parent / "data" / "raw"
 TWIN = "time_s,spindle_torque_nm,spindle_speed_rpm,axial_force_n"

@@ -49,7 +49,7 @@ from tests.reliability.builders import cli, csv_text, weld_columns
 
 from fswlog import dataset, engine, mcapio, params, replay, schema
 from fswlog.errors import FswlogError, FswlogWarning
-from fswlog.io.tabular import read_table
+from fswlog.io import read_table
 from fswlog.model import spindle, torque
 from fswlog.params import ALLOY_TABLE, Experiment, ExperimentInfo, Material, Tool, Twin
 from fswlog.signals import LOG_SIGNALS, MAGNITUDE_SIGNALS

@@ -1,0 +1,109 @@
+"""Text cells as numbers: how every reader parses a column of strings (CSV cells, a
+Parquet string column, a MATLAB cell array of text).
+
+Whitespace around a value is ignored; an empty or whitespace-only cell (or a null) is
+"no sample"; a literal ``nan``/``inf`` is a sample that is not finite. Parsing is done by
+pyarrow's correctly rounded float conversion, so a value written with :func:`repr` reads
+back bit-identical.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+
+#: Longest cell text quoted in an error message [characters].
+CELL_TEXT_LIMIT = 60
+
+
+class BadCell(Exception):
+    """A cell that is not a number (index into the column, and its text)."""
+
+    def __init__(self, index: int, text: str) -> None:
+        super().__init__(index, text)
+        self.index = index
+        self.text = text
+
+
+def cell_text(text: str, limit: int = CELL_TEXT_LIMIT) -> str:
+    """*text* quoted for an error message (``repr``), cut to *limit* characters + ``...``."""
+    return repr(text if len(text) <= limit else text[:limit] + "...")
+
+
+def _strings(arr: pa.Array | pa.ChunkedArray) -> pa.Array:
+    """*arr* as one contiguous pyarrow string array."""
+    if isinstance(arr, pa.ChunkedArray):
+        arr = arr.combine_chunks()
+    if not pa.types.is_string(arr.type):
+        arr = pc.cast(arr, pa.string())
+    return arr
+
+
+def strings_to_float(arr: pa.Array | pa.ChunkedArray, decimal: str = ".") -> tuple[
+        np.ndarray, np.ndarray]:
+    """Parse a pyarrow string array as numbers, the way the CSV reader parses cells.
+
+    Parameters
+    ----------
+    arr
+        The cells.
+    decimal
+        Decimal separator, ``"."`` or ``","`` (then a ``.`` in a cell is refused).
+
+    Returns
+    -------
+    (values, present)
+        float64 values with NaN where there is no value, and the bool present mask.
+
+    Raises
+    ------
+    BadCell
+        With the index and text of the first cell that is not a number.
+    """
+    arr = _strings(arr)
+    s = pc.utf8_trim_whitespace(arr)
+    empty = pc.fill_null(pc.equal(s, ""), True)
+    present = np.asarray(pc.invert(empty).to_numpy(zero_copy_only=False), dtype=bool)
+    s = pc.if_else(empty, pa.scalar(None, pa.string()), s)
+    if decimal == ",":
+        dots = pc.fill_null(pc.match_substring(s, "."), False).to_numpy(zero_copy_only=False)
+        if dots.any():
+            i = int(np.argmax(dots))
+            raise BadCell(i, str(arr[i].as_py()))
+        s = pc.replace_substring(s, ",", ".")
+
+    def ok(a: int, b: int) -> bool:
+        try:
+            pc.cast(s.slice(a, b - a), pa.float64())
+        except (pa.ArrowInvalid, pa.ArrowNotImplementedError):
+            return False
+        return True
+
+    try:
+        values = pc.cast(s, pa.float64())
+    except (pa.ArrowInvalid, pa.ArrowNotImplementedError):
+        lo, hi = 0, len(s)  # bisect for the first bad cell
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if ok(lo, mid):
+                lo = mid
+            else:
+                hi = mid
+        raise BadCell(lo, str(arr[lo].as_py())) from None
+    out = np.asarray(values.to_numpy(zero_copy_only=False), dtype=np.float64)
+    return (out if out.flags.writeable else out.copy()), present
+
+
+def extra_column(arr: pa.Array | pa.ChunkedArray, decimal: str = ".") -> np.ndarray:
+    """An unmapped text column: float64 (NaN for empty) if every non-empty cell is a
+    number, else an object array of str (``''`` for empty)."""
+    try:
+        return strings_to_float(arr, decimal)[0]
+    except BadCell:
+        pass
+    arr = _strings(arr)
+    return np.asarray(pc.fill_null(arr, "").to_numpy(zero_copy_only=False), dtype=object)
+
+
+__all__ = ["BadCell", "CELL_TEXT_LIMIT", "cell_text", "strings_to_float", "extra_column"]
