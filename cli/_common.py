@@ -11,19 +11,24 @@ import os
 import sys
 import warnings
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TextIO, TypeVar
 
 import click
+
+from fswlog.errors import FswlogError, FswlogWarning
 
 #: Exit codes: 0 ok, 1 bad input or parameters (or the system refused a read or write:
 #: disk full, read-only folder), 2 usage error (click), 3 verification failed,
 #: 70 internal error (a bug: please report it).
 EXIT_INTERNAL = 70
 
+#: A click command function, as the option decorators take and return it.
+F = TypeVar("F", bound=Callable[..., Any])
 
-def _show_warning(message, category, filename, lineno, file=None, line=None):  # noqa: ARG001
-    from fswlog.errors import FswlogWarning
 
+def _show_warning(message: Warning | str, category: type[Warning], filename: str,  # noqa: ARG001
+                  lineno: int, file: TextIO | None = None, line: str | None = None) -> None:
+    """``warnings.showwarning`` for the command line: one line on stderr."""
     if issubclass(category, FswlogWarning):
         click.echo(f"warning: {message}", err=True)
     else:  # a third-party warning: one line, not a stack
@@ -35,8 +40,6 @@ def handle_errors(func: Callable[..., Any]) -> Callable[..., Any]:
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        from fswlog.errors import FswlogError
-
         warnings.showwarning = _show_warning
         warnings.simplefilter("default")
         try:
@@ -67,21 +70,21 @@ def handle_errors(func: Callable[..., Any]) -> Callable[..., Any]:
     return wrapper
 
 
-def set_option(func: Callable[..., Any]) -> Callable[..., Any]:
+def set_option(func: F) -> F:
     return click.option(
         "--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE",
         help="Override one parameter of the experiment file, e.g. --set twin.K_i=800 or "
              "--set material.mu=0.45 (repeatable).")(func)
 
 
-def meta_option(func: Callable[..., Any]) -> Callable[..., Any]:
+def meta_option(func: F) -> F:
     return click.option(
         "--meta", type=click.Path(dir_okay=False), metavar="EXP.toml",
         help="Experiment file with the weld's parameters. Default: the parameters stored "
              "in the MCAP file, or EXP.toml next to a raw log (same stem).")(func)
 
 
-def force_option(func: Callable[..., Any]) -> Callable[..., Any]:
+def force_option(func: F) -> F:
     return click.option("--force", is_flag=True,
                         help="Overwrite the output file if it exists.")(func)
 
@@ -95,7 +98,7 @@ def note(text: str) -> None:
     click.echo(text, err=True)
 
 
-def jobs_option(func: Callable[..., Any]) -> Callable[..., Any]:
+def jobs_option(func: F) -> F:
     return click.option(
         "-j", "--jobs", type=click.IntRange(min=0), default=0, show_default=True,
         metavar="N", help="Files processed in parallel (0 = one per core; 1 = serial). "

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import click
 
+from fswlog.dataset import load
+from fswlog.export import export as run
+
 from ._common import echo, force_option, handle_errors
 
 
@@ -23,9 +26,6 @@ def export(file, output, hold, force):
     Multi-rate signals are put on the base clock by zero-order hold (the value a
     real-time system would have seen); the number of held rows is reported.
     """
-    from fswlog.dataset import load
-    from fswlog.export import export as run
-
     log = load(file)
     held = run(log, output, force=force, hold=hold)
     echo(f"wrote {output}: {log.n_rows} rows")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import click
 
+from fswlog.ingest import ingest as run
+
 from ._common import echo, force_option, handle_errors, set_option
 
 
@@ -32,8 +34,6 @@ def ingest(raw, output, meta, mapping, delimiter, decimal, attach_source, overri
     map to nothing are kept in /weld/extra. Parameters and provenance are stored as
     metadata. The same input gives byte-identical output.
     """
-    from fswlog.ingest import ingest as run
-
     res = run(raw, output, meta=meta, mapping=mapping, delimiter=delimiter, decimal=decimal,
               overrides=overrides, attach_source=attach_source, force=force)
     for line in res.summary_lines():

@@ -6,6 +6,10 @@ import os
 
 import click
 
+from fswlog import params
+from fswlog import simulate as sim
+from fswlog.ingest import ingest
+
 from ._common import echo, handle_errors, note, set_option
 
 
@@ -52,9 +56,6 @@ def simulate(paper, exp_file, out_dir, duration, sample_period, seed, write_mcap
     (.toml), and with --mcap an ingested .mcap. `fswlog simulate --paper all -o
     sample_logs --force` regenerates the shipped sample campaign.
     """
-    from fswlog import params
-    from fswlog import simulate as sim
-
     if bool(paper) == bool(exp_file):
         raise click.UsageError("give exactly one of --paper N or --experiment EXP.toml")
     custom = duration is not None or seed is not None or sample_period != 0.001 or overrides
@@ -63,10 +64,10 @@ def simulate(paper, exp_file, out_dir, duration, sample_period, seed, write_mcap
         if not force:
             sim.check_sample_outputs(out_dir)
         note("simulating the paper's 14 experiments (about half a minute) …")
-        for p in sim.write_sample_logs(out_dir, force=force):
-            echo(f"wrote {p}")
+        for written in sim.write_sample_logs(out_dir, force=force):
+            echo(f"wrote {written}")
         return
-    jobs: list[tuple[str | None, object]] = []
+    jobs: list[tuple[str | None, int | params.Experiment]] = []
     if paper:
         for n in _numbers(paper):
             jobs.append((None, n))
@@ -82,13 +83,11 @@ def simulate(paper, exp_file, out_dir, duration, sample_period, seed, write_mcap
                 sim.paper_experiment(what) if isinstance(what, int) else what, list(overrides))
         res = sim.simulate(what, duration_s=duration, sample_period_s=sample_period, seed=seed,
                            path=exp_file)
-        paths = sim.write_raw(res, out_dir, stem=stem, force=force)
-        stem = os.path.basename(str(paths[0]))[: -len(".csv.gz")]
+        paths = [str(p) for p in sim.write_raw(res, out_dir, stem=stem, force=force)]
+        stem = os.path.basename(paths[0])[: -len(".csv.gz")]
         if write_mcap:
-            from fswlog.ingest import ingest
-
-            csv = next(str(p) for p in paths if str(p).endswith(".csv.gz"))
-            toml = next(str(p) for p in paths if str(p).endswith(".toml"))
+            csv = next(p for p in paths if p.endswith(".csv.gz"))
+            toml = next(p for p in paths if p.endswith(".toml"))
             ingest(csv, os.path.join(out_dir, stem + ".mcap"), meta=toml, force=force)
             paths.append(os.path.join(out_dir, stem + ".mcap"))
         for p in paths:

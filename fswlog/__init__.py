@@ -7,9 +7,10 @@ line starts instantly; heavy modules are imported where they are used.
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
+import os
+from typing import TYPE_CHECKING, Any
 
-from .errors import (  # noqa: E402
+from .errors import (
     FswlogError,
     FswlogWarning,
     InputError,
@@ -18,19 +19,26 @@ from .errors import (  # noqa: E402
     ParameterError,
     VerificationError,
 )
+from .version import __version__
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
-def read(path, **kwargs):
+def read(path: str | os.PathLike[str], **kwargs: Any) -> tuple[pd.DataFrame, dict[str, Any]]:
     """Read a weld log (MCAP written by fswlog, or a raw CSV/Parquet/MAT/MF4 file) into a
     :class:`pandas.DataFrame` on the base clock (zero-order hold), canonical column names,
     replay outputs included when present.
+
+    Keyword arguments are those of :func:`fswlog.dataset.load` (``meta``, ``mapping``,
+    ``overrides``, ``drop``).
 
     Returns
     -------
     (DataFrame, dict)
         The table and the metadata (experiment parameters, provenance, replay record).
     """
-    from .dataset import read as _read
+    from .dataset import read as _read  # numpy, pyarrow: not at import of fswlog
 
     return _read(path, **kwargs)
 

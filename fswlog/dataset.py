@@ -32,12 +32,13 @@ from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 
-from . import __version__, mcapio, schema
+from . import mcapio, schema
 from . import params as params_mod
 from .errors import InputError, McapError, warn
 from .io import RawTable, load_mapping, read_table
 from .io.suffixes import is_mcap, is_raw_log, log_stem
 from .signals import LOG_BY_NAME, LOG_SIGNALS, REPLAY_BY_NAME, REPLAY_SIGNALS
+from .version import __version__
 
 if TYPE_CHECKING:
     import pandas as pd
