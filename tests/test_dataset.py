@@ -1,125 +1,13 @@
-"""WeldLog, the MCAP layout, zero-order hold, ingest → MCAP → export round trips."""
+"""fswlog.dataset: WeldLog, zero-order hold, the MCAP layout, the sidecar file, fswlog.read."""
 
 from __future__ import annotations
 
-import hashlib
-
 import numpy as np
 import pytest
-from tests.helpers import DATA, rerun_check
 
-from fswlog import dataset, params
-from fswlog.export import export
-from fswlog.ingest import ingest
+from fswlog import dataset
 from fswlog.signals import LOG_SIGNALS
-
-
-def write_canonical_csv(path, n=500, seed=0, *, all_signals=True):
-    rng = np.random.default_rng(seed)
-    cols = {
-        "time_s": np.arange(n) * 0.001,
-        "spindle_torque_nm": rng.normal(110, 2, n),
-        "spindle_speed_rpm": rng.normal(1000, 3, n),
-        "axial_force_n": rng.normal(8300, 20, n),
-    }
-    if all_signals:
-        cols.update({
-            "spindle_speed_set_rpm": np.full(n, 1000.0),
-            "axial_force_set_n": np.full(n, 8300.0),
-            "temperature_c": rng.normal(450, 5, n),
-            "temperature_hat_c": rng.normal(450, 5, n),
-            "temperature_set_c": np.full(n, 530.0),
-            "controller_active": (np.arange(n) > n // 2).astype(float),
-            "welding_speed_mm_min": np.full(n, 200.0),
-            "tool_position_mm": np.arange(n) * 0.01,
-        })
-    with open(path, "w") as f:
-        f.write(",".join(cols) + "\n")
-        for i in range(n):
-            f.write(",".join(repr(float(c[i])) for c in cols.values()) + "\n")
-    return cols
-
-
-def test_csv_mcap_export_round_trip_is_bit_exact(tmp_path):
-    src = tmp_path / "weld.csv"
-    cols = write_canonical_csv(src)
-    ingest(str(src), str(tmp_path / "w.mcap"))
-    export(dataset.read_mcap(tmp_path / "w.mcap"), tmp_path / "out.csv")
-    from fswlog.io import read_table
-
-    back = read_table(str(tmp_path / "out.csv"))
-    assert list(back.columns) == [s.name for s in LOG_SIGNALS]  # data-model order
-    for name, v in cols.items():
-        assert back.columns[name].view(np.uint64).tolist() == v.view(np.uint64).tolist(), name
-
-
-def test_parquet_export_round_trip(tmp_path):
-    import pyarrow.parquet as pq
-
-    src = tmp_path / "weld.csv"
-    cols = write_canonical_csv(src, all_signals=False)
-    ingest(str(src), str(tmp_path / "w.mcap"))
-    export(dataset.read_mcap(tmp_path / "w.mcap"), tmp_path / "out.parquet")
-    t = pq.read_table(tmp_path / "out.parquet")
-    for name, v in cols.items():
-        assert np.array_equal(t.column(name).to_numpy(), v)
-
-
-def test_ingest_is_deterministic_and_input_untouched(tmp_path):
-    src = tmp_path / "weld.csv"
-    write_canonical_csv(src)
-    before = hashlib.sha256(src.read_bytes()).hexdigest()
-    ingest(str(src), str(tmp_path / "a.mcap"))
-    ingest(str(src), str(tmp_path / "b.mcap"))
-    assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
-    assert hashlib.sha256(src.read_bytes()).hexdigest() == before
-
-
-def test_ingested_file_passes_rerun_check(tmp_path):
-    src = tmp_path / "weld.csv"
-    write_canonical_csv(src)
-    ingest(str(src), str(tmp_path / "w.mcap"), attach_source=True)
-    r = rerun_check(tmp_path / "w.mcap")
-    assert r.returncode == 0, r.stdout + r.stderr
-
-
-def test_foreign_layout_through_mapping(tmp_path):
-    """Semicolons, decimal commas, German headers with units, force in kN, negative
-    torque and a 10 Hz thermocouple with dropouts (fixture tests/data/raw/foreign_de.csv)."""
-    out = tmp_path / "f.mcap"
-    ingest(str(DATA / "raw" / "foreign_de.csv"), str(out),
-           mapping=str(DATA / "raw" / "foreign_de.map.toml"))
-    log = dataset.read_mcap(out)
-    assert log.n_rows == 200
-    assert np.all(log.signals["spindle_torque_nm"] > 0)  # folded to magnitudes
-    assert log.signals["axial_force_n"][0] == 8300.0  # 8,3 kN
-    t, v = log.sparse["temperature_c"]
-    assert len(t) == 20  # native 10 Hz samples only, dropouts not invented
-    zoh, held = log.signal("temperature_c")
-    assert held == 200 - 20
-    # zero-order hold: every base row carries the latest native sample
-    idx = np.searchsorted(t, log.time_s, side="right") - 1
-    assert np.array_equal(zoh[idx >= 0], v[idx[idx >= 0]])
-    prov = log.metadata["provenance"]
-    assert prov["source_file"] == "foreign_de.csv"
-    assert prov["mapping_file"] == "foreign_de.map.toml"
-    assert len(prov["source_sha256"]) == 64
-    assert "kN -> N" in prov["notes"]
-    assert "Kommentar" in log.extra_text
-    assert rerun_check(out).returncode == 0
-
-
-def test_experiment_travels_with_the_data(tmp_path):
-    src = tmp_path / "weld.csv"
-    write_canonical_csv(src, all_signals=False)
-    (tmp_path / "weld.toml").write_text(
-        '[experiment]\nid = "7"\nalloy = "EN AW-5083-H111"\n[twin]\nK_i = 800\n')
-    res = ingest(str(src), str(tmp_path / "w.mcap"))  # sidecar TOML found by stem
-    assert res.experiment_file.endswith("weld.toml")
-    log = dataset.read_mcap(tmp_path / "w.mcap")
-    assert log.experiment.experiment.id == "7"
-    assert log.experiment.twin.K_i == 800.0
-    assert log.experiment.material == params.Material(**params.ALLOY_TABLE["EN AW-5083-H111"])
+from tests.helpers import write_canonical_csv
 
 
 def test_zero_order_hold_counts():
@@ -158,3 +46,33 @@ def test_read_mcap_without_weld_channel(tmp_path):
         w.finish()
     with pytest.raises(McapError, match="has no /weld channel"):
         dataset.read_mcap(p)
+
+
+@pytest.mark.parametrize("name", ["exp01.csv", "exp01.CSV.gz", "exp01.txt.gz", "exp01.pq",
+                                  "exp01.parquet", "exp01.mat", "exp01.mf4"])
+def test_sidecar_toml_strips_every_raw_ending(tmp_path, name):
+    (tmp_path / "exp01.toml").write_text("")
+    assert dataset.sidecar_toml(str(tmp_path / name)) == str(tmp_path / "exp01.toml")
+
+
+def test_sidecar_toml_keeps_unknown_endings_and_may_find_none(tmp_path):
+    (tmp_path / "exp01.toml").write_text("")
+    assert dataset.sidecar_toml(str(tmp_path / "exp01.dat")) is None  # looks for exp01.dat.toml
+    assert dataset.sidecar_toml(str(tmp_path / "exp02.csv")) is None
+
+
+def test_provenance_record_keeps_its_key_order():
+    prov = dataset.Provenance(source_file="w.csv", source_size_bytes=12, source_sha256="ab",
+                              source_format="csv", notes=("one", "two"),
+                              source_units={"time_s": "s", "axial_force_n": "kN"},
+                              mapping_file="w.map.toml", experiment_file="w.toml")
+    rec = prov.to_metadata()
+    assert list(rec) == ["source_file", "source_size_bytes", "source_sha256", "source_format",
+                         "fswlog_version", "notes", "source_units", "mapping_file",
+                         "experiment_file"]
+    assert rec["source_size_bytes"] == "12" and rec["notes"] == "one\ntwo"
+    assert rec["source_units"] == '{"axial_force_n": "kN", "time_s": "s"}'
+    bare = dataset.Provenance(source_file="w.csv", source_size_bytes=1, source_sha256="ab",
+                              source_format="csv").to_metadata()
+    assert list(bare) == ["source_file", "source_size_bytes", "source_sha256", "source_format",
+                          "fswlog_version"]

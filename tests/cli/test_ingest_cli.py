@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from tests.helpers import cli, one_error_line
 
 DATA = Path(__file__).resolve().parent.parent / "data"

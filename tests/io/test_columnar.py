@@ -14,8 +14,8 @@ import pytest
 import scipy.io
 
 from fswlog.errors import FswlogWarning, InputError
-from fswlog.io.mapping import Mapping
 from fswlog.io import read_table
+from fswlog.io.mapping import Mapping
 
 RAW = Path(__file__).resolve().parent.parent / "data" / "raw"
 MF4_MAP = Mapping(columns={"spindle_torque_nm": "Drehmoment", "spindle_speed_rpm": "Drehzahl",

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from fswlog.errors import InputError, ParameterError
-from fswlog.io.mapping import Mapping, load_mapping, mapping_from_dict
 from fswlog.io import read_table
+from fswlog.io.mapping import Mapping, load_mapping, mapping_from_dict
 
 RAW = Path(__file__).resolve().parent.parent / "data" / "raw"
 

@@ -1,8 +1,8 @@
-"""fswlog.io.tabular: RawTable, read_table dispatch, the CSV reader and its errors."""
+"""fswlog.io.delimited: the CSV reader's stages (bytes, text, header, dialect, parse) and
+its errors, through read_table."""
 
 from __future__ import annotations
 
-import builtins
 import csv
 import gzip
 import hashlib
@@ -17,22 +17,17 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from fswlog.errors import FswlogWarning, InputError
-from fswlog.io.mapping import Mapping, load_mapping
 from fswlog.io import RawTable, read_table
 from fswlog.io.delimited import sniff_decimal, sniff_delimiter
+from fswlog.io.mapping import Mapping, load_mapping
+from tests.helpers import DATA, strict_warnings
+from tests.helpers import TWIN_HEADER as TWIN
+from tests.helpers import read_raises as raises
+from tests.helpers import twin_rows as rows
+from tests.helpers import write_log as write
 
-RAW = Path(__file__).resolve().parent.parent / "data" / "raw"
-TWIN = "time_s,spindle_torque_nm,spindle_speed_rpm,axial_force_n"
-
-
-def write(tmp_path: Path, text: str | bytes, name: str = "log.csv") -> Path:
-    p = tmp_path / name
-    p.write_bytes(text.encode("utf-8") if isinstance(text, str) else text)
-    return p
-
-
-def rows(n: int = 5, start: float = 0.0) -> str:
-    return "".join(f"{start + k / 100!r},{20 + k},1000,8300\n" for k in range(n))
+RAW = DATA / "raw"
+_strict = pytest.fixture(autouse=True)(strict_warnings)
 
 
 def reference(path: Path, delimiter: str = ",", decimal: str = ".", skip: int = 0):
@@ -49,17 +44,6 @@ def num(cell: str, decimal: str = ".") -> float:
 
 def bits(a: np.ndarray) -> np.ndarray:
     return np.asarray(a, dtype=np.float64).view(np.int64)
-
-
-@pytest.fixture(autouse=True)
-def _no_unexpected_warnings():
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", FswlogWarning)
-        warnings.simplefilter("error", RuntimeWarning)
-        yield
-
-
-# --- fixtures read back -------------------------------------------------------------------------
 
 
 def test_canonical_csv_fixture():
@@ -174,9 +158,9 @@ def test_text_fixtures_match_their_generator(tmp_path):
         assert (tmp_path / name).read_bytes() == (RAW / name).read_bytes(), name
 
 
-# --- round trip --------------------------------------------------------------------------------
-
 finite = st.floats(allow_nan=False, allow_infinity=False)
+
+
 anyfloat = st.floats(allow_nan=True, allow_infinity=True)
 
 
@@ -228,9 +212,6 @@ def test_integers_parse_like_python_float(tmp_path):
                           bits([abs(float(c)) for c in big]))
 
 
-# --- headers, dialects, units ----------------------------------------------------------------
-
-
 @pytest.mark.parametrize("delim", [",", ";", "\t", "|"])
 def test_delimiter_detected(tmp_path, delim):
     text = (TWIN + "\n" + rows()).replace(",", delim)
@@ -263,127 +244,11 @@ def test_bom_whitespace_quotes_crlf_blank_lines(tmp_path):
     assert t.notes == ["comment: # c1"]
 
 
-def test_header_units_converted_without_mapping_for_canonical_names(tmp_path):
-    text = "time_s [s],spindle_torque_nm (N·m),spindle_speed_rpm [rpm],axial_force_n [N]\n"
-    t = read_table(write(tmp_path, text + rows(2)))
-    assert t.units["spindle_speed_rpm"] == "rpm" and t.units["axial_force_n"] == "N"
-    assert not any("->" in n for n in t.notes)
-
-
-def test_canonical_header_with_contradicting_unit(tmp_path):
-    text = "time_s,spindle_torque_nm,spindle_speed_rpm,axial_force_n [kN]\n" + rows(2)
-    with pytest.raises(InputError, match=r"column 'axial_force_n \[kN\]': unit 'kN' "
-                                         r"contradicts the unit of the canonical signal "
-                                         r"axial_force_n \(N\)"):
-        read_table(write(tmp_path, text))
-
-
-def test_mapped_header_units(tmp_path):
-    text = "Zeit [ms];M [N*m];n [1/s];F [daN];T [K]\n0;-10;10;830;773,15\n10;-11;10;830;\n"
-    m = Mapping(columns={"time_s": "Zeit", "spindle_torque_nm": "M", "spindle_speed_rpm": "n",
-                         "axial_force_n": "F", "temperature_c": "T"})
-    t = read_table(write(tmp_path, text), mapping=m)
-    assert t.columns["time_s"].tolist() == [0.0, 0.01]
-    assert t.columns["spindle_torque_nm"].tolist() == [10.0, 11.0]
-    assert t.columns["spindle_speed_rpm"].tolist() == [600.0, 600.0]
-    assert t.columns["axial_force_n"].tolist() == [8300.0, 8300.0]
-    assert t.columns["temperature_c"][0] == 773.15 - 273.15
-    assert t.notes == ["delimiter ';', decimal ','", "time_s: ms -> s (/1000)",
-                       "spindle_torque_nm: negative sign convention folded to magnitude "
-                       "(2 of 2 values negative)",
-                       "spindle_speed_rpm: 1/s -> 1/min (x60)", "axial_force_n: daN -> N (x10)",
-                       "temperature_c: K -> °C (-273.15)"]
-
-
-def test_empty_vs_nan_vs_whitespace_cells(tmp_path):
-    text = (TWIN + ",temperature_c,extra\n0,1,1,8300,,\n1,1,1,8300,nan,x\n2,1,1,8300,  ,\n"
-            "3,1,1,8300,-inf, \n4,1,1,8300,\"\",7\n")
-    with pytest.warns(FswlogWarning, match="temperature_c has no finite value in any row"):
-        t = read_table(write(tmp_path, text))
-    assert t.present["temperature_c"].tolist() == [False, True, False, True, False]
-    assert np.isnan(t.columns["temperature_c"]).all()
-    assert t.extra["extra"].tolist() == ["", "x", "", " ", "7"]
-
-
-def test_numeric_extra_with_decimal_comma_and_nan(tmp_path):
-    text = "time_s;v [mm/min];n\n0;1,5;\n1;nan;3\n"
-    t = read_table(write(tmp_path, text), required=())
-    assert t.extra["v [mm/min]"][0] == 1.5 and np.isnan(t.extra["v [mm/min]"][1])
-    assert np.isnan(t.extra["n"][0]) and t.extra["n"][1] == 3.0
-
-
 def test_trailing_delimiter_column_ignored(tmp_path):
     text = TWIN + ",\n" + "".join(r.rstrip("\n") + ",\n" for r in rows(3).splitlines(True))
     t = read_table(write(tmp_path, text))
     assert t.n_rows == 3 and t.extra == {}
     assert "column 5 has no header and no values: ignored" in t.notes
-
-
-def test_magnitudes_folded(tmp_path):
-    text = TWIN + ",spindle_speed_set_rpm\n0,-20,-1000,-8300,1000\n1,20,1000,8300,-1000\n"
-    t = read_table(write(tmp_path, text))
-    for name in ("spindle_torque_nm", "spindle_speed_rpm", "axial_force_n",
-                 "spindle_speed_set_rpm"):
-        assert (t.columns[name] > 0).all()
-    assert ("axial_force_n: negative sign convention folded to magnitude "
-            "(1 of 2 values negative)") in t.notes
-
-
-def test_read_table_rejects_non_canonical_required():
-    with pytest.raises(ValueError, match="not a canonical log signal"):
-        read_table(RAW / "canonical.csv", required=("torque",))
-
-
-# --- plausibility warnings (not errors) ---------------------------------------------------------
-
-
-def test_force_in_kn_labelled_n_warns(tmp_path):
-    text = TWIN + "\n" + "".join(f"{k / 100},20,1000,8.3\n" for k in range(10))
-    with pytest.warns(FswlogWarning, match=r"column 'axial_force_n': axial_force_n is labelled "
-                                           r"N but its median non-zero magnitude is 8.3 N: "
-                                           r"looks like kN"):
-        t = read_table(write(tmp_path, text))
-    assert t.columns["axial_force_n"][0] == 8.3
-
-
-def test_standing_spindle_warns_with_time_range(tmp_path):
-    text = TWIN + "\n" + "".join(f"{k / 100},20,0,8300\n" for k in range(100))
-    with pytest.warns(FswlogWarning, match=r"spindle_speed_rpm is 0 in every row "
-                                           r"\(t = 0 s to 0.99 s\): the spindle is standing"):
-        read_table(write(tmp_path, text))
-
-
-def test_lifted_tool_warns_with_time_range(tmp_path):
-    force = ["0"] * 30 + ["8300"] * 40 + ["0"] * 130
-    text = TWIN + "\n" + "".join(f"{k / 100},20,1000,{f}\n" for k, f in enumerate(force))
-    with pytest.warns(FswlogWarning, match=r"t = 0.7 s to 1.99 s, column 'axial_force_n': "
-                                           r"axial_force_n is 0 over t = 0.7 s to 1.99 s: tool "
-                                           r"lifted\?") as rec:
-        t = read_table(write(tmp_path, text))
-    assert len(rec) == 1 and t.n_rows == 200  # the 0.29 s stretch at the start is too short
-
-
-# --- bad inputs: one clear InputError each ------------------------------------------------------
-
-
-def raises(path, match, **kw):
-    with pytest.raises(InputError, match=match) as info:
-        read_table(path, **kw)
-    assert info.value.path is not None
-    return info.value
-
-
-def test_unknown_extension(tmp_path):
-    raises(write(tmp_path, "x", "log.xlsx"), r"log\.xlsx: unknown file type \.xlsx \(fswlog "
-                                             r"reads \.csv, \.txt, \.tsv, \.csv\.gz")
-
-
-def test_missing_file(tmp_path):
-    raises(tmp_path / "nope.csv", r"nope\.csv: no such file")
-
-
-def test_empty_file(tmp_path):
-    raises(write(tmp_path, b""), r"log\.csv: is empty \(0 bytes\)")
 
 
 def test_empty_gzip(tmp_path):
@@ -394,27 +259,6 @@ def test_corrupt_gzip(tmp_path):
     raises(write(tmp_path, gzip.compress(b"time_s\n0\n" * 100)[:30], "log.csv.gz"),
            r"corrupt gzip data")
     raises(write(tmp_path, TWIN + "\n" + rows(), "plain.csv.gz"), r"is named \.gz but is not gzip")
-
-
-def test_directory(tmp_path):
-    d = tmp_path / "logs.csv"
-    d.mkdir()
-    raises(d, r"logs\.csv: is a directory, not a data file")
-    raises(tmp_path, r"is a directory, not a data file")
-
-
-def test_unreadable_file_permission_error_via_monkeypatched_open(tmp_path, monkeypatch):
-    p = write(tmp_path, TWIN + "\n" + rows())
-    real_open = builtins.open
-
-    def fake_open(file, *args, **kwargs):
-        if os.fspath(file) == str(p):
-            raise PermissionError(13, "Permission denied", str(p))
-        return real_open(file, *args, **kwargs)
-
-    monkeypatch.setattr(builtins, "open", fake_open)
-    err = raises(p, r"log\.csv: cannot read: permission denied")
-    assert isinstance(err.__cause__, PermissionError)
 
 
 def test_nul_bytes(tmp_path):
@@ -464,60 +308,11 @@ def test_wrong_number_of_fields(tmp_path):
     raises(write(tmp_path, text), r"log\.csv: line 4: 3 fields but the header \(line 1\) has 4")
 
 
-def test_unknown_unit(tmp_path):
-    text = "time_s,Kraft [kN/m]\n0,1\n"
-    raises(write(tmp_path, text), r"column 'Kraft \[kN/m\]': unknown force unit 'kN/m' \(known: "
-                                  r"N, kN, daN, lbf\) for axial_force_n",
-           mapping=Mapping(columns={"axial_force_n": "Kraft [kN/m]"}), required=())
-
-
-def test_missing_required_signal(tmp_path):
-    text = "time_s,Drehmoment [Nm],spindle_speed_rpm\n0,1,2\n"
-    raises(write(tmp_path, text), r"log\.csv: missing required signals spindle_torque_nm, "
-                                  r"axial_force_n; columns found: 'time_s', 'Drehmoment \[Nm\]', "
-                                  r"'spindle_speed_rpm'; map them in a MAP\.toml \[columns\]")
-
-
-def test_time_always_required(tmp_path):
-    raises(write(tmp_path, "t,axial_force_n\n0,1\n"), r"missing required signal time_s;",
-           required=())
-
-
-@pytest.mark.parametrize(
-    ("body", "match"),
-    [
-        ("0,1\n0.01,1\n0.01,1\n", r"line 4, column 'time_s': duplicate time: t = 0\.01 s here "
-                                  r"after t = 0\.01 s on line 3; time_s must be strictly "
-                                  r"increasing"),
-        ("0,1\n0.02,1\n0.01,1\n", r"line 4, column 'time_s': time goes backwards: t = 0\.01 s "
-                                  r"here after t = 0\.02 s on line 3"),
-        ("0,1\n,1\n", r"line 3, column 'time_s': time_s is empty: every row needs a time"),
-        ("0,1\nnan,1\n", r"line 3, column 'time_s': time_s is not a finite number \(nan\)"),
-        ("0,1\ninf,1\n", r"line 3, column 'time_s': time_s is not a finite number \(inf\)"),
-    ],
-)
-def test_bad_clock(tmp_path, body, match):
-    raises(write(tmp_path, "time_s,axial_force_n\n" + body), match, required=())
-
-
 def test_bad_clock_line_counts_comments_blank_lines_and_quotes(tmp_path):
     text = ("# a\n# b\n\ntime_s,axial_force_n,note\n0,1,\"two\nlines\"\n\n0.01,1,x\n"
             "0.01,1,y\n")
     raises(write(tmp_path, text), r"line 9, column 'time_s': duplicate time: t = 0\.01 s here "
                                   r"after t = 0\.01 s on line 8", required=())
-
-
-def test_bad_clock_in_milliseconds_reports_seconds(tmp_path):
-    text = "Zeit [ms],axial_force_n\n0,1\n20,1\n10,1\n"
-    raises(write(tmp_path, text), r"line 4, column 'Zeit \[ms\]': time goes backwards: "
-                                  r"t = 0\.01 s here after t = 0\.02 s on line 3",
-           mapping=Mapping(columns={"time_s": "Zeit [ms]"}), required=())
-
-
-def test_controller_active_must_be_flag(tmp_path):
-    text = "time_s,controller_active\n0,0\n1,1\n2,\n3,2\n"
-    raises(write(tmp_path, text), r"line 5, column 'controller_active': controller_active must "
-                                  r"be 0 or 1, not 2\.0", required=())
 
 
 def test_header_only(tmp_path):
@@ -528,17 +323,6 @@ def test_only_comments(tmp_path):
     raises(write(tmp_path, "# c\n\n# d\n"), r"no header line: the file holds only comments")
 
 
-def test_duplicate_header(tmp_path):
-    raises(write(tmp_path, "time_s,x,x\n0,1,2\n"), r"duplicate column header 'x' \(columns 2 "
-                                                   r"and 3\)", required=())
-
-
-def test_signal_from_two_columns(tmp_path):
-    raises(write(tmp_path, "time_s,axial_force_n,axial_force_n [N]\n0,1,2\n"),
-           r"axial_force_n is given by two columns: 'axial_force_n' and 'axial_force_n \[N\]'",
-           required=())
-
-
 def test_unnamed_column_with_values(tmp_path):
     raises(write(tmp_path, "time_s,,axial_force_n\n0,,1\n1,5,1\n"),
            r"line 3: column 2 has no header but holds values", required=())
@@ -547,10 +331,6 @@ def test_unnamed_column_with_values(tmp_path):
 def test_delimiter_equals_decimal(tmp_path):
     raises(write(tmp_path, TWIN + "\n" + rows()), r"delimiter and decimal separator are both ','",
            decimal=",")
-
-
-def test_bad_delimiter_argument(tmp_path):
-    raises(write(tmp_path, TWIN + "\n" + rows()), r"delimiter must be one of", delimiter=":")
 
 
 CSV_PIECES = st.sampled_from([
