@@ -1,21 +1,15 @@
-"""`fswlog ingest`, `info`, `export` from the command line: outputs, errors, exit codes."""
+"""`fswlog ingest` (and the info/export/replay steps after it): outputs, errors, exit codes."""
 
 from __future__ import annotations
 
 import hashlib
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
-from tests.helpers import cli, one_error_line
+from tests.helpers import DATA, cli, one_error_line
 
-DATA = Path(__file__).resolve().parent.parent / "data"
-
-
-run = cli  # the shared helpers of tests/conftest.py
+run = cli  # the shared helper of tests/helpers.py
 
 
 def test_ingest_info_export(tmp_path):
@@ -78,29 +72,6 @@ def test_bad_experiment_file(tmp_path):
 def test_info_on_not_mcap(tmp_path):
     line = one_error_line(run("info", DATA / "raw" / "canonical.csv"))
     assert "not an MCAP file" in line
-
-
-def test_help_is_fast_and_light():
-    """`fswlog --help` must not import numpy, pandas, numba, rerun or scipy."""
-    code = ("import sys; from fswlog.cli import main\n"
-            "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
-            "heavy = [m for m in ('numpy', 'pandas', 'numba', 'rerun', 'scipy') "
-            "if m in sys.modules]\nprint('HEAVY', heavy)")
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert "HEAVY []" in r.stdout, r.stdout + r.stderr
-    for name in ("ingest", "replay", "report", "simulate", "export", "info"):
-        assert name in r.stdout
-
-
-def test_cli_is_installed_under_the_fswlog_namespace(tmp_path):
-    """cli/ is installed as fswlog.cli; no top-level module named cli exists."""
-    code = ("import importlib.util, fswlog.cli, fswlog.schemas, pathlib\n"
-            "print(importlib.util.find_spec('cli') is None)\n"
-            "print(pathlib.Path(fswlog.cli.__file__).parent.name)\n"
-            "print((pathlib.Path(fswlog.schemas.__file__).parent / 'fswlog.proto').is_file())")
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                       cwd=tmp_path)
-    assert r.stdout.split() == ["True", "cli", "True"], r.stdout + r.stderr
 
 
 def test_replay_output_passes_rerun_check(tmp_path):
