@@ -61,7 +61,8 @@ class FswlogError(Exception):
         return (_rebuild, (type(self), self.message, self.path, self.where))
 
 
-def _rebuild(cls: type[FswlogError], message: str, path: str | None, where: str | None):
+def _rebuild(cls: type[FswlogError], message: str, path: str | None,
+             where: str | None) -> FswlogError:
     return cls(message, path=path, where=where)
 
 
@@ -108,7 +109,8 @@ class FswlogWarning(UserWarning):
         return f"{loc}: {self.message}" if loc else self.message
 
 
-def warn(message: str, *, path: str | os.PathLike[str] | None = None, where: str | None = None):
+def warn(message: str, *, path: str | os.PathLike[str] | None = None,
+         where: str | None = None) -> None:
     """Emit a :class:`FswlogWarning` (shown once per distinct text)."""
     import warnings
 

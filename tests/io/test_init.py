@@ -59,3 +59,40 @@ def test_unreadable_file_permission_error_via_monkeypatched_open(tmp_path, monke
 
 def test_bad_delimiter_argument(tmp_path):
     raises(write(tmp_path, TWIN + "\n" + rows()), r"delimiter must be one of", delimiter=":")
+
+
+def test_io_imports_no_other_part_of_fswlog_and_has_no_cycle():
+    """fswlog.io depends on the data model only (errors, signals, units, params, arrays),
+    and its modules import each other without a cycle (function-level imports included)."""
+    import ast
+
+    from tests.helpers import REPO
+
+    allowed = {"fswlog.errors", "fswlog.signals", "fswlog.units", "fswlog.params",
+               "fswlog.arrays"}
+    graph: dict[str, set[str]] = {}
+    for path in sorted((REPO / "fswlog" / "io").glob("*.py")):
+        name = "fswlog.io" + ("" if path.stem == "__init__" else f".{path.stem}")
+        deps = graph.setdefault(name, set())
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.level:
+                base = "fswlog" if node.level == 2 else "fswlog.io"
+                mod = f"{base}.{node.module}" if node.module else base
+                deps |= {f"{mod}.{a.name}" if mod == "fswlog.io" else mod
+                         for a in node.names}
+            elif isinstance(node, ast.ImportFrom | ast.Import):
+                mods = [node.module] if isinstance(node, ast.ImportFrom) else [
+                    a.name for a in node.names]
+                assert not any(str(m).startswith("fswlog") for m in mods), (name, mods)
+    for name, deps in graph.items():
+        outside = {d for d in deps if not d.startswith("fswlog.io")}
+        assert outside <= allowed, (name, outside - allowed)
+
+    def reaches(start: str, goal: str, seen: set[str]) -> bool:
+        for d in graph.get(start, ()):
+            if d == goal or (d not in seen and reaches(d, goal, seen | {d})):
+                return True
+        return False
+
+    cyclic = [n for n in graph if n != "fswlog.io" and reaches(n, n, set())]
+    assert cyclic == []
