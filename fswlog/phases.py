@@ -20,7 +20,9 @@ rising), the dwell (force at its plateau, tool not yet moving) and the retract (
 weld until the force has gone). All signals are reduced to bin medians and a centred
 moving median before any threshold, and the on/off decisions use two thresholds
 (hysteresis), so 1 kHz noise and NaN gaps do not split a phase. Every threshold is a
-keyword parameter of :func:`detect_phases`; ``docs/statistics.md`` lists them.
+field of :class:`PhaseSettings`; ``docs/statistics.md`` lists them. Each method is one
+function (``_by_motion``, ``_by_force``, ``_by_experiment``); :func:`detect_phases` tries
+them in order.
 """
 
 from __future__ import annotations
@@ -30,16 +32,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from .arrays import longest_run, run_containing
 from .errors import ParameterError, warn
-from .stats import (
-    _as_float,
-    _check_time,
-    _hysteresis,
-    _longest_run,
-    _run_containing,
-    _smooth_on_grid,
-)
+from .sampling import as_float, check_time, hysteresis, smooth_on_grid
 
 #: Values of :attr:`Phases.method`, in the order they are tried.
 METHODS = ("welding_speed", "tool_position", "force_speed", "experiment", "whole_log")
@@ -102,11 +99,66 @@ class Phases:
         return d
 
 
-def _logged(x: Any, n: int, name: str) -> np.ndarray | None:
+@dataclass(frozen=True, slots=True)
+class PhaseSettings:
+    """The thresholds of :func:`detect_phases` (``docs/statistics.md`` §1).
+
+    Attributes
+    ----------
+    resolution_s
+        Bin width of the detection grid (raised to the sample period). [s]
+    smooth_s
+        Width of the moving median (and of the position slope). [s]
+    speed_on_fraction, speed_off_fraction
+        Hysteresis thresholds of "moving", as fractions of v_max. [1]
+    min_speed_mm_min
+        Smallest v_max that counts as motion. [mm/min]
+    contact_fraction
+        Force threshold of tool contact, fraction of F_p. [1]
+    plateau_on_fraction, plateau_off_fraction
+        Hysteresis thresholds of "force at plateau", fractions of F_p. [1]
+    min_force_n
+        Smallest robust maximum force that counts as a weld. [N]
+    spindle_on_rpm
+        Smallest spindle speed that counts as turning. [1/min]
+    settle_s
+        ``force_speed`` only: dwell assumed after the force plateau is reached, before
+        the weld phase begins. [s]
+
+    Raises
+    ------
+    ParameterError
+        Fractions out of order or out of (0, 1], a bin width ≤ 0 or a negative time.
+    """
+
+    resolution_s: float = 0.05
+    smooth_s: float = 0.5
+    speed_on_fraction: float = 0.5
+    speed_off_fraction: float = 0.25
+    min_speed_mm_min: float = 10.0
+    contact_fraction: float = 0.1
+    plateau_on_fraction: float = 0.9
+    plateau_off_fraction: float = 0.8
+    min_force_n: float = 100.0
+    spindle_on_rpm: float = 100.0
+    settle_s: float = 5.0
+
+    def __post_init__(self) -> None:
+        if not (0 < self.speed_off_fraction <= self.speed_on_fraction <= 1):
+            raise ParameterError("need 0 < speed_off_fraction ≤ speed_on_fraction ≤ 1")
+        if not (0 < self.contact_fraction < self.plateau_off_fraction
+                <= self.plateau_on_fraction <= 1):
+            raise ParameterError(
+                "need 0 < contact_fraction < plateau_off_fraction ≤ plateau_on_fraction ≤ 1")
+        if not (self.resolution_s > 0 and self.smooth_s >= 0 and self.settle_s >= 0):
+            raise ParameterError("resolution_s must be > 0, smooth_s and settle_s ≥ 0")
+
+
+def _logged(x: ArrayLike | None, n: int, name: str) -> np.ndarray | None:
     """The signal as a float array, or None if absent or never finite."""
     if x is None:
         return None
-    a = _as_float(x, n, name)
+    a = as_float(x, n, name)
     return a if np.isfinite(a).any() else None
 
 
@@ -122,12 +174,21 @@ class _Grid:
         self.res = resolution_s
 
     def smooth(self, x: np.ndarray) -> np.ndarray:
-        _, g, self.res = _smooth_on_grid(self.t, x, self.resolution_s, self.smooth_s)
+        _, g, self.res = smooth_on_grid(self.t, x, self.resolution_s, self.smooth_s)
         return g
 
     def time(self, i: int) -> float:
         """Left edge of bin *i* (bin count = right edge of the last), clipped to the log."""
         return float(min(max(self.t_first + i * self.res, self.t_first), self.t_last))
+
+
+@dataclass(frozen=True, slots=True)
+class _Force:
+    """The smoothed axial force on the grid and where the spindle turns (all rows if the
+    spindle speed is not logged)."""
+
+    force_n: np.ndarray
+    turning: np.ndarray
 
 
 def _motion_weld(
@@ -137,35 +198,124 @@ def _motion_weld(
     vmax = float(np.nanpercentile(speed, 99.0))
     if not (math.isfinite(vmax) and vmax >= min_speed):
         return None
-    return _longest_run(_hysteresis(speed, on_fraction * vmax, off_fraction * vmax))
+    return longest_run(hysteresis(speed, on_fraction * vmax, off_fraction * vmax))
+
+
+def _position_speed(grid: _Grid, position_mm: np.ndarray, smooth_s: float) -> np.ndarray:
+    """|slope| of the smoothed tool position over ``smooth_s`` (centred difference), with
+    the edges held. [mm/min]"""
+    pos = grid.smooth(position_mm)
+    h = max(1, int(round(0.5 * smooth_s / grid.res)))
+    speed = np.full(pos.size, np.nan)
+    if pos.size > 2 * h:
+        speed[h:-h] = np.abs(pos[2 * h:] - pos[:-2 * h]) / (2 * h * grid.res) * 60.0
+        speed[:h] = speed[h]
+        speed[-h:] = speed[-h - 1]
+    return speed
+
+
+def _force_around(grid: _Grid, force: _Force | None, i0: int, i1: int,
+                  cfg: PhaseSettings) -> tuple[Interval | None, Interval | None,
+                                               Interval | None]:
+    """Plunge, dwell, retract around a weld found by motion (grid bins ``[i0, i1)``)."""
+    if force is None:
+        return None, None, None
+    fg, ok = force.force_n, force.turning
+    fp = float(np.nanmedian(fg[i0:i1]))
+    if not (math.isfinite(fp) and fp > 0):
+        return None, None, None
+    contact = (fg >= cfg.contact_fraction * fp) & ok
+    up = hysteresis(fg, cfg.plateau_on_fraction * fp, cfg.plateau_off_fraction * fp) & ok
+    plunge = dwell = retract = None
+    c_in = run_containing(contact, i0)
+    d0 = run_containing(up, i0 - 1) if i0 > 0 and up[i0 - 1] else None
+    if d0 is not None:
+        dwell = (grid.time(d0[0]), grid.time(i0))
+        p_end = d0[0]
+    else:
+        p_end = i0
+    if c_in is not None and c_in[0] < p_end:
+        plunge = (grid.time(c_in[0]), grid.time(p_end))
+    c_out = run_containing(contact, i1 - 1)
+    if c_out is not None and c_out[1] > i1:
+        retract = (grid.time(i1), grid.time(c_out[1]))
+    return plunge, dwell, retract
+
+
+def _by_motion(grid: _Grid, method: str, speed: np.ndarray, force: _Force | None,
+               cfg: PhaseSettings) -> Phases | None:
+    """Methods ``welding_speed`` and ``tool_position``: the weld is the longest moving
+    stretch of *speed* [mm/min]; None if the tool does not move."""
+    run = _motion_weld(speed, cfg.speed_on_fraction, cfg.speed_off_fraction,
+                       cfg.min_speed_mm_min)
+    if run is None:
+        return None
+    i0, i1 = run
+    plunge, dwell, retract = _force_around(grid, force, i0, i1, cfg)
+    return Phases(plunge, dwell, (grid.time(i0), grid.time(i1)), retract, method)
+
+
+def _by_force(grid: _Grid, force: _Force, cfg: PhaseSettings) -> Phases | None:
+    """Method ``force_speed``: the weld from ``settle_s`` after the force plateau is
+    reached to where the force leaves it; None without a weld-sized force."""
+    fg, ok = force.force_n, force.turning
+    fmax = float(np.nanpercentile(fg, 99.0))
+    if not (math.isfinite(fmax) and fmax >= cfg.min_force_n):
+        return None
+    fp = float(np.nanmedian(fg[fg >= 0.5 * fmax]))
+    up = hysteresis(fg, cfg.plateau_on_fraction * fp, cfg.plateau_off_fraction * fp) & ok
+    run = longest_run(up)
+    if run is None:
+        return None
+    p0, p1 = run
+    contact = (fg >= cfg.contact_fraction * fp) & ok
+    c = run_containing(contact, p0)
+    t0, t1 = grid.time(p0), grid.time(p1)
+    plunge = (grid.time(c[0]), t0) if c is not None and c[0] < p0 else None
+    retract = (t1, grid.time(c[1])) if c is not None and c[1] > p1 else None
+    settle_s = cfg.settle_s
+    weld: Interval
+    if t0 + settle_s < t1:
+        dwell = (t0, t0 + settle_s) if settle_s > 0 else None
+        weld = (t0 + settle_s, t1)
+    else:
+        warn(f"the force plateau ({t1 - t0:.2f} s) is not longer than the "
+             f"assumed dwell settle_s = {settle_s:g} s: weld = whole plateau")
+        dwell, weld = None, (t0, t1)
+    return Phases(plunge, dwell, weld, retract, "force_speed")
+
+
+def _by_experiment(t: np.ndarray, weld_start_s: float | None,
+                   weld_end_s: float | None) -> Phases | None:
+    """Method ``experiment``: the experiment file's weld window (a missing end is the
+    log's first / last sample); None if the file gives neither end."""
+    if weld_start_s is None and weld_end_s is None:
+        return None
+    a = float(t[0]) if weld_start_s is None else float(weld_start_s)
+    b = float(t[-1]) if weld_end_s is None else float(weld_end_s)
+    if not (math.isfinite(a) and math.isfinite(b) and b > a):
+        raise ParameterError(f"experiment weld window {a:g}–{b:g} s is empty or "
+                             "not finite")
+    return Phases(None, None, (a, b), None, "experiment")
 
 
 def detect_phases(
-    time_s: Any,
+    time_s: ArrayLike,
     *,
-    welding_speed_mm_min: Any = None,
-    tool_position_mm: Any = None,
-    axial_force_n: Any = None,
-    spindle_speed_rpm: Any = None,
+    welding_speed_mm_min: ArrayLike | None = None,
+    tool_position_mm: ArrayLike | None = None,
+    axial_force_n: ArrayLike | None = None,
+    spindle_speed_rpm: ArrayLike | None = None,
     weld_start_s: float | None = None,
     weld_end_s: float | None = None,
-    resolution_s: float = 0.05,
-    smooth_s: float = 0.5,
-    speed_on_fraction: float = 0.5,
-    speed_off_fraction: float = 0.25,
-    min_speed_mm_min: float = 10.0,
-    contact_fraction: float = 0.1,
-    plateau_on_fraction: float = 0.9,
-    plateau_off_fraction: float = 0.8,
-    min_force_n: float = 100.0,
-    spindle_on_rpm: float = 100.0,
-    settle_s: float = 5.0,
+    settings: PhaseSettings | None = None,
 ) -> Phases:
     """Find the plunge, dwell, weld and retract phases of a weld log.
 
     Every signal is first reduced to medians in time bins of ``resolution_s`` (at least
     one sample period; NaN samples ignored, empty bins bridged linearly) and smoothed by
     a centred moving median of ``smooth_s``. Phase boundaries therefore resolve one bin.
+    The thresholds named here are the fields of *settings*.
 
     Methods, tried in this order (the first that applies wins, see :data:`METHODS`):
 
@@ -213,132 +363,42 @@ def detect_phases(
         Measured spindle speed n. [1/min]
     weld_start_s, weld_end_s
         The experiment file's weld window (fallback). [s]
-    resolution_s
-        Bin width of the detection grid. [s]
-    smooth_s
-        Width of the moving median (and of the position slope). [s]
-    speed_on_fraction, speed_off_fraction
-        Hysteresis thresholds of "moving", as fractions of v_max. [1]
-    min_speed_mm_min
-        Smallest v_max that counts as motion. [mm/min]
-    contact_fraction
-        Force threshold of tool contact, fraction of F_p. [1]
-    plateau_on_fraction, plateau_off_fraction
-        Hysteresis thresholds of "force at plateau", fractions of F_p. [1]
-    min_force_n
-        Smallest robust maximum force that counts as a weld. [N]
-    spindle_on_rpm
-        Smallest spindle speed that counts as turning. [1/min]
-    settle_s
-        ``force_speed`` only: dwell assumed after the force plateau is reached, before
-        the weld phase begins. [s]
+    settings
+        The thresholds (None: the defaults of :class:`PhaseSettings`).
 
     Returns
     -------
     Phases
         The phases and the method used.
     """
-    t = _check_time(time_s, min_len=2)
+    t = check_time(time_s, min_len=2)
     n = t.size
-    if not (0 < speed_off_fraction <= speed_on_fraction <= 1):
-        raise ParameterError("need 0 < speed_off_fraction ≤ speed_on_fraction ≤ 1")
-    if not (0 < contact_fraction < plateau_off_fraction <= plateau_on_fraction <= 1):
-        raise ParameterError(
-            "need 0 < contact_fraction < plateau_off_fraction ≤ plateau_on_fraction ≤ 1")
-    if not (resolution_s > 0 and smooth_s >= 0 and settle_s >= 0):
-        raise ParameterError("resolution_s must be > 0, smooth_s and settle_s ≥ 0")
-    grid = _Grid(t, resolution_s, smooth_s)
+    cfg = settings if settings is not None else PhaseSettings()
+    grid = _Grid(t, cfg.resolution_s, cfg.smooth_s)
     v = _logged(welding_speed_mm_min, n, "welding_speed_mm_min")
     x = _logged(tool_position_mm, n, "tool_position_mm")
     f = _logged(axial_force_n, n, "axial_force_n")
     s = _logged(spindle_speed_rpm, n, "spindle_speed_rpm")
 
-    fg = grid.smooth(f) if f is not None else None
-    spin = grid.smooth(s) >= spindle_on_rpm if s is not None else None
-
-    def force_around(i0: int, i1: int) -> tuple[Interval | None, Interval | None,
-                                                 Interval | None]:
-        """Plunge, dwell, retract around a weld found by motion (grid bins i0..i1)."""
-        if fg is None:
-            return None, None, None
-        fp = float(np.nanmedian(fg[i0:i1]))
-        if not (math.isfinite(fp) and fp > 0):
-            return None, None, None
-        ok = spin if spin is not None else np.ones(fg.size, dtype=bool)
-        contact = (fg >= contact_fraction * fp) & ok
-        up = _hysteresis(fg, plateau_on_fraction * fp, plateau_off_fraction * fp) & ok
-        plunge = dwell = retract = None
-        c_in = _run_containing(contact, i0)
-        if i0 > 0 and up[i0 - 1]:
-            d0 = _run_containing(up, i0 - 1)
-            assert d0 is not None
-            dwell = (grid.time(d0[0]), grid.time(i0))
-            p_end = d0[0]
-        else:
-            p_end = i0
-        if c_in is not None and c_in[0] < p_end:
-            plunge = (grid.time(c_in[0]), grid.time(p_end))
-        c_out = _run_containing(contact, i1 - 1)
-        if c_out is not None and c_out[1] > i1:
-            retract = (grid.time(i1), grid.time(c_out[1]))
-        return plunge, dwell, retract
-
-    # 1. welding speed, 2. tool position
-    for method, sig in (("welding_speed", v), ("tool_position", x)):
-        if sig is None:
-            continue
-        if method == "welding_speed":
-            speed = np.abs(grid.smooth(sig))
-        else:
-            pos = grid.smooth(sig)
-            h = max(1, int(round(0.5 * smooth_s / grid.res)))
-            speed = np.full(pos.size, np.nan)
-            if pos.size > 2 * h:
-                speed[h:-h] = np.abs(pos[2 * h:] - pos[:-2 * h]) / (2 * h * grid.res) * 60.0
-                speed[:h] = speed[h]
-                speed[-h:] = speed[-h - 1]
-        run = _motion_weld(speed, speed_on_fraction, speed_off_fraction, min_speed_mm_min)
-        if run is None:
-            continue
-        i0, i1 = run
-        plunge, dwell, retract = force_around(i0, i1)
-        return Phases(plunge, dwell, (grid.time(i0), grid.time(i1)), retract, method)
-
-    # 3. force (and spindle speed) pattern
-    if fg is not None:
-        fmax = float(np.nanpercentile(fg, 99.0))
-        if math.isfinite(fmax) and fmax >= min_force_n:
-            fp = float(np.nanmedian(fg[fg >= 0.5 * fmax]))
-            ok = spin if spin is not None else np.ones(fg.size, dtype=bool)
-            up = _hysteresis(fg, plateau_on_fraction * fp, plateau_off_fraction * fp) & ok
-            run = _longest_run(up)
-            if run is not None:
-                p0, p1 = run
-                contact = (fg >= contact_fraction * fp) & ok
-                c = _run_containing(contact, p0)
-                t0, t1 = grid.time(p0), grid.time(p1)
-                plunge = (grid.time(c[0]), t0) if c is not None and c[0] < p0 else None
-                retract = (t1, grid.time(c[1])) if c is not None and c[1] > p1 else None
-                if t0 + settle_s < t1:
-                    dwell = (t0, t0 + settle_s) if settle_s > 0 else None
-                    weld = (t0 + settle_s, t1)
-                else:
-                    warn(f"the force plateau ({t1 - t0:.2f} s) is not longer than the "
-                         f"assumed dwell settle_s = {settle_s:g} s: weld = whole plateau")
-                    dwell, weld = None, (t0, t1)
-                return Phases(plunge, dwell, weld, retract, "force_speed")
-
-    # 4. experiment file
-    if weld_start_s is not None or weld_end_s is not None:
-        a = float(t[0]) if weld_start_s is None else float(weld_start_s)
-        b = float(t[-1]) if weld_end_s is None else float(weld_end_s)
-        if not (math.isfinite(a) and math.isfinite(b) and b > a):
-            raise ParameterError(f"experiment weld window {a:g}–{b:g} s is empty or "
-                                 "not finite")
-        return Phases(None, None, (a, b), None, "experiment")
-
-    # 5. whole log
-    return Phases(None, None, (float(t[0]), float(t[-1])), None, "whole_log")
+    force = None
+    if f is not None:
+        fg = grid.smooth(f)
+        turning = (grid.smooth(s) >= cfg.spindle_on_rpm if s is not None
+                   else np.ones(fg.size, dtype=bool))
+        force = _Force(fg, turning)
+    found = None
+    if v is not None:
+        found = _by_motion(grid, "welding_speed", np.abs(grid.smooth(v)), force, cfg)
+    if found is None and x is not None:
+        found = _by_motion(grid, "tool_position", _position_speed(grid, x, cfg.smooth_s),
+                           force, cfg)
+    if found is None and force is not None:
+        found = _by_force(grid, force, cfg)
+    if found is None:
+        found = _by_experiment(t, weld_start_s, weld_end_s)
+    if found is None:
+        found = Phases(None, None, (float(t[0]), float(t[-1])), None, "whole_log")
+    return found
 
 
-__all__ = ["METHODS", "Phases", "detect_phases"]
+__all__ = ["METHODS", "Phases", "PhaseSettings", "detect_phases"]

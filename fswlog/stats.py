@@ -30,11 +30,20 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
-from typing import Any
+from typing import Any, Final
 
 import numpy as np
 
 from .errors import InputError, ParameterError, warn
+from .sampling import (
+    as_float,
+    as_mask,
+    check_time,
+    hold_fill,
+    median_period,
+    smooth_on_grid,
+    window_mask,
+)
 
 #: Offset between °C and K, used by the Kelvin variant of the RMSPE [K].
 KELVIN_OFFSET_K = 273.15
@@ -42,208 +51,12 @@ KELVIN_OFFSET_K = 273.15
 #: that ``rmse_k**2 == bias_k**2 + std_k**2`` holds exactly.
 STD_DDOF = 0
 #: numpy percentile method used for every percentile here (numpy's default).
-PERCENTILE_METHOD = "linear"
+PERCENTILE_METHOD: Final = "linear"
 
 _STAT_KEYS = (
     "rmspe_percent", "bias_k", "std_k", "mae_k", "rmse_k", "min_k", "max_k", "p05_k",
     "p95_k",
 )
-
-
-# --- small array helpers (shared with fswlog.phases) -----------------------------------
-
-
-def _check_time(time_s: Any, *, min_len: int = 1) -> np.ndarray:
-    """Return *time_s* as a float array; raise InputError unless 1-D, finite, sorted."""
-    t = np.asarray(time_s, dtype=float)
-    if t.ndim != 1:
-        raise InputError(f"time_s must be one-dimensional, got shape {t.shape}")
-    if t.size < min_len:
-        raise InputError(f"time_s has {t.size} samples, at least {min_len} needed")
-    if not np.all(np.isfinite(t)):
-        k = int(np.flatnonzero(~np.isfinite(t))[0])
-        raise InputError(f"time_s is not finite at sample {k}")
-    if t.size > 1 and np.any(np.diff(t) < 0):
-        k = int(np.flatnonzero(np.diff(t) < 0)[0]) + 1
-        raise InputError(f"time_s decreases at sample {k}")
-    return t
-
-
-def _as_float(x: Any, n: int, name: str, *, scalar_ok: bool = False) -> np.ndarray:
-    """Return *x* as a float array of length *n* (a scalar is broadcast if allowed)."""
-    a = np.asarray(x, dtype=float)
-    if a.ndim == 0 and scalar_ok:
-        return np.full(n, float(a))
-    if a.shape != (n,):
-        raise InputError(f"{name} has shape {a.shape}, expected ({n},) like time_s")
-    return a
-
-
-def _as_mask(x: Any, n: int, name: str) -> np.ndarray:
-    """Return a flag signal as bool: true where finite and non-zero (NaN counts as 0)."""
-    a = np.asarray(x)
-    if a.shape != (n,):
-        raise InputError(f"{name} has shape {a.shape}, expected ({n},) like time_s")
-    if a.dtype == bool:
-        return a
-    a = a.astype(float)
-    return np.isfinite(a) & (a != 0)
-
-
-def _window_mask(t: np.ndarray, window: Any) -> tuple[np.ndarray, float, float]:
-    """Mask of ``start_s <= t <= end_s`` (both ends included) and the bounds used.
-
-    ``None`` (or a ``None`` end) means the first or last sample time of the log.
-    """
-    if window is None:
-        return np.ones(t.size, dtype=bool), float(t[0]), float(t[-1])
-    try:
-        start, end = window
-    except (TypeError, ValueError) as err:
-        raise ParameterError(f"window must be (start_s, end_s), got {window!r}") from err
-    start = float(t[0]) if start is None else float(start)
-    end = float(t[-1]) if end is None else float(end)
-    if not (math.isfinite(start) and math.isfinite(end)):
-        raise ParameterError(f"window must be finite, got ({start}, {end})")
-    if end < start:
-        raise ParameterError(f"window end {end:g} s is before its start {start:g} s")
-    return (t >= start) & (t <= end), start, end
-
-
-def _median_period(t: np.ndarray) -> float:
-    """Median sample period [s] (NaN for fewer than two samples)."""
-    if t.size < 2:
-        return math.nan
-    d = np.diff(t)
-    d = d[d > 0]
-    return float(np.median(d)) if d.size else math.nan
-
-
-def _fill_nan(v: np.ndarray) -> np.ndarray:
-    """Bridge NaNs by linear interpolation over the index; hold the end values."""
-    ok = np.isfinite(v)
-    if ok.all() or not ok.any():
-        return v.copy()
-    idx = np.arange(v.size)
-    return np.interp(idx, idx[ok], v[ok])
-
-
-def _hold_fill(v: np.ndarray) -> np.ndarray:
-    """Zero-order hold over NaNs (a leading NaN run takes the first finite value)."""
-    ok = np.isfinite(v)
-    if ok.all() or not ok.any():
-        return v.copy()
-    idx = np.where(ok, np.arange(v.size), 0)
-    np.maximum.accumulate(idx, out=idx)
-    out = v[idx]
-    out[: int(np.argmax(ok))] = v[int(np.argmax(ok))]
-    return out
-
-
-def _binned_median(
-    t: np.ndarray, x: np.ndarray, resolution_s: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Median of the finite samples of *x* in time bins of width *resolution_s*.
-
-    Bin ``j`` holds ``t0 + j·res <= t < t0 + (j+1)·res``. Returns the left bin edges [s]
-    and the bin medians (NaN for an empty bin).
-    """
-    t0 = float(t[0])
-    nb = int(math.floor((float(t[-1]) - t0) / resolution_s + 1e-9)) + 1
-    b = np.floor((t - t0) / resolution_s + 1e-9).astype(np.int64)
-    np.clip(b, 0, nb - 1, out=b)
-    ok = np.isfinite(x)
-    out = np.full(nb, np.nan)
-    counts = np.bincount(b, minlength=nb)
-    k = int(counts[0]) if nb else 0
-    if k and ok.all() and nb > 1 and np.all(counts[:-1] == k):
-        # uniform sampling, no gaps: equal bins, a partition-based median per row
-        # (the same value as the sort below: the mean of the two middle samples)
-        m = k * (nb - 1)
-        out[:-1] = np.median(x[:m].reshape(nb - 1, k), axis=1)
-        out[-1] = np.median(x[m:])
-        return t0 + resolution_s * np.arange(nb), out
-    b, v = b[ok], x[ok]
-    if v.size:
-        order = np.lexsort((v, b))
-        vs = v[order]
-        counts = np.bincount(b, minlength=nb)
-        starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
-        have = counts > 0
-        lo = starts[have] + (counts[have] - 1) // 2
-        hi = starts[have] + counts[have] // 2
-        out[have] = 0.5 * (vs[lo] + vs[hi])
-    return t0 + resolution_s * np.arange(nb), out
-
-
-def _moving_median(v: np.ndarray, width: int, *, chunk: int = 8192) -> np.ndarray:
-    """Centred moving median over *width* samples (made odd); edges padded by reflection
-    (so a spike in the first or last sample is not repeated into the padding)."""
-    width = max(1, int(width))
-    if width % 2 == 0:
-        width += 1
-    if width == 1 or v.size == 0:
-        return v.copy()
-    h = width // 2
-    p = np.pad(v, h, mode="reflect" if v.size > 1 else "edge")
-    out = np.empty_like(v)
-    from numpy.lib.stride_tricks import sliding_window_view
-
-    view = sliding_window_view(p, width)
-    for s in range(0, v.size, chunk):
-        out[s:s + chunk] = np.median(view[s:s + chunk], axis=1)
-    return out
-
-
-def _smooth_on_grid(
-    t: np.ndarray, x: np.ndarray, resolution_s: float, smooth_s: float
-) -> tuple[np.ndarray, np.ndarray, float]:
-    """Binned median, NaN bins bridged, then a centred moving median of *smooth_s*.
-
-    The bin width is ``max(resolution_s, median sample period)``. Returns the left bin
-    edges [s], the smoothed values and the bin width [s].
-    """
-    dt = _median_period(t)
-    res = max(resolution_s, dt) if math.isfinite(dt) else resolution_s
-    edges, g = _binned_median(t, x, res)
-    g = _fill_nan(g)
-    return edges, _moving_median(g, int(round(smooth_s / res))), res
-
-
-def _hysteresis(x: np.ndarray, high: float, low: float) -> np.ndarray:
-    """Two-threshold switch: on where ``x >= high``, off where ``x < low``, else hold.
-
-    The switch starts off; NaN holds the state.
-    """
-    ev = np.where(x >= high, 1, np.where(x < low, 0, -1))
-    idx = np.where(ev >= 0, np.arange(x.size), 0)
-    np.maximum.accumulate(idx, out=idx)
-    state = ev[idx]
-    return state == 1
-
-
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """Runs of True as ``(start, stop)`` index pairs (stop exclusive)."""
-    d = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
-    starts = np.flatnonzero(d == 1)
-    stops = np.flatnonzero(d == -1)
-    return list(zip(starts.tolist(), stops.tolist(), strict=True))
-
-
-def _longest_run(mask: np.ndarray) -> tuple[int, int] | None:
-    """The longest run of True (the first of equal ones), or None."""
-    runs = _runs(mask)
-    if not runs:
-        return None
-    return max(runs, key=lambda r: r[1] - r[0])
-
-
-def _run_containing(mask: np.ndarray, i: int) -> tuple[int, int] | None:
-    """The run of True that contains index *i*, or None."""
-    for a, b in _runs(mask):
-        if a <= i < b:
-            return a, b
-    return None
 
 
 def _finite_or_none(x: Any) -> Any:
@@ -385,9 +198,9 @@ def estimate_lag(
         than 3 common samples or if either signal is constant. A value at ±max_lag_s
         means "at least that much".
     """
-    t = _check_time(time_s)
-    a = _as_float(T_hat_c, t.size, "T_hat_c")
-    b = _as_float(T_c, t.size, "T_c")
+    t = check_time(time_s)
+    a = as_float(T_hat_c, t.size, "T_hat_c")
+    b = as_float(T_c, t.size, "T_c")
     if not max_lag_s >= 0:
         raise ParameterError(f"max_lag_s must be ≥ 0, got {max_lag_s!r}")
     fa, fb = np.isfinite(a), np.isfinite(b)
@@ -395,7 +208,7 @@ def estimate_lag(
         return math.nan
     t0 = max(t[fa][0], t[fb][0])
     t1 = min(t[fa][-1], t[fb][-1])
-    dt = _median_period(t)
+    dt = median_period(t)
     if not (math.isfinite(dt) and t1 > t0):
         return math.nan
     n = int(math.floor((t1 - t0) / dt + 1e-9)) + 1
@@ -489,13 +302,13 @@ def error_statistics(
     ----------
     Sigl et al., Metals 10(7):914, 2020, doi:10.3390/met10070914, eq. (A1).
     """
-    t = _check_time(time_s)
+    t = check_time(time_s)
     n = t.size
-    th = _as_float(T_hat_c, n, "T_hat_c")
-    tc = _as_float(T_c, n, "T_c")
-    in_win, start, end = _window_mask(t, window)
+    th = as_float(T_hat_c, n, "T_hat_c")
+    tc = as_float(T_c, n, "T_c")
+    in_win, start, end = window_mask(t, window)
     finite = np.isfinite(th) & np.isfinite(tc)
-    masked = _as_mask(exclude, n, "exclude") if exclude is not None else np.zeros(n, bool)
+    masked = as_mask(exclude, n, "exclude") if exclude is not None else np.zeros(n, bool)
     used = in_win & finite & ~masked
     n_used = int(used.sum())
     e = th[used] - tc[used]
@@ -510,7 +323,7 @@ def error_statistics(
     def share(flag: Any, name: str) -> tuple[float | None, int | None]:
         if flag is None:
             return None, None
-        k = int(_as_mask(flag, n, name)[used].sum())
+        k = int(as_mask(flag, n, name)[used].sum())
         return (k / n_used if n_used else math.nan), k
 
     ill_share, n_ill = share(ill_conditioned, "ill_conditioned")
@@ -719,16 +532,16 @@ def detect_steps(
     list of (step_time_s, n_before_rpm, n_after_rpm)
         In time order. [s, 1/min, 1/min]
     """
-    t_all = _check_time(time_s)
-    n_all = _as_float(n_set_rpm, t_all.size, "n_set_rpm")
+    t_all = check_time(time_s)
+    n_all = as_float(n_set_rpm, t_all.size, "n_set_rpm")
     if not min_step_rpm > 0:
         raise ParameterError(f"min_step_rpm must be > 0, got {min_step_rpm!r}")
-    in_win, _, _ = _window_mask(t_all, window)
+    in_win, _, _ = window_mask(t_all, window)
     t = t_all[in_win]
-    x = _hold_fill(n_all[in_win])
+    x = hold_fill(n_all[in_win])
     if t.size < 2 or not np.isfinite(x).any():
         return []
-    edges, g, res = _smooth_on_grid(t, x, resolution_s, smooth_s)
+    edges, g, res = smooth_on_grid(t, x, resolution_s, smooth_s)
     hold = max(1, int(math.ceil(min_hold_s / res)))
     half = 0.5 * min_step_rpm
     found: list[int] = []  # grid index of each step
@@ -933,11 +746,11 @@ def step_response(
     list of StepStats
         One per step, in time order (empty if n_set has no step).
     """
-    t_all = _check_time(time_s, min_len=2)
+    t_all = check_time(time_s, min_len=2)
     n = t_all.size
-    ns = _as_float(n_set_rpm, n, "n_set_rpm")
-    tc = _as_float(T_c, n, "T_c")
-    th = _as_float(T_hat_c, n, "T_hat_c")
+    ns = as_float(n_set_rpm, n, "n_set_rpm")
+    tc = as_float(T_c, n, "T_c")
+    th = as_float(T_hat_c, n, "T_hat_c")
     if not steady_window_s > 0:
         raise ParameterError(f"steady_window_s must be > 0, got {steady_window_s!r}")
     if not 0 < delay_fraction < 1:
@@ -946,12 +759,12 @@ def step_response(
                          min_hold_s=min_hold_s, smooth_s=smooth_s, resolution_s=resolution_s)
     if not steps:
         return []
-    in_win, w0, w1 = _window_mask(t_all, window)
+    in_win, w0, w1 = window_mask(t_all, window)
     t, tc, th = t_all[in_win], tc[in_win], th[in_win]
     t_end = float(t[-1])
     grids = {}
     for name, v in (("T", tc), ("T_hat", th)):
-        edges, g, res = _smooth_on_grid(t, v, resolution_s, smooth_s)
+        edges, g, res = smooth_on_grid(t, v, resolution_s, smooth_s)
         grids[name] = (edges, g, res)
 
     def steady(v: np.ndarray, a: float, b: float, closed: bool) -> tuple[float, float, float]:
@@ -1128,13 +941,13 @@ def control_performance(
     InputError
         If the controller is never active.
     """
-    t = _check_time(time_s, min_len=2)
+    t = check_time(time_s, min_len=2)
     n = t.size
-    tc = _as_float(T_c, n, "T_c")
-    th = _as_float(T_hat_c, n, "T_hat_c")
-    ts = _as_float(T_set_c, n, "T_set_c", scalar_ok=True)
-    on = _as_mask(active, n, "active")
-    ns = _as_float(n_set_rpm, n, "n_set_rpm")
+    tc = as_float(T_c, n, "T_c")
+    th = as_float(T_hat_c, n, "T_hat_c")
+    ts = as_float(T_set_c, n, "T_set_c", scalar_ok=True)
+    on = as_mask(active, n, "active")
+    ns = as_float(n_set_rpm, n, "n_set_rpm")
     if n_max_rpm < n_min_rpm:
         raise ParameterError(f"n_max_rpm {n_max_rpm:g} is below n_min_rpm {n_min_rpm:g}")
     if not settle_s >= 0:
@@ -1143,7 +956,7 @@ def control_performance(
         raise InputError("the controller is never active: not a closed-loop weld")
     i_on = int(np.argmax(on))
     t_on = float(t[i_on])
-    in_win, _, _ = _window_mask(t, window)
+    in_win, _, _ = window_mask(t, window)
     settled = on & (t >= t_on + settle_s) & in_win
     transient = on & (t < t_on + settle_s)
     if settled.any():
@@ -1169,7 +982,7 @@ def control_performance(
 
     period = np.empty(n)
     period[:-1] = np.diff(t)
-    period[-1] = _median_period(t)
+    period[-1] = median_period(t)
     at_min = on & fin & (ns <= n_min_rpm + saturation_tol_rpm)
     at_max = on & fin & (ns >= n_max_rpm - saturation_tol_rpm) & ~at_min
     t_min = float(period[at_min].sum())

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from fswlog.errors import FswlogWarning, InputError, ParameterError
-from fswlog.phases import METHODS, Phases, detect_phases
+from fswlog.phases import METHODS, Phases, PhaseSettings, detect_phases
 
 RNG = np.random.default_rng(11)
 T = np.arange(100_000) * 0.001
@@ -83,7 +83,7 @@ def test_force_speed_method():
     assert p.dwell == approx((9.2, 14.2))
     assert p.weld == approx((14.2, 85.6))
     assert p.retract == approx((85.6, 87.7))
-    q = detect_phases(T, axial_force_n=FORCE, settle_s=2.0)
+    q = detect_phases(T, axial_force_n=FORCE, settings=PhaseSettings(settle_s=2.0))
     assert q.weld == approx((11.2, 85.6))
 
 
@@ -99,7 +99,7 @@ def test_short_plateau_warns():
     # 11.4 s, shorter than settle_s = 15 s -> weld = the whole plateau
     force = np.interp(T, [0, 2, 10, 20, 23, 100], [0, 0, 8300, 8300, 0, 0])
     with pytest.warns(FswlogWarning, match="not longer than the assumed dwell"):
-        p = detect_phases(T, axial_force_n=force, settle_s=15.0)
+        p = detect_phases(T, axial_force_n=force, settings=PhaseSettings(settle_s=15.0))
     assert p.dwell is None and p.weld == approx((9.2, 20.6))
 
 
@@ -139,3 +139,10 @@ def test_ten_hz_log_and_bad_time():
     assert detect_phases(t, welding_speed_mm_min=v).weld == approx((20.0, 70.0), 0.11)
     with pytest.raises(InputError, match="not finite at sample 1"):
         detect_phases([0.0, np.nan, 2.0])
+
+
+@pytest.mark.parametrize("bad", [dict(speed_on_fraction=0.2), dict(contact_fraction=0.85),
+                                 dict(resolution_s=0.0), dict(settle_s=-1.0)])
+def test_settings_are_checked_when_made(bad):
+    with pytest.raises(ParameterError, match="need|must be"):
+        PhaseSettings(**bad)
