@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from fswlog import report, simulate
-from fswlog.parallel import map_ordered, resolve_jobs
+from fswlog.parallel import map_files, map_ordered, resolve_jobs
 
 
 def _square(x: int) -> int:
@@ -17,6 +17,26 @@ def test_map_ordered_keeps_input_order():
     out = map_ordered(_square, list(range(7)), jobs=2, on_done=lambda i, r: done.append(i))
     assert out == [x * x for x in range(7)]
     assert sorted(done) == list(range(7))
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_map_files_keeps_input_order_and_reports_each_item(jobs):
+    seen, results = [], []
+    out = map_files(_square, list(range(5)), jobs,
+                    lambda done, total, name: seen.append((done, total, name)),
+                    name=lambda x, r: f"{x}->{r}", on_result=lambda x, r: results.append((x, r)))
+    assert out == [x * x for x in range(5)]
+    assert [(d, t) for d, t, _ in seen] == [(i, 5) for i in range(1, 6)]
+    assert sorted(n for _, _, n in seen) == sorted(f"{x}->{x * x}" for x in range(5))
+    assert sorted(results) == [(x, x * x) for x in range(5)]
+    if jobs == 1:  # serial: input order
+        assert [n for _, _, n in seen] == [f"{x}->{x * x}" for x in range(5)]
+
+
+def test_map_files_names_items_by_their_path():
+    seen = []
+    map_files(len, ["a/b.mcap", "c.csv"], 1, lambda d, t, n: seen.append(n))
+    assert seen == ["a/b.mcap", "c.csv"]
 
 
 def test_resolve_jobs():
