@@ -2,17 +2,20 @@
 
 from __future__ import annotations
 
-import os
 import sys
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 
 from ._common import ProgressBar, echo, handle_errors, jobs_option, note, set_option
 
+if TYPE_CHECKING:
+    from fswlog.report import CampaignReport, FileError, FileReport, OnResult, Skipped
 
-def _window(ctx: click.Context, param: click.Parameter, value: str | None) -> Any:
+
+def _window(ctx: click.Context, param: click.Parameter,
+            value: str | None) -> tuple[float | None, float | None] | None:
     if value is None:
         return None
     from fswlog.errors import ParameterError
@@ -43,17 +46,12 @@ def _common_options(func: Callable[..., Any]) -> Callable[..., Any]:
     return func
 
 
-def _progress(i: int, n: int, path: str) -> None:
-    if n > 1:
-        note(f"[{i}/{n}] {os.path.basename(path)} …")
-
-
-def _on_result(fmt: str) -> Callable[[Any], None]:
+def _on_result(fmt: str) -> OnResult:
     """Print each file's outcome on stderr as soon as it is known: the window and the
     phases found (not with json: they are in the document), notes, skips, errors."""
     from fswlog import report as lib
 
-    def show(r: Any) -> None:
+    def show(r: FileReport | FileError | Skipped) -> None:
         if isinstance(r, lib.FileReport):
             if fmt != "json":
                 note(lib.describe_file(r))
@@ -67,7 +65,7 @@ def _on_result(fmt: str) -> Callable[[Any], None]:
     return show
 
 
-def _finish(rep: Any, fmt: str, plot_dir: str | None) -> None:
+def _finish(rep: CampaignReport, fmt: str, plot_dir: str | None) -> None:
     from fswlog import report as lib
 
     if plot_dir:
@@ -138,5 +136,5 @@ def control_cmd(paths, fmt, window, jobs, overrides, plot_dir, settle_s):
 
     rep = lib.control(paths, window=window, overrides=overrides, settle_s=settle_s,
                       plot=bool(plot_dir), progress=ProgressBar(),
-                    on_result=_on_result(fmt), jobs=jobs)
+                      on_result=_on_result(fmt), jobs=jobs)
     _finish(rep, fmt, plot_dir)

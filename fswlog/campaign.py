@@ -7,10 +7,16 @@ import json
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from functools import partial
 
+from . import report as report_mod
+from . import view as view_mod
 from .errors import FswlogError, InputError, OutputExistsError
+from .ingest import ingest
+from .io.suffixes import is_mcap, log_stem
 from .mcapio import atomic_output
+from .parallel import map_files
+from .replay import replay_file
 
 
 @dataclass
@@ -20,7 +26,7 @@ class CampaignResult:
     out_dir: str
     replayed: list[str] = field(default_factory=list)
     errors: list[str] = field(default_factory=list)
-    report: Any = None
+    report: report_mod.CampaignReport | None = None
     outputs: list[str] = field(default_factory=list)
 
     @property
@@ -28,21 +34,11 @@ class CampaignResult:
         return not self.errors and (self.report is None or self.report.ok)
 
 
-def _stem(path: str) -> str:
-    name = os.path.basename(path)
-    low = name.lower()
-    for ext in (".replay.mcap", ".mcap", ".csv.gz", ".csv", ".tsv", ".txt", ".parquet",
-                ".mat", ".mf4", ".mdf"):
-        if low.endswith(ext):
-            return name[: -len(ext)]
-    return os.path.splitext(name)[0]
-
-
 def outputs_of(src: str, out_dir: str) -> list[str]:
     """The files :func:`prepare_one` writes for *src*: ``<stem>.mcap`` (raw logs only)
     and ``<stem>.replay.mcap``."""
-    stem = _stem(src)
-    out = [] if src.lower().endswith(".mcap") else [os.path.join(out_dir, stem + ".mcap")]
+    stem = log_stem(src)
+    out = [] if is_mcap(src) else [os.path.join(out_dir, stem + ".mcap")]
     return out + [os.path.join(out_dir, stem + ".replay.mcap")]
 
 
@@ -54,11 +50,8 @@ def prepare_one(src: str, out_dir: str, *, overrides: tuple[str, ...] = (),
                 force: bool = False) -> str:
     """Ingest (raw logs) and replay one weld into *out_dir* (streaming, see
     :func:`fswlog.replay.replay_file`); returns the replay file."""
-    from .ingest import ingest
-    from .replay import replay_file
-
-    stem = _stem(src)
-    if src.lower().endswith(".mcap"):
+    stem = log_stem(src)
+    if is_mcap(src):
         mcap_in = src
     else:
         mcap_in = os.path.join(out_dir, stem + ".mcap")
@@ -76,6 +69,11 @@ def _prepare_safe(src: str, *, out_dir: str, overrides: tuple[str, ...],
         return None, str(err)
 
 
+def _outcome_text(src: str, outcome: tuple[str | None, str | None]) -> str:
+    what = "ingested + replayed" if outcome[0] is not None else "failed:"
+    return f"{what} {os.path.basename(src)}"
+
+
 def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bool = False,
         view: bool = True, progress: Callable[[str], None] | None = None,
         jobs: int | None = 0) -> CampaignResult:
@@ -83,8 +81,6 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
     :func:`fswlog.report.folder_logs`) and write into *out_dir*: ``<stem>.mcap``,
     ``<stem>.replay.mcap``, ``rmspe.json``, ``rmspe.md``, ``rmspe.csv`` and
     ``campaign.rrd``."""
-    from . import report as report_mod
-
     if not os.path.isdir(folder):
         raise InputError("is not a folder of weld logs", path=folder)
     sources = report_mod.folder_logs(folder)
@@ -103,22 +99,14 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
     os.makedirs(out_dir, exist_ok=True)  # only once the run can start
     res = CampaignResult(out_dir=out_dir)
     say = progress or (lambda _msg: None)
-    from functools import partial
-
-    from .parallel import map_ordered
-
-    done = [0]
-
-    def finished(i: int, r: Any) -> None:
-        done[0] += 1
-        what = "ingested + replayed" if r[0] is not None else "failed:"
-        say(f"[{done[0]}/{len(sources)}] {what} {os.path.basename(sources[i])}")
-
-    for out, err in map_ordered(partial(_prepare_safe, out_dir=out_dir, overrides=overrides,
-                                        force=force), sources, jobs=jobs, on_done=finished):
+    prepared = map_files(partial(_prepare_safe, out_dir=out_dir, overrides=overrides,
+                                 force=force), sources, jobs,
+                         lambda done, total, text: say(f"[{done}/{total}] {text}"),
+                         name=_outcome_text)
+    for out, err in prepared:
         if out is not None:
             res.replayed.append(out)
-        else:
+        elif err is not None:
             res.errors.append(err)
     if not res.replayed:
         return res
@@ -133,8 +121,6 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
         res.outputs.append(path)
     if view:
         say("Rerun recording …")
-        from . import view as view_mod
-
         rrd = os.path.join(out_dir, RECORDING_FILE)
         view_mod.save(res.replayed, rrd, force=force, jobs=jobs)
         res.outputs.append(rrd)
@@ -142,5 +128,6 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
 
 
 def summary_json(res: CampaignResult) -> str:
+    """The run as JSON: output folder, replayed files, outputs written, errors."""
     return json.dumps({"out_dir": res.out_dir, "replayed": res.replayed,
                        "outputs": res.outputs, "errors": res.errors}, indent=2)

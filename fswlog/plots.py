@@ -21,19 +21,43 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from .errors import FswlogError
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .report import PlotSeries
+from .mcapio import atomic_path
+from .phases import Phases
 
 #: Shading of the weld phases (light colours, drawn behind the lines).
 PHASE_COLOURS = {"plunge": "#f4cccc", "dwell": "#fff2cc", "weld": "#d9ead3",
                  "retract": "#cfe2f3"}
 DPI = 100
+
+
+@dataclass(frozen=True)
+class PlotSeries:
+    """Decimated time series of one reported file, for :func:`plot_experiment`."""
+
+    id: str
+    kind: str
+    time_s: np.ndarray
+    T_hat_c: np.ndarray
+    T_hat_label: str
+    T_time_s: np.ndarray
+    T_c: np.ndarray
+    error_time_s: np.ndarray
+    error_k: np.ndarray
+    n_set_rpm: np.ndarray | None
+    n_set_label: str
+    n_rpm: np.ndarray | None
+    T_set_c: np.ndarray | None
+    active_spans: tuple[tuple[float, float], ...]
+    phases: Phases
+    window: tuple[float, float]
+    step_times_s: tuple[float, ...] = ()
+    subtitle: str = ""
 
 
 def require_matplotlib() -> tuple[Any, Any]:
@@ -56,8 +80,6 @@ def require_matplotlib() -> tuple[Any, Any]:
 def _save(fig: Any, canvas_cls: Any, path: str) -> None:
     """Render on the Agg canvas and write the PNG atomically
     (:func:`fswlog.mcapio.atomic_path`; figures of the same name are overwritten)."""
-    from .mcapio import atomic_path
-
     canvas_cls(fig)
     with atomic_path(path, force=True, what=" the figure") as tmp, open(tmp, "xb") as f:
         fig.savefig(f, format="png", dpi=DPI, metadata={"Software": None})
@@ -179,4 +201,5 @@ def plot_campaign(rows: Sequence[dict[str, Any]], path: str | os.PathLike[str], 
     _save(fig, Canvas, os.fspath(path))
 
 
-__all__ = ["PHASE_COLOURS", "require_matplotlib", "plot_experiment", "plot_campaign"]
+__all__ = ["PHASE_COLOURS", "PlotSeries", "require_matplotlib", "plot_experiment",
+           "plot_campaign"]

@@ -504,7 +504,7 @@ def test_replay_on_the_fly(simulated):
     assert rep.ok, rep.errors
     assert [f.id for f in rep.files] == ["paper-exp-01-simulated", "paper-exp-11-simulated"]
     for f in rep.files:
-        assert f.replay["source"] == "replayed" and f.replay["mode"] == "off"
+        assert f.replay.source == "replayed" and f.replay.mode == "off"
         assert f.phases.method == "welding_speed" and f.window_source == "weld_phase"
         es = f.error_stats
         assert es.n_used > 100 and 0 < es.rmspe_percent < 8  # the paper: below 8 %
@@ -521,11 +521,11 @@ def test_stored_replay_recomputed_with_overrides(simulated, tmp_path):
     out = tmp_path / "exp01.replay.mcap"
     write_replay(log, rr, os.fspath(out))
     stored = report.rmspe([out]).files[0]
-    assert stored.replay["source"] == "stored"
+    assert stored.replay.source == "stored"
     again = report.rmspe([out], overrides=["twin.K_i=400", "material.mu=0.45"]).files[0]
-    assert again.replay["source"] == "recomputed"
+    assert again.replay.source == "recomputed"
     assert "stored replay recomputed with --set twin.K_i=400 --set material.mu=0.45" in \
-        again.replay["text"]
+        again.replay.text
     assert again.parameters["twin.K_i"] == 400.0
     assert again.error_stats.bias_k != stored.error_stats.bias_k
 
@@ -551,6 +551,6 @@ def test_control_shadow_mode_is_labelled(simulated):
     row = report.rows(rep)[0]
     assert row["mode"] == "shadow" and row["controller_applied"] is False
     assert row["n_set_source"] == "replay"
-    assert f.control_info["mode_label"] == "shadow: not applied"
+    assert f.control_info.mode_label == "shadow: not applied"
     assert "shadow: not applied" in report.format_rows(rep, "table")
     assert any(n.startswith("shadow: not applied") for n in f.notes)

@@ -16,6 +16,10 @@ RAW_SUFFIXES: dict[str, tuple[str, ...]] = {
     "mat": (".mat",),
     "mf4": (".mf4", ".mdf"),
 }
+#: Raw-log endings a folder of weld logs is searched for (``report``, ``campaign``): not
+#: the text endings ``.txt`` / ``.tsv``, which a folder's notes share, nor the rarer
+#: aliases ``.pq`` / ``.mdf``; a file named on the command line may have any raw ending.
+FOLDER_RAW_SUFFIXES: tuple[str, ...] = (".csv.gz", ".csv", ".parquet", ".mat", ".mf4")
 #: MCAP endings, the replayed one first (it is the longer match).
 MCAP_SUFFIXES: tuple[str, ...] = (".replay.mcap", ".mcap")
 
@@ -67,3 +71,13 @@ def log_stem(path: str | os.PathLike) -> str:
     name = os.path.basename(os.fspath(path))
     suffix = log_suffix(name)
     return name[: len(name) - len(suffix)] if suffix else name
+
+
+def folder_raw_stem(name: str) -> str | None:
+    """The stem of file *name* if it ends in one of :data:`FOLDER_RAW_SUFFIXES` (case
+    insensitive; the stem not empty), else None (``"A.CSV.gz"`` → ``"A"``)."""
+    low = name.lower()
+    for ext in FOLDER_RAW_SUFFIXES:
+        if low.endswith(ext) and len(name) > len(ext):
+            return name[: -len(ext)]
+    return None
