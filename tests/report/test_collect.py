@@ -1,0 +1,117 @@
+"""fswlog.report.collect: --window, --set, folder collection and the run over files."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+from tests.report.builders import (
+    USED_ERRORS,
+    control_log,
+    hand_expected,
+    hand_log,
+    write,
+)
+
+from fswlog import report
+from fswlog.errors import ParameterError
+
+
+def test_campaign_pooled_and_mean(tmp_path):
+    a = write(hand_log(), tmp_path / "a.mcap")
+    b = write(hand_log(offset_k=10.0, exp_id="hand-02"), tmp_path / "b.mcap")
+    rep = report.rmspe([a, b])
+    rs = report.rows(rep)
+    assert [r["row_type"] for r in rs] == ["experiment", "experiment", "pooled",
+                                           "mean_of_experiments"]
+    eb = [e + 10 for e in USED_ERRORS]
+    ha, hb = hand_expected(USED_ERRORS), hand_expected(eb)
+    pooled, mean = rs[2], rs[3]
+    assert pooled["n_used"] == 28 and pooled["n_experiments"] == 2
+    assert pooled["rmspe_percent"] == pytest.approx(
+        hand_expected(USED_ERRORS + eb)["rmspe_percent"], rel=1e-12)
+    assert mean["rmspe_percent"] == pytest.approx(
+        (ha["rmspe_percent"] + hb["rmspe_percent"]) / 2, rel=1e-12)
+    assert mean["bias_k"] == pytest.approx((30 / 14 + 30 / 14 + 10) / 2, rel=1e-12)
+    assert pooled["lag_s"] is None
+    assert mean["n_experiments"] == 2
+    text = report.format_rows(rep, "table")
+    assert "POOLED" in text and "MEAN" in text and "unweighted mean of the 2" in text
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("20:80", (20.0, 80.0)), ("20:", (20.0, None)), (":80", (None, 80.0)),
+    (":", (None, None)), (" 1.5 : 2e1 ", (1.5, 20.0)), ("-5:10", (-5.0, 10.0)),
+])
+def test_parse_window(text, expected):
+    assert report.parse_window(text) == expected
+
+
+@pytest.mark.parametrize("text, match", [
+    ("20", "expected START:END"), ("1:2:3", "expected START:END"),
+    ("a:80", "START 'a' is not a number"), ("20:b", "END 'b' is not a number"),
+    ("80:20", "END 20 s is not after START 80 s"), ("5:5", "not after"),
+    ("nan:3", "START must be finite"), ("1:inf", "END must be finite"),
+])
+def test_parse_window_errors(text, match):
+    with pytest.raises(ParameterError, match=match):
+        report.parse_window(text)
+
+
+def test_folder_collection_rules(tmp_path):
+    names = ["b.csv", "a.mcap", "a.csv.gz", "c.parquet", "d.mat", "e.mf4", "F.CSV",
+             "a.toml", "notes.txt", ".hidden.mcap", "g.replay.mcap", "g.csv",
+             "h.mcap", "h.replay.mcap"]
+    for n in names:
+        (tmp_path / n).write_bytes(b"")
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "x.mcap").write_bytes(b"")
+    got = [os.path.basename(p) for p in report.folder_logs(tmp_path)]
+    # a.csv.gz has an a.mcap twin; g.csv is replayed in g.replay.mcap; h.mcap is the
+    # ingested input of h.replay.mcap: only the replayed file is taken
+    assert got == ["F.CSV", "a.mcap", "b.csv", "c.parquet", "d.mat", "e.mf4",
+                   "g.replay.mcap", "h.replay.mcap"]
+
+
+def test_collect_paths_dedupes_and_keeps_explicit_files(tmp_path):
+    (tmp_path / "a.mcap").write_bytes(b"")
+    (tmp_path / "empty").mkdir()
+    srcs, errs = report.collect_paths([tmp_path / "a.mcap", tmp_path, tmp_path / "empty",
+                                       tmp_path / "missing.mcap"])
+    assert [(os.path.basename(s.path), s.explicit) for s in srcs] == [
+        ("a.mcap", True), ("missing.mcap", True)]
+    assert len(errs) == 1 and "folder holds no weld logs" in errs[0].message
+
+
+def test_a_failing_file_among_good_ones(tmp_path):
+    write(hand_log(), tmp_path / "a.mcap")
+    (tmp_path / "b.mcap").write_bytes(b"not an mcap file at all")
+    write(hand_log(exp_id="hand-03"), tmp_path / "c.mcap")
+    rep = report.rmspe([tmp_path, tmp_path / "nothere.mcap"])
+    assert [f.id for f in rep.files] == ["hand-01", "hand-03"]
+    assert [os.path.basename(e.path) for e in rep.errors] == ["b.mcap", "nothere.mcap"]
+    assert all(os.path.basename(e.path) in e.message for e in rep.errors)
+    assert "\n" not in rep.errors[0].message
+    assert not rep.ok
+    assert rep.summary["n_experiments"] == 2
+
+
+def test_progress_callback(tmp_path):
+    a = write(hand_log(), tmp_path / "a.mcap")
+    b = write(hand_log(exp_id="x"), tmp_path / "b.mcap")
+    seen = []
+    report.rmspe([a, b], progress=lambda i, n, p: seen.append((i, n, os.path.basename(p))))
+    assert seen == [(1, 2, "a.mcap"), (2, 2, "b.mcap")]
+
+
+def test_bad_override_fails_once_before_any_file(hand_path):
+    with pytest.raises(ParameterError, match="unknown key 'K_x' in \\[twin\\]"):
+        report.rmspe([hand_path], overrides=["twin.K_x=1"])
+    with pytest.raises(ParameterError, match="expected section.key=value"):
+        report.rmspe([hand_path], overrides=["K_i"])
+
+
+def test_steps_skip_closed_loop_welds_in_folders(tmp_path):
+    write(control_log(), tmp_path / "c.mcap")
+    rep = report.steps([tmp_path])
+    assert rep.ok and not rep.files and "closed-loop" in rep.skipped[0].reason

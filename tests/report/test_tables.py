@@ -1,0 +1,65 @@
+"""fswlog.report.tables: the JSON document, CSV, markdown and the text table."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+import pytest
+
+from fswlog import report
+from fswlog.errors import ParameterError
+
+def test_json_document(hand_path):
+    rep = report.rmspe([hand_path])
+    doc = json.loads(report.format_rows(rep, "json"))
+    assert doc["report"] == "rmspe" and doc["errors"] == [] and doc["skipped"] == []
+    assert doc["rmspe_variant"].startswith("celsius")
+    e = doc["experiments"][0]
+    assert (e["window_start_s"], e["window_end_s"], e["window_source"]) == (0.5, 2.5,
+                                                                            "weld_phase")
+    assert e["phases"]["method"] == "experiment"
+    assert e["phases"]["weld_start_s"] == 0.5 and e["phases"]["plunge_start_s"] is None
+    assert e["parameters"]["experiment.id"] == "hand-01"
+    assert e["parameters"]["twin.K_i"] == 1000.0
+    assert e["replay"]["source"] == "stored"
+    assert e["thermocouple"]["thermocouple_dropouts"] == 2
+    assert e["rmspe_percent"] == pytest.approx(1.9639610121239315)
+    assert e["n_used"] == 14 and e["lag_s"] is None
+    for key in ("bias_k", "std_k", "mae_k", "rmse_k", "min_k", "max_k", "p05_k", "p95_k",
+                "ill_conditioned_share", "saturated_share", "n_excluded_in_window"):
+        assert key in e
+    camp = doc["campaign"]
+    assert camp["pooled"]["n_used"] == 14
+    assert camp["mean_of_experiments"]["rmspe_percent"] == pytest.approx(e["rmspe_percent"])
+
+def test_csv_parses_back(hand_path):
+    rep = report.rmspe([hand_path])
+    rows = list(csv.DictReader(io.StringIO(report.format_rows(rep, "csv"))))
+    assert [r["row_type"] for r in rows] == ["experiment", "pooled", "mean_of_experiments"]
+    assert float(rows[0]["rmspe_percent"]) == pytest.approx(1.9639610121239315, rel=1e-15)
+    assert rows[0]["lag_s"] == ""
+    assert int(rows[0]["n_used"]) == 14
+    assert rows[0]["rmspe_kelvin"] == "false"
+
+def test_markdown_has_a_header_row(hand_path):
+    text = report.format_rows(report.rmspe([hand_path]), "markdown")
+    lines = text.splitlines()
+    head = next(i for i, ln in enumerate(lines) if ln.startswith("| id |"))
+    assert lines[head + 1].startswith("|---|")
+    assert "RMSPE [%]" in lines[head]
+    assert any(ln.startswith("| hand-01 |") and "1.96" in ln for ln in lines)
+    assert any(ln.startswith("| **POOLED** |") for ln in lines)
+
+def test_table_has_units_and_values(hand_path):
+    text = report.format_rows(report.rmspe([hand_path]), "table")
+    assert "[mm/min]" in text and "[kN]" in text
+    row = next(ln for ln in text.splitlines() if ln.startswith("hand-01"))
+    for cell in ("5083-H111", "200", "7.8", "800–900", "0.5–2.5", "14", "1.96", "2.1",
+                 "-15.0", "30.0", "-5.2", "20.2", "1/2", "2/0.5"):
+        assert cell in row.split(), cell
+
+def test_unknown_format():
+    with pytest.raises(ParameterError, match="unknown format 'xml'"):
+        report.format_rows(report.CampaignReport("rmspe", report.ReportOptions()), "xml")
