@@ -17,7 +17,7 @@ from typing import Literal
 import numpy as np
 
 from .dataset import WeldLog
-from .errors import InputError, warn
+from .errors import InputError, ParameterError, warn
 from .phases import Phases, PhaseSettings, detect_phases
 from .replay import ReplayReport, replay_log
 
@@ -99,8 +99,6 @@ class ReplayPolicy:
 
     def __post_init__(self) -> None:
         if self.fallback not in FALLBACKS:
-            from .errors import ParameterError
-
             raise ParameterError(f"unknown replay fallback {self.fallback!r}; expected one "
                                  f"of {', '.join(FALLBACKS)}")
 

@@ -1,0 +1,41 @@
+"""Tests of ``fswlog campaign`` through click's CliRunner: the report table on stdout,
+progress and the written files on stderr, one error line and exit 1 for a failed weld."""
+
+from __future__ import annotations
+
+import pytest
+from tests.helpers import cli, cli_ok
+
+
+@pytest.fixture(scope="module")
+def welds(tmp_path_factory):
+    from fswlog.simulate import simulate, write_raw
+
+    d = tmp_path_factory.mktemp("welds")
+    write_raw(simulate(1, duration_s=8.0), d, stem="exp01")
+    return d
+
+
+def test_campaign_prints_the_report_and_what_it_wrote(welds, tmp_path):
+    out = tmp_path / "out"
+    r = cli_ok("campaign", welds, "-o", out, "--no-view", "-j", "1")
+    assert r.stdout.startswith("RMSPE: eq. (A1) with T in °C")
+    assert "paper-exp-01-simulated" in r.stdout
+    assert "[1/1] ingested + replayed exp01.csv.gz" in r.stderr
+    for name in ("rmspe.json", "rmspe.md", "rmspe.csv"):
+        assert f"wrote {out / name}" in r.stderr
+    again = cli("campaign", welds, "-o", out, "--no-view")
+    assert again.exit_code == 1 and "use --force to overwrite" in again.stderr
+
+
+def test_a_failed_weld_is_an_error_line_and_exit_1(welds, tmp_path):
+    src = tmp_path / "in"
+    src.mkdir()
+    for name in ("exp01.csv.gz", "exp01.toml"):
+        (src / name).write_bytes((welds / name).read_bytes())
+    (src / "bad.csv").write_text("time_s,nothing\n0,1\n")
+    r = cli("campaign", src, "-o", tmp_path / "out", "--no-view", "-j", "1")
+    assert r.exit_code == 1
+    errors = [ln for ln in r.stderr.splitlines() if ln.startswith("error:")]
+    assert len(errors) == 1 and "bad.csv" in errors[0]
+    assert "paper-exp-01-simulated" in r.stdout  # the good weld is still reported

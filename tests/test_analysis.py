@@ -1,0 +1,92 @@
+"""fswlog.analysis: the shared analysis step — phases of a loaded log, and the one rule
+for using a stored replay or replaying (`ensure_replay` with each fallback)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from tests.report.builders import hand_log
+
+from fswlog.analysis import ReplayInfo, ReplayPolicy, ReplayRun, ensure_replay, phases
+from fswlog.dataset import load
+from fswlog.errors import FswlogWarning, InputError, ParameterError
+from fswlog.phases import PhaseSettings
+
+
+@pytest.fixture(scope="module")
+def open_loop(tmp_path_factory):
+    """A short simulated open-loop weld (exp. 1, 8 s), loaded from its raw CSV: it has
+    no stored replay and no controller set point."""
+    from fswlog.simulate import simulate, write_raw
+
+    d = tmp_path_factory.mktemp("weld")
+    write_raw(simulate(1, duration_s=8.0), d, stem="exp01")
+    return load(str(d / "exp01.csv.gz"))
+
+
+def test_phases_of_a_log_use_its_experiment_window():
+    p = phases(hand_log())  # no phase signal logged: the experiment's 0.5–2.5 s
+    assert (p.method, p.weld) == ("experiment", (0.5, 2.5))
+    assert phases(hand_log(), PhaseSettings(settle_s=1.0)) == p
+
+
+def test_a_stored_replay_with_what_is_needed_is_used_as_it_is():
+    log = hand_log()
+    got, info = ensure_replay(log, ReplayPolicy(need=("temperature_hat_replay_c",)))
+    assert got is log
+    assert info == ReplayInfo("stored", None, "T̂ from the stored replay")
+    assert info.as_dict() == {"source": "stored", "mode": None,
+                              "text": "T̂ from the stored replay"}
+
+
+def test_a_stored_replay_without_one_value_per_row_is_an_error():
+    log = hand_log()
+    log.replay["input_held"] = log.replay["input_held"][:-1]
+    with pytest.raises(InputError, match="input_held do not have one value per row"):
+        ensure_replay(log, ReplayPolicy())
+
+
+def test_replayed_when_nothing_is_stored(open_loop):
+    got, info = ensure_replay(open_loop, ReplayPolicy(need=("temperature_hat_replay_c",)))
+    assert open_loop.replay is None  # the log passed in is not changed
+    assert (info.source, info.mode, info.text) == ("replayed", "off", "replayed on the fly")
+    assert info.run == ReplayRun("compiled", 0.001, 0, 0)
+    assert list(info.as_dict()) == ["source", "mode", "text", "engine", "sample_period_s",
+                                    "held_input_steps", "skipped_steps"]
+    assert np.isfinite(got.replay["temperature_hat_replay_c"]).any()
+    # with --set the stored replay is recomputed and the text names the overrides
+    _, again = ensure_replay(got, ReplayPolicy(overrides=("twin.K_i=800",)))
+    assert (again.source, again.text) == ("recomputed",
+                                          "stored replay recomputed with --set twin.K_i=800")
+    # a stored replay that lacks an output is replayed, and the text says so
+    _, lacks = ensure_replay(got, ReplayPolicy(need=("temperature_hat_replay_c", "nothing_c")))
+    assert lacks.text == "stored replay lacks nothing_c: replayed on the fly"
+
+
+def test_fallbacks_when_the_controller_cannot_be_replayed(open_loop):
+    closed = ReplayPolicy(mode="closed_loop")
+    with pytest.raises(InputError, match="cannot replay the controller"):
+        ensure_replay(open_loop, closed)
+    with pytest.warns(FswlogWarning, match="controller not replayed, showing the twin only"):
+        got, info = ensure_replay(open_loop, dataclasses.replace(closed, fallback="twin"))
+    assert (info.source, info.mode) == ("replayed", "off")
+    assert info.notes and info.notes[0].startswith("controller not replayed (")
+    assert "temperature_hat_replay_c" in got.replay
+
+
+def test_fallback_to_the_stored_replay_when_even_the_twin_fails():
+    log = hand_log()  # has a stored replay but none of the twin's inputs
+    with pytest.raises(InputError, match="missing signal"):
+        ensure_replay(log, ReplayPolicy(recompute=True, fallback="twin"))
+    with pytest.warns(FswlogWarning, match="not replayed, showing the logged signals only"):
+        got, info = ensure_replay(log, ReplayPolicy(recompute=True,
+                                                    fallback="twin_or_stored"))
+    assert got is log and info.source == "stored" and info.run is None
+    assert info.notes[0].startswith("not replayed: cannot replay: missing signal")
+
+
+def test_unknown_fallback():
+    with pytest.raises(ParameterError, match="unknown replay fallback"):
+        ReplayPolicy(fallback="retry")  # type: ignore[arg-type]
