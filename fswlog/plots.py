@@ -38,7 +38,15 @@ DPI = 100
 
 @dataclass(frozen=True)
 class PlotSeries:
-    """Decimated time series of one reported file, for :func:`plot_experiment`."""
+    """Decimated time series of one reported file, for :func:`plot_experiment`.
+
+    Base-clock signals (``time_s`` [s], ``T_hat_c`` [°C], ``n_set_rpm`` and ``n_rpm``
+    [1/min], ``T_set_c`` [°C]) are decimated to at most a report's
+    ``PLOT_MAX_POINTS``; the thermocouple (``T_time_s`` [s], ``T_c`` [°C]) and the error
+    T̂ − T at the evaluated samples (``error_time_s`` [s], ``error_k`` [K]) are not.
+    ``active_spans``, ``window`` and ``step_times_s`` are times [s]; ``kind`` is the
+    report kind, ``*_label`` the legend texts.
+    """
 
     id: str
     kind: str

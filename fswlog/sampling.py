@@ -9,10 +9,10 @@ finite, non-decreasing) and values of the same length. Index ranges follow
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
+from numpy.typing import ArrayLike
 
 from .errors import InputError, ParameterError
 
@@ -20,7 +20,7 @@ from .errors import InputError, ParameterError
 Window = tuple[float | None, float | None]
 
 
-def check_time(time_s: Any, *, min_len: int = 1) -> np.ndarray:
+def check_time(time_s: ArrayLike, *, min_len: int = 1) -> np.ndarray:
     """Return *time_s* as a float array; raise InputError unless 1-D, finite, sorted."""
     t = np.asarray(time_s, dtype=float)
     if t.ndim != 1:
@@ -36,7 +36,7 @@ def check_time(time_s: Any, *, min_len: int = 1) -> np.ndarray:
     return t
 
 
-def as_float(x: Any, n: int, name: str, *, scalar_ok: bool = False) -> np.ndarray:
+def as_float(x: ArrayLike, n: int, name: str, *, scalar_ok: bool = False) -> np.ndarray:
     """Return *x* as a float array of length *n* (a scalar is broadcast if allowed)."""
     a = np.asarray(x, dtype=float)
     if a.ndim == 0 and scalar_ok:
@@ -46,7 +46,7 @@ def as_float(x: Any, n: int, name: str, *, scalar_ok: bool = False) -> np.ndarra
     return a
 
 
-def as_mask(x: Any, n: int, name: str) -> np.ndarray:
+def as_mask(x: ArrayLike, n: int, name: str) -> np.ndarray:
     """Return a flag signal as bool: true where finite and non-zero (NaN counts as 0)."""
     a = np.asarray(x)
     if a.shape != (n,):

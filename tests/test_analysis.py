@@ -7,12 +7,12 @@ import dataclasses
 
 import numpy as np
 import pytest
-from tests.report.builders import hand_log
 
 from fswlog.analysis import ReplayInfo, ReplayPolicy, ReplayRun, ensure_replay, phases
 from fswlog.dataset import load
 from fswlog.errors import FswlogWarning, InputError, ParameterError
 from fswlog.phases import PhaseSettings
+from tests.report.builders import hand_log
 
 
 @pytest.fixture(scope="module")

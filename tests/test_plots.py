@@ -5,10 +5,11 @@ from __future__ import annotations
 import sys
 
 import pytest
-from tests.report.builders import hand_log, write
 
 from fswlog import plots, report
 from fswlog.errors import FswlogError
+from tests.report.builders import hand_log, write
+
 
 @pytest.fixture
 def no_matplotlib(monkeypatch):

@@ -29,7 +29,6 @@ from .records import (
     Window,
 )
 
-
 # --- command-line values ---------------------------------------------------------------
 
 

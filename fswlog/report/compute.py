@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
+from .. import analysis, stats
 from .. import params as params_mod
-from .. import stats
-from ..analysis import ReplayInfo, ReplayPolicy, ensure_replay, phases
+from ..analysis import ReplayInfo, ReplayPolicy, ensure_replay
 from ..arrays import runs
 from ..dataset import WeldLog, load
 from ..errors import FswlogError, FswlogWarning, InputError, ParameterError
@@ -287,7 +287,7 @@ def _base(log: WeldLog, path: str, options: ReportOptions) -> _Base:
     if log.n_rows < 2:
         raise InputError(f"has {log.n_rows} sample(s); a report needs at least two",
                          path=path)
-    found = phases(log)
+    found = analysis.phases(log)
     window, wsrc = resolve_window(options.window, found, log.time_s, path=path)
     # (a truncated file: the reader's warning says what was lost)
     return _Base(id=_experiment_id(log, path), phases=found, window=window,
@@ -303,11 +303,17 @@ def _policy(options: ReportOptions, mode: str, need: Sequence[str]) -> ReplayPol
 
 
 def _file_report(kind: str, path: str, b: _Base, rinfo: ReplayInfo, thermo: ThermocoupleStats,
-                 series: PlotSeries | None, **results: Any) -> FileReport:
+                 series: PlotSeries | None, *, error_stats: stats.ErrorStats | None = None,
+                 steps: list[stats.StepStats] | None = None,
+                 control: stats.ControlStats | None = None,
+                 control_T_hat: stats.ControlStats | None = None,
+                 control_info: ControlInfo | None = None) -> FileReport:
     return FileReport(kind=kind, path=path, id=b.id, info=b.info, window=b.window,
                       window_source=b.window_source, phases=b.phases,
                       parameters=b.parameters, replay=rinfo, thermocouple=thermo,
-                      notes=b.notes, series=series, **results)
+                      notes=b.notes, series=series, error_stats=error_stats,
+                      steps=steps or [], control=control, control_T_hat=control_T_hat,
+                      control_info=control_info)
 
 
 def _file_rmspe(log: WeldLog, path: str, options: ReportOptions) -> FileReport:

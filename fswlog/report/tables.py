@@ -19,7 +19,6 @@ from .. import params as params_mod
 from ..errors import ParameterError
 from .records import FORMATS, CampaignReport, FileReport
 
-
 # --- rows -------------------------------------------------------------------------------
 
 

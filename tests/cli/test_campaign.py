@@ -4,6 +4,7 @@ progress and the written files on stderr, one error line and exit 1 for a failed
 from __future__ import annotations
 
 import pytest
+
 from tests.helpers import cli, cli_ok
 
 

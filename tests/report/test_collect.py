@@ -5,6 +5,9 @@ from __future__ import annotations
 import os
 
 import pytest
+
+from fswlog import report
+from fswlog.errors import ParameterError
 from tests.report.builders import (
     USED_ERRORS,
     control_log,
@@ -12,9 +15,6 @@ from tests.report.builders import (
     hand_log,
     write,
 )
-
-from fswlog import report
-from fswlog.errors import ParameterError
 
 
 def test_campaign_pooled_and_mean(tmp_path):

@@ -10,6 +10,9 @@ import pickle
 
 import numpy as np
 import pytest
+
+from fswlog import params, report
+from fswlog.dataset import WeldLog
 from tests.report.builders import (
     T_BASE,
     control_log,
@@ -18,9 +21,6 @@ from tests.report.builders import (
     step_log,
     write,
 )
-
-from fswlog import params, report
-from fswlog.dataset import WeldLog
 
 
 def test_rmspe_row_by_hand(hand_path):

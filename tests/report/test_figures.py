@@ -5,9 +5,9 @@ from __future__ import annotations
 import os
 
 import pytest
-from tests.report.builders import control_log, hand_log, step_log, write
 
 from fswlog import report
+from tests.report.builders import control_log, hand_log, step_log, write
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -11,6 +11,7 @@ import pytest
 from fswlog import report
 from fswlog.errors import ParameterError
 
+
 def test_json_document(hand_path):
     rep = report.rmspe([hand_path])
     doc = json.loads(report.format_rows(rep, "json"))
