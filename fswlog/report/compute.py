@@ -186,7 +186,7 @@ def _in(t: np.ndarray, window: tuple[float, float]) -> np.ndarray:
     return (t >= window[0]) & (t <= window[1])
 
 
-def _describe(log: WeldLog, window: tuple[float, float]) -> Description:
+def _description(log: WeldLog, window: tuple[float, float]) -> Description:
     """Alloy, welding speed, axial force (experiment file, else the logged median in the
     window) and the logged n_set range in the window."""
     exp = log.experiment or params_mod.Experiment()
@@ -239,7 +239,7 @@ def _activity(log: WeldLog) -> np.ndarray | None:
     return None
 
 
-def _series(log: WeldLog, kind: str, fid: str, tc: Thermocouple, T_hat: np.ndarray,
+def _plot_series(log: WeldLog, kind: str, fid: str, tc: Thermocouple, T_hat: np.ndarray,
             T_hat_label: str, excl_rows: np.ndarray | None, phases: Phases,
             window: tuple[float, float], *, n_set: np.ndarray | None = None,
             n_set_label: str = "n_set (logged)", T_set: np.ndarray | None = None,
@@ -291,7 +291,7 @@ def _base(log: WeldLog, path: str, options: ReportOptions) -> _Base:
     window, wsrc = resolve_window(options.window, found, log.time_s, path=path)
     # (a truncated file: the reader's warning says what was lost)
     return _Base(id=_experiment_id(log, path), phases=found, window=window,
-                 window_source=wsrc, info=_describe(log, window),
+                 window_source=wsrc, info=_description(log, window),
                  parameters=params_mod.flat(log.experiment or params_mod.Experiment()),
                  notes=[])
 
@@ -343,8 +343,8 @@ def _file_rmspe(log: WeldLog, path: str, options: ReportOptions) -> FileReport:
         variant = "T + 273.15 K" if options.kelvin else "T in °C"
         sub = (f"RMSPE {format_fixed(es.rmspe_percent, 2)} % ({variant}), mean error "
                f"{format_fixed(es.bias_k, 1)} K, n = {es.n_used}")
-        series = _series(log, "rmspe", b.id, tc, T_hat, "T̂ (replay)", excl_rows,
-                         b.phases, b.window, subtitle=sub)
+        series = _plot_series(log, "rmspe", b.id, tc, T_hat, "T̂ (replay)", excl_rows,
+                              b.phases, b.window, subtitle=sub)
     return _file_report("rmspe", path, b, rinfo, thermo, series, error_stats=es)
 
 
@@ -377,10 +377,10 @@ def _file_steps(log: WeldLog, path: str, options: ReportOptions) -> FileReport:
     series = None
     if options.plot:
         T_plot = np.asarray(rep[_T_HAT], dtype=float)
-        series = _series(log, "steps", b.id, tc, T_plot, "T̂ (replay)", excl_rows,
-                         b.phases, b.window,
-                         step_times=[s.step_time_s for s in result],
-                         subtitle=f"{len(result)} n_set step(s)")
+        series = _plot_series(log, "steps", b.id, tc, T_plot, "T̂ (replay)", excl_rows,
+                              b.phases, b.window,
+                              step_times=[s.step_time_s for s in result],
+                              subtitle=f"{len(result)} n_set step(s)")
     return _file_report("steps", path, b, rinfo, thermo, series, steps=result)
 
 
@@ -449,10 +449,10 @@ def _file_control(log: WeldLog, path: str, options: ReportOptions, mode: str) ->
                      else np.asarray(T_set))
         sub = (f"{label}; T − T_set mean {format_fixed(cs.deviation_T_mean_k, 1)} K, "
                f"max |·| {format_fixed(cs.deviation_T_max_abs_k, 1)} K")
-        series = _series(log, "control", b.id, tc, T_hat, f"T̂ ({th_src})", None,
-                         b.phases, b.window, n_set=n_set,
-                         n_set_label=f"n_set ({'shadow replay' if shadow else n_src})",
-                         T_set=T_set_arr, active=active, subtitle=sub)
+        series = _plot_series(log, "control", b.id, tc, T_hat, f"T̂ ({th_src})", None,
+                              b.phases, b.window, n_set=n_set,
+                              n_set_label=f"n_set ({'shadow replay' if shadow else n_src})",
+                              T_set=T_set_arr, active=active, subtitle=sub)
     return _file_report("control", path, b, rinfo, thermo, series, control=cs,
                         control_T_hat=cs0, control_info=cinfo)
 
