@@ -7,8 +7,10 @@ has the one signature :data:`Progress` that the command line's progress bar take
 
 from __future__ import annotations
 
+import multiprocessing as mp
 import os
 from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import TypeVar
 
 T = TypeVar("T")
@@ -34,9 +36,6 @@ def _completed(fn: Callable[[T], R], items: Sequence[T],
         for i, item in enumerate(items):
             yield i, fn(item)
         return
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
         futures = {ex.submit(fn, item): i for i, item in enumerate(items)}
