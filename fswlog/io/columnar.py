@@ -23,6 +23,7 @@ checks and the plausibility warnings work exactly as for CSV. Places in these fi
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -275,7 +276,9 @@ def _open_mdf(MDF: Any, path: str) -> Any:
             return MDF(path)
         except Exception as err:  # asammdf raises many types on corrupt files
             message = f"not a readable MF4/MDF file: {err}"
-        gc.collect()  # the traceback is gone: free the half-built object now
+        with warnings.catch_warnings():  # its temporary file is closed by being freed
+            warnings.simplefilter("ignore", ResourceWarning)
+            gc.collect()  # the traceback is gone: free the half-built object now
     finally:
         sys.unraisablehook = previous
     raise InputError(message, path=path)
