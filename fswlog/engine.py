@@ -81,28 +81,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from .errors import InputError, ParameterError
-from .model import controller as _controller
-from .model import observer as _observer
+from .model import kernel as _kernel
 from .model import spindle as _spindle
+from .model.parameters import ReplayParameters
+from .model.state import ReplayState
 from .params import Experiment
-from .signals import CONTROLLER_OUTPUTS, REPLAY_SIGNALS
-
-if TYPE_CHECKING:  # pragma: no cover
-    from types import ModuleType
 
 ENGINES = ("compiled", "reference")
 
 #: Twin outputs in the kernel's row order (every replay signal except time and controller).
-TWIN_OUTPUTS: tuple[str, ...] = tuple(
-    s.name for s in REPLAY_SIGNALS if s.name != "time_s" and s.name not in CONTROLLER_OUTPUTS
-)
+TWIN_OUTPUTS: tuple[str, ...] = _kernel.TWIN_ROWS
 #: Controller outputs, in the kernel's row order.
-CONTROLLER_OUTPUT_NAMES: tuple[str, ...] = CONTROLLER_OUTPUTS
+CONTROLLER_OUTPUT_NAMES: tuple[str, ...] = _kernel.CONTROLLER_ROWS
 
 _NAN = math.nan
 
@@ -188,93 +183,6 @@ def _active_array(value: Any, name: str) -> np.ndarray:
         return np.ascontiguousarray(arr.astype(np.float64) == 1.0)
     except (TypeError, ValueError) as err:
         raise InputError(f"replay input {name!r} must be bool or 0/1: {err}") from err
-
-
-# --- state -----------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class ReplayState:
-    """Everything a replay carries from one step to the next (immutable; copy freely).
-
-    Passing the state of one call into the next makes a chunked replay give the same
-    bits as one pass. NaN marks "not yet": a hold memory that has seen no finite value,
-    a filtered speed before the first step that was not skipped, controller values
-    before the first active step.
-
-    Attributes
-    ----------
-    step
-        Steps replayed so far (k of the next step; drives the t_on/t_off schedule).
-    x_c
-        Observer integrator x. [°C]
-    T_hat_c
-        Estimate T̂ after the last step. [°C]
-    n_f_rpm
-        Filtered speed n_f (NaN before the first step that was not skipped). [1/min]
-    M_s_hold_nm, n_hold_rpm, F_z_hold_n
-        Hold memories: last finite M_s [N·m], n [1/min], F_z [N] (NaN: none seen yet).
-    l1_active_prev
-        The controller was active at the last step.
-    l1_y_hat_c
-        Predictor value for the next step, ŷ_{k+1}. [°C]
-    l1_sigma_hat_rpm
-        Last σ̂. [1/min]
-    l1_s1, l1_s2
-        Butterworth filter states (TDF-II). [1/min]
-    n_set_hold_rpm
-        Last finite logged speed command (u_prev of the next first active step). [1/min]
-    """
-
-    step: int
-    x_c: float
-    T_hat_c: float
-    n_f_rpm: float = _NAN
-    M_s_hold_nm: float = _NAN
-    n_hold_rpm: float = _NAN
-    F_z_hold_n: float = _NAN
-    l1_active_prev: bool = False
-    l1_y_hat_c: float = _NAN
-    l1_sigma_hat_rpm: float = _NAN
-    l1_s1: float = _NAN
-    l1_s2: float = _NAN
-    n_set_hold_rpm: float = _NAN
-
-    @classmethod
-    def initial(cls, exp: Experiment) -> ReplayState:
-        """Fresh start (spec §4 "Start"): x = T̂ = T_init, nothing seen, controller off."""
-        t0 = float(exp.T_init_c)
-        return cls(step=0, x_c=t0, T_hat_c=t0)
-
-    @property
-    def M_s_seen(self) -> bool:
-        """A finite spindle torque has been seen (its hold memory is valid)."""
-        return math.isfinite(self.M_s_hold_nm)
-
-    @property
-    def n_seen(self) -> bool:
-        """A finite spindle speed has been seen."""
-        return math.isfinite(self.n_hold_rpm)
-
-    @property
-    def F_z_seen(self) -> bool:
-        """A finite axial force has been seen."""
-        return math.isfinite(self.F_z_hold_n)
-
-    @property
-    def started(self) -> bool:
-        """At least one step was not skipped (n_f is initialised)."""
-        return math.isfinite(self.n_f_rpm)
-
-    def copy(self) -> ReplayState:
-        """A copy (the state is immutable, so this is the object itself)."""
-        return self
-
-    def bits(self) -> tuple[int, ...]:
-        """The state as integers of its IEEE bit patterns: equal bits ⇔ equal tuples
-        (NaN included), for comparing replays."""
-        vals = [float(getattr(self, f.name)) for f in fields(self)]
-        return tuple(np.array(vals, dtype=np.float64).view(np.int64).tolist())
 
 
 @dataclass(frozen=True)
@@ -471,35 +379,25 @@ def run(inputs: ReplayInputs, exp: Experiment, sample_period_s: float, *,
     return _run_reference(inputs, exp, T_s, state, n_set, active, r)
 
 
-# --- compiled engine --------------------------------------------------------------------
+# --- the two engines: one loop (fswlog.model.kernel.replay), compiled or as Python ------
 
-_kernel_module: ModuleType | None = None
 _EMPTY_F = np.empty(0, dtype=np.float64)
 _EMPTY_B = np.empty(0, dtype=np.bool_)
 # (exp, T_s) -> (parameters, idle_x, idle_y, idle_s); identity-keyed (Experiment is frozen)
-_param_cache: list[tuple[Experiment, float, tuple[np.ndarray, ...]]] = []
+_param_cache: list[tuple[Experiment, float, tuple[ReplayParameters, np.ndarray, np.ndarray,
+                                                  np.ndarray]]] = []
 
 
-def _kernel() -> ModuleType:
-    global _kernel_module
-    if _kernel_module is None:
-        from .model import kernel
-
-        assert len(kernel.TWIN_ROWS) == len(TWIN_OUTPUTS)
-        assert len(kernel.CONTROLLER_ROWS) == len(CONTROLLER_OUTPUT_NAMES)
-        assert kernel.STATE_FIELDS == tuple(f.name for f in fields(ReplayState))[1:]
-        _kernel_module = kernel
-    return _kernel_module
-
-
-def _kernel_parameters(k: ModuleType, exp: Experiment, T_s: float) -> tuple[np.ndarray, ...]:
+def _kernel_parameters(exp: Experiment, T_s: float) -> tuple[ReplayParameters, np.ndarray,
+                                                             np.ndarray, np.ndarray]:
     """(parameters, idle_x, idle_y, idle_s) of one run, cached per experiment object."""
     for e, ts, arrays in _param_cache:
         if e is exp and ts == T_s:
             return arrays
     table = exp.twin.idle_torque_table
     ix, iy = _spindle.idle_table_arrays(table)
-    arrays = (k.parameters(exp, T_s), ix.copy(), iy.copy(),  # writable: one numba signature
+    arrays = (ReplayParameters.from_experiment(exp, T_s),
+              ix.copy(), iy.copy(),  # writable: one numba signature
               _spindle.idle_table_slopes(table).copy())
     _param_cache.insert(0, (exp, T_s, arrays))
     del _param_cache[8:]
@@ -509,74 +407,44 @@ def _kernel_parameters(k: ModuleType, exp: Experiment, T_s: float) -> tuple[np.n
 def _run_compiled(inputs: ReplayInputs, exp: Experiment, T_s: float, state: ReplayState,
                   n_set: np.ndarray | None, active: np.ndarray | None,
                   r: np.ndarray | None) -> ReplayResult:
-    k = _kernel()
-    p, idle_x, idle_y, idle_s = _kernel_parameters(k, exp, T_s)
+    from .model.jit import compiled
+
+    p, idle_x, idle_y, idle_s = _kernel_parameters(exp, T_s)
     with_controller = active is not None
     n_steps = len(inputs)
     names = TWIN_OUTPUTS + CONTROLLER_OUTPUT_NAMES if with_controller else TWIN_OUTPUTS
-    st = np.array([getattr(state, name) for name in k.STATE_FIELDS], dtype=np.float64)
+    st = state.to_array()
     out = np.empty((len(names), n_steps), dtype=np.float64)
     counts = np.zeros(2, dtype=np.int64)
-    k.replay(inputs.spindle_torque_nm, inputs.spindle_speed_rpm, inputs.axial_force_n,
-             _EMPTY_F if n_set is None else n_set, _EMPTY_B if active is None else active,
-             _EMPTY_F if r is None else r, p, idle_x, idle_y, idle_s, st, out, counts,
-             with_controller)
-    v = st.tolist()
-    v[6] = v[6] != 0.0  # l1_active_prev
-    new_state = ReplayState(state.step + n_steps, *v)
+    compiled(_kernel.replay)(
+        inputs.spindle_torque_nm, inputs.spindle_speed_rpm, inputs.axial_force_n,
+        _EMPTY_F if n_set is None else n_set, _EMPTY_B if active is None else active,
+        _EMPTY_F if r is None else r, p, idle_x, idle_y, idle_s, st, out, counts,
+        with_controller)
+    new_state = ReplayState.from_array(state.step + n_steps, st)
     outputs = dict(zip(names, out, strict=True))
     return ReplayResult(outputs, new_state, int(counts[0]), int(counts[1]))
-
-
-# --- reference engine --------------------------------------------------------------------
 
 
 def _run_reference(inputs: ReplayInputs, exp: Experiment, T_s: float, state: ReplayState,
                    n_set: np.ndarray | None, active: np.ndarray | None,
                    r: np.ndarray | None) -> ReplayResult:
-    obs = _observer.ObserverState(
-        x_c=state.x_c, T_hat_c=state.T_hat_c, n_f_rpm=state.n_f_rpm,
-        M_s_hold_nm=state.M_s_hold_nm, n_hold_rpm=state.n_hold_rpm,
-        F_z_hold_n=state.F_z_hold_n)
-    l1 = _controller.L1State(
-        active_prev=state.l1_active_prev, y_hat_c=state.l1_y_hat_c,
-        sigma_hat_rpm=state.l1_sigma_hat_rpm, s1=state.l1_s1, s2=state.l1_s2,
-        n_set_hold_rpm=state.n_set_hold_rpm)
+    p, idle_x, idle_y, idle_s = _kernel_parameters(exp, T_s)
     with_controller = active is not None
     n_steps = len(inputs)
     names = TWIN_OUTPUTS + CONTROLLER_OUTPUT_NAMES if with_controller else TWIN_OUTPUTS
-    rows: list[list[float]] = [[] for _ in names]
-    M_s = inputs.spindle_torque_nm.tolist()  # Python floats: math/libm, not NumPy scalars
-    n = inputs.spindle_speed_rpm.tolist()
-    F_z = inputs.axial_force_n.tolist()
-    if with_controller:
-        assert n_set is not None and active is not None and r is not None
-        coeffs = _controller.l1_coefficients(exp.controller, T_s)
-        n_set_l, active_l, r_l = n_set.tolist(), active.tolist(), r.tolist()
-        if len(r_l) == 1:  # one set point for every step
-            r_l = r_l * n_steps
-    held = skipped = 0
-    for k in range(n_steps):
-        o = _observer.step(obs, M_s[k], n[k], F_z[k], exp, T_s)
-        held += o.held
-        skipped += o.skipped
-        values = [o.T_hat_c, o.M_p_nm, o.M_a_nm, o.M_I_nm, o.M_s_model_nm, o.e_nm,
-                  o.sensitivity_nm_per_k, float(o.ill_conditioned), float(o.saturated),
-                  float(o.held), float(o.skipped)]
-        if with_controller:
-            c = _controller.step(l1, coeffs, exp.controller, o.T_hat_c, r_l[k],
-                                 active_l[k], n_set_l[k])
-            values += [c.n_set_rpm, c.sigma_hat_rpm, c.y_hat_c, c.u_rpm, float(c.active)]
-        for row, value in zip(rows, values, strict=True):
-            row.append(value)
-    out = np.array(rows, dtype=np.float64).reshape(len(names), n_steps)
-    new_state = ReplayState(
-        step=state.step + n_steps, x_c=obs.x_c, T_hat_c=obs.T_hat_c, n_f_rpm=obs.n_f_rpm,
-        M_s_hold_nm=obs.M_s_hold_nm, n_hold_rpm=obs.n_hold_rpm, F_z_hold_n=obs.F_z_hold_n,
-        l1_active_prev=l1.active_prev, l1_y_hat_c=l1.y_hat_c,
-        l1_sigma_hat_rpm=l1.sigma_hat_rpm, l1_s1=l1.s1, l1_s2=l1.s2,
-        n_set_hold_rpm=l1.n_set_hold_rpm)
-    return ReplayResult(dict(zip(names, out, strict=True)), new_state, held, skipped)
+    st = state.to_list()
+    out = np.empty((len(names), n_steps), dtype=np.float64)
+    counts = [0, 0]
+    # Python floats and lists throughout: CPython's arithmetic and libm, not NumPy scalars
+    _kernel.replay(
+        inputs.spindle_torque_nm.tolist(), inputs.spindle_speed_rpm.tolist(),
+        inputs.axial_force_n.tolist(), [] if n_set is None else n_set.tolist(),
+        [] if active is None else active.tolist(), [] if r is None else r.tolist(),
+        p, idle_x.tolist(), idle_y.tolist(), idle_s.tolist(), st, out, counts,
+        with_controller)
+    new_state = ReplayState.from_array(state.step + n_steps, st)
+    return ReplayResult(dict(zip(names, out, strict=True)), new_state, counts[0], counts[1])
 
 
 __all__ = [

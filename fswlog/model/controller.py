@@ -1,5 +1,5 @@
-"""Reference L1 adaptive temperature controller (spec §5) with the timing rules of §6,
-one step in plain Python.
+"""L1 adaptive temperature controller (spec §5) with the timing rules of §6: one step,
+written once.
 
 The controller treats the process as the first-order reference system
 M(s) = K_m/(τ_m·s + 1) from the speed command n_set [1/min] to the controlled temperature
@@ -10,99 +10,87 @@ would reach the set point r without the disturbance, r/K_m − σ̂, is passed t
 second-order Butterworth low-pass C(s) (cut-off ω_c) — the filter that gives L1 control
 its robustness — and clipped to [n_min, n_max].
 
-:mod:`fswlog.model.kernel` holds the fast, bit-identical copy of this step.
+:func:`l1_step` is the one implementation (floats in, a tuple out), run by the replay
+loop as Python or compiled; :func:`step` is the record API on a
+:class:`~fswlog.model.state.ReplayState`. The per-run constants are
+:func:`~fswlog.model.parameters.l1_coefficients`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Any
 
-from ..params import Controller
+from ..params import Experiment
+from .jit import scalar
+from .observer import clip
+from .parameters import L1Coefficients, ReplayParameters, l1_coefficients
+from .state import ReplayState
 
 _NAN = math.nan
 
 
-@dataclass(frozen=True)
-class L1Coefficients:
-    """Per-run constants of spec §5 (closed form).
+@scalar
+def l1_step(p: Any, active: bool, active_prev: bool, y_hat: float, sigma: float, s1: float,
+            s2: float, n_set_hold: float, T_hat: float, r: float, n_log: float) -> tuple[
+                bool, float, float, float, float, float, float, float, float, float]:
+    """One controller step k (spec §5, timing of §6).
 
-    Attributes
-    ----------
-    a
-        Predictor pole exp(−T_s/τ_m). [-]
-    K, D
-        Bilinear-transform terms tan(ω_c·T_s/2) and 1 + √2·K + K². [-]
-    b0, b1, b2, a1, a2
-        Butterworth filter coefficients (unit DC gain: b0 + b1 + b2 = 1 + a1 + a2). [-]
-    """
-
-    a: float
-    K: float
-    D: float
-    b0: float
-    b1: float
-    b2: float
-    a1: float
-    a2: float
-
-
-def l1_coefficients(params: Controller, sample_period_s: float) -> L1Coefficients:
-    """Constants of spec §5 for sample period T_s.
-
-    a = exp(−T_s/τ_m); bilinear transform of C(s) = ω_c²/(s² + √2·ω_c·s + ω_c²) with
-    prewarping at ω_c: K = tan(ω_c·T_s/2), D = 1 + √2·K + K², b0 = K²/D, b1 = 2·b0,
-    b2 = b0, a1 = 2·(K² − 1)/D, a2 = (1 − √2·K + K²)/D.
+    While inactive, the logged command passes through unchanged. At a first active step
+    (off→on, or active at the very first step) the controller starts bumpless from
+    u_prev, the command written at step k−1: the last finite logged n_set before step k,
+    or, if none was logged yet (active from step 0), the one logged at step k.
 
     Parameters
     ----------
-    params
-        ``[controller]`` section: uses ``tau_m_s`` (τ_m) [s] and ``omega_c_rad_s``
-        (ω_c) [rad/s].
-    sample_period_s
-        Sample period T_s. [s]
+    p
+        Per-run constants (:class:`~fswlog.model.parameters.ReplayParameters`).
+    active
+        Controller on at step k.
+    active_prev, y_hat, sigma, s1, s2, n_set_hold
+        State after step k−1: on-flag, predictor ŷ_k [°C], last σ̂ [1/min], filter
+        states [1/min], last finite logged command [1/min].
+    T_hat
+        Observer estimate T̂_k of this step (also on a skipped step). [°C]
+    r
+        Set point r_k. [°C]
+    n_log
+        Command logged at step k (the operator's while inactive). [1/min]
+
+    Returns
+    -------
+    (active_prev, ŷ_{k+1}, σ̂, s1, s2, n_set_hold): the new state; then
+    (n_set,k, σ̂_k, ŷ_k, u_k) [1/min, 1/min, °C, 1/min], the L1 internals NaN while
+    inactive.
     """
-    a = math.exp(-sample_period_s / params.tau_m_s)
-    K = math.tan(params.omega_c_rad_s * sample_period_s / 2.0)
-    sqrt2 = math.sqrt(2.0)
-    D = 1.0 + sqrt2 * K + K ** 2
-    b0 = K ** 2 / D
-    return L1Coefficients(
-        a=a, K=K, D=D, b0=b0, b1=2.0 * b0, b2=b0,
-        a1=2.0 * (K ** 2 - 1.0) / D,
-        a2=(1.0 - sqrt2 * K + K ** 2) / D,
-    )
+    if not active:
+        if math.isfinite(n_log):
+            n_set_hold = n_log
+        return False, y_hat, sigma, s1, s2, n_set_hold, n_log, _NAN, _NAN, _NAN
+    a, K_m = p.a, p.K_m
+    b0, b1, b2, a1, a2 = p.b0, p.b1, p.b2, p.a1, p.a2
+    y = T_hat + p.T_corr
+    if not active_prev:
+        u_prev = n_set_hold if math.isfinite(n_set_hold) else n_log
+        y_hat = y
+        sigma = y / K_m - u_prev
+        s1 = (1.0 - b0) * u_prev
+        s2 = (b2 - a2) * u_prev
+    else:
+        sigma = -a * (y_hat - y) / (K_m * (1.0 - a))
+    v = r / K_m - sigma
+    u = b0 * v + s1
+    s1 = b1 * v - a1 * u + s2
+    s2 = b2 * v - a2 * u
+    n_set = clip(u, p.n_min, p.n_max)
+    y_next = a * y_hat + K_m * (1.0 - a) * (n_set + sigma)
+    if math.isfinite(n_log):
+        n_set_hold = n_log
+    return True, y_next, sigma, s1, s2, n_set_hold, n_set, sigma, y_hat, u
 
 
-@dataclass
-class L1State:
-    """Mutable controller state between steps.
-
-    Attributes
-    ----------
-    active_prev
-        The controller was active at the previous step (a step with ``False`` here and
-        active now is a first active step: bumpless start).
-    y_hat_c
-        Predictor value for the next step, ŷ_{k+1}. [°C]
-    sigma_hat_rpm
-        Last adaptive estimate σ̂_k (for inspection; not needed by the recursion). [1/min]
-    s1, s2
-        States of the transposed direct-form-II filter. [1/min]
-    n_set_hold_rpm
-        Last finite logged speed command n_set (NaN if none yet): the u_prev of the next
-        first active step. [1/min]
-    """
-
-    active_prev: bool = False
-    y_hat_c: float = _NAN
-    sigma_hat_rpm: float = _NAN
-    s1: float = _NAN
-    s2: float = _NAN
-    n_set_hold_rpm: float = _NAN
-
-
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class L1Step:
     """What one controller step produced; the L1 internals are NaN while inactive."""
 
@@ -113,67 +101,39 @@ class L1Step:
     active: bool
 
 
-def step(state: L1State, coeffs: L1Coefficients, params: Controller, T_hat_c: float,
-         r_c: float, active: bool, n_set_logged_rpm: float) -> L1Step:
-    """One controller step k (spec §5, timing of §6); updates *state* in place.
-
-    While inactive, the logged command passes through unchanged. At a first active step
-    (off→on, or active at the very first step) the controller starts bumpless from
-    u_prev, the command written at step k−1: the last finite logged n_set before step k,
-    or, if none was logged yet (active from step 0), the one logged at step k.
+def step(state: ReplayState, exp: Experiment, sample_period_s: float, T_hat_c: float,
+         r_c: float, active: bool, n_set_logged_rpm: float) -> tuple[ReplayState, L1Step]:
+    """One controller step (:func:`l1_step`) on a state record.
 
     Parameters
     ----------
     state
-        Controller state after step k−1.
-    coeffs
-        From :func:`l1_coefficients`.
-    params
-        ``[controller]`` section: ``K_m`` [K·min], ``T_corr_k`` [K], ``n_min_rpm``,
-        ``n_max_rpm`` [1/min].
+        State after step k−1 (its observer fields are not used).
+    exp
+        Uses the ``[controller]`` section.
+    sample_period_s
+        Sample period T_s. [s]
     T_hat_c
-        Observer estimate T̂_k of this step (also on a skipped step). [°C]
+        Observer estimate T̂_k. [°C]
     r_c
         Set point r_k. [°C]
     active
         Controller on at step k.
     n_set_logged_rpm
-        Command logged at step k (the operator's while inactive). [1/min]
+        Command logged at step k. [1/min]
 
     Returns
     -------
-    L1Step
+    (state after step k, what the step produced)
     """
-    c, K_m = coeffs, params.K_m
-    n_log = float(n_set_logged_rpm)
-    if not active:
-        state.active_prev = False
-        if math.isfinite(n_log):
-            state.n_set_hold_rpm = n_log
-        return L1Step(n_log, _NAN, _NAN, _NAN, False)
-
-    y = T_hat_c + params.T_corr_k
-    if not state.active_prev:
-        u_prev = state.n_set_hold_rpm if math.isfinite(state.n_set_hold_rpm) else n_log
-        y_hat = y
-        sigma = y / K_m - u_prev
-        state.s1 = (1.0 - c.b0) * u_prev
-        state.s2 = (c.b2 - c.a2) * u_prev
-    else:
-        y_hat = state.y_hat_c
-        sigma = -c.a * (y_hat - y) / (K_m * (1.0 - c.a))
-    v = r_c / K_m - sigma
-    u = c.b0 * v + state.s1
-    state.s1 = c.b1 * v - c.a1 * u + state.s2
-    state.s2 = c.b2 * v - c.a2 * u
-    n_set = params.n_min_rpm if u < params.n_min_rpm else (
-        params.n_max_rpm if u > params.n_max_rpm else u)
-    state.y_hat_c = c.a * y_hat + K_m * (1.0 - c.a) * (n_set + sigma)
-    state.sigma_hat_rpm = sigma
-    state.active_prev = True
-    if math.isfinite(n_log):
-        state.n_set_hold_rpm = n_log
-    return L1Step(n_set, sigma, y_hat, u, True)
+    p = ReplayParameters.from_experiment(exp, sample_period_s)
+    (active_prev, y_hat, sigma, s1, s2, hold, n_set, sigma_k, y_hat_k, u) = l1_step(
+        p, bool(active), state.l1_active_prev, state.l1_y_hat_c,
+        state.l1_sigma_hat_rpm, state.l1_s1, state.l1_s2, state.n_set_hold_rpm,
+        float(T_hat_c), float(r_c), float(n_set_logged_rpm))
+    new = replace(state, l1_active_prev=active_prev, l1_y_hat_c=y_hat,
+                  l1_sigma_hat_rpm=sigma, l1_s1=s1, l1_s2=s2, n_set_hold_rpm=hold)
+    return new, L1Step(n_set, sigma_k, y_hat_k, u, bool(active))
 
 
-__all__ = ["L1Coefficients", "l1_coefficients", "L1State", "L1Step", "step"]
+__all__ = ["L1Coefficients", "l1_coefficients", "l1_step", "L1Step", "step"]

@@ -2,9 +2,9 @@
 acceleration torque, eq. (10) — spec §4 steps 1–4. Eq. (9) itself (M̂_s = M_p + M_a + M_I)
 is one addition in :func:`fswlog.model.observer.step`.
 
-Scalars are evaluated with plain float arithmetic (bit-identical to the compiled kernel);
-array-likes are evaluated element-wise with NumPy using the same operations in the same
-order, so both give the same bits.
+The per-sample equations (marked with :func:`fswlog.model.jit.scalar`) take plain floats;
+the reference engine calls them as Python, the compiled kernel and the plant inline the
+same source through numba. :func:`idle_torque_nm` is the record API for scalars and arrays.
 
 References
 ----------
@@ -14,12 +14,13 @@ Table A2.
 
 from __future__ import annotations
 
-import bisect
 import math
 from functools import lru_cache
 from typing import Any
 
 import numpy as np
+
+from .jit import scalar
 
 _TWO_PI = 2.0 * math.pi
 
@@ -51,6 +52,47 @@ def idle_table_slopes(table: tuple[tuple[float, float], ...]) -> np.ndarray:
     return slopes
 
 
+@scalar
+def idle_torque_at(n_rpm: float, xs: Any, ys: Any, slopes: Any, seg: int) -> tuple[float, int]:
+    """Idle (no-load) torque M_I(|n|) of the spindle, Table A2 (spec §4 step 4).
+
+    Linear interpolation between the table points, M_I = M_i + s_i·(|n| − n_i) for
+    n_i ≤ |n| < n_{i+1}, with the segment slope s_i = (M_{i+1} − M_i)/(n_{i+1} − n_i);
+    below the first and above the last point the end values are held. The segment is
+    searched from *seg* (the one found for the previous sample), which gives the same
+    segment as a bisection from any start.
+
+    Parameters
+    ----------
+    n_rpm
+        Spindle speed n (its magnitude is used). [1/min]
+    xs, ys
+        Table speeds [1/min] (strictly increasing) and torques [N·m]
+        (:func:`idle_table_arrays`; arrays or lists).
+    slopes
+        Segment slopes (:func:`idle_table_slopes`). [N·m·min]
+    seg
+        Segment index to start the search from (0 if unknown).
+
+    Returns
+    -------
+    (M_I [N·m], NaN for a NaN speed; the segment index for the next call)
+    """
+    n = abs(n_rpm)
+    last = len(xs) - 1
+    if n != n:
+        return math.nan, seg
+    if n <= xs[0]:
+        return ys[0], seg
+    if n >= xs[last]:
+        return ys[last], seg
+    while seg > 0 and xs[seg] > n:
+        seg -= 1
+    while seg < last - 1 and xs[seg + 1] <= n:
+        seg += 1
+    return ys[seg] + slopes[seg] * (n - xs[seg]), seg
+
+
 @lru_cache(maxsize=16)
 def _table_lists(
         table: tuple[tuple[float, float], ...]) -> tuple[list[float], list[float], list[float]]:
@@ -59,12 +101,7 @@ def _table_lists(
 
 
 def idle_torque_nm(n_rpm: Any, table: tuple[tuple[float, float], ...]) -> Any:
-    """Idle (no-load) torque M_I(|n|) of the spindle, Table A2 (spec §4 step 4).
-
-    Linear interpolation between the table points,
-    M_I = M_i + s_i·(|n| − n_i) for n_i ≤ |n| < n_{i+1}, with the segment slope
-    s_i = (M_{i+1} − M_i)/(n_{i+1} − n_i) (:func:`idle_table_slopes`); below the first and
-    above the last point the end values are held.
+    """Idle torque M_I(|n|) of Table A2 (:func:`idle_torque_at`) for a scalar or an array.
 
     Parameters
     ----------
@@ -78,25 +115,15 @@ def idle_torque_nm(n_rpm: Any, table: tuple[tuple[float, float], ...]) -> Any:
     -------
     M_I (NaN for a NaN speed). [N·m]
     """
+    xs, ys, slopes = _table_lists(table)
     if isinstance(n_rpm, (int, float)):
-        xs, ys, slopes = _table_lists(table)
-        n = abs(n_rpm)
-        if n != n:
-            return math.nan
-        if n <= xs[0]:
-            return ys[0]
-        if n >= xs[-1]:
-            return ys[-1]
-        i = bisect.bisect_right(xs, n) - 1
-        return ys[i] + slopes[i] * (n - xs[i])
-    xa, ya = idle_table_arrays(table)
-    n = np.abs(np.asarray(n_rpm, dtype=np.float64))
-    if xa.size == 1:
-        return np.where(np.isnan(n), np.nan, ya[0] + 0.0 * n)
-    i = np.clip(np.searchsorted(xa, n, side="right") - 1, 0, xa.size - 2)
-    out = ya[i] + idle_table_slopes(table)[i] * (n - xa[i])
-    out = np.where(n <= xa[0], ya[0], out)
-    return np.where(n >= xa[-1], ya[-1], out)
+        return idle_torque_at(float(n_rpm), xs, ys, slopes, 0)[0]
+    n = np.asarray(n_rpm, dtype=np.float64)
+    out = np.empty(n.size)
+    seg = 0
+    for i, v in enumerate(n.ravel().tolist()):
+        out[i], seg = idle_torque_at(v, xs, ys, slopes, seg)
+    return out.reshape(n.shape)
 
 
 def speed_filter_gain(sample_period_s: float, tau_d_s: float) -> float:
@@ -112,7 +139,8 @@ def speed_filter_gain(sample_period_s: float, tau_d_s: float) -> float:
     return sample_period_s / (tau_d_s + sample_period_s)
 
 
-def filtered_speed_rpm(n_f_prev_rpm: Any, n_rpm: Any, gain: float) -> Any:
+@scalar
+def filtered_speed_rpm(n_f_prev_rpm: float, n_rpm: float, gain: float) -> float:
     """One step of the speed filter (spec §4 step 1): n_f,k = n_f,k−1 + g·(n_k − n_f,k−1).
 
     Parameters
@@ -131,7 +159,9 @@ def filtered_speed_rpm(n_f_prev_rpm: Any, n_rpm: Any, gain: float) -> Any:
     return n_f_prev_rpm + gain * (n_rpm - n_f_prev_rpm)
 
 
-def speed_derivative_rpm_per_s(n_f_rpm: Any, n_f_prev_rpm: Any, sample_period_s: float) -> Any:
+@scalar
+def speed_derivative_rpm_per_s(n_f_rpm: float, n_f_prev_rpm: float,
+                               sample_period_s: float) -> float:
     """Speed derivative by backward difference of the filtered speed (spec §4 step 2):
     ṅ_k = (n_f,k − n_f,k−1)/T_s.
 
@@ -149,7 +179,7 @@ def speed_derivative_rpm_per_s(n_f_rpm: Any, n_f_prev_rpm: Any, sample_period_s:
     return (n_f_rpm - n_f_prev_rpm) / sample_period_s
 
 
-def acceleration_torque_nm(n_dot_rpm_per_s: Any, inertia_kg_m2: float) -> Any:
+def acceleration_torque_nm(n_dot_rpm_per_s: float, inertia_kg_m2: float) -> float:
     """Acceleration torque of the spindle, eq. (10) (spec §4 step 3): M_a = I·ṅ·2π/60.
 
     The factor 2π/60 turns 1/(min·s) into rad/s². Evaluated as (I·2π/60)·ṅ, with the
@@ -166,7 +196,26 @@ def acceleration_torque_nm(n_dot_rpm_per_s: Any, inertia_kg_m2: float) -> Any:
     -------
     M_a (negative while the spindle slows down). [N·m]
     """
-    return acceleration_torque_coefficient(inertia_kg_m2) * n_dot_rpm_per_s
+    return acceleration_torque_at(n_dot_rpm_per_s,
+                                  acceleration_torque_coefficient(inertia_kg_m2))
+
+
+@scalar
+def acceleration_torque_at(n_dot_rpm_per_s: float, accel_coef: float) -> float:
+    """Acceleration torque of eq. (10), M_a = (I·2π/60)·ṅ, with the per-run factor.
+
+    Parameters
+    ----------
+    n_dot_rpm_per_s
+        Speed derivative ṅ. [1/(min·s)]
+    accel_coef
+        I·2π/60 (:func:`acceleration_torque_coefficient`). [N·m per 1/(min·s)]
+
+    Returns
+    -------
+    M_a. [N·m]
+    """
+    return accel_coef * n_dot_rpm_per_s
 
 
 def acceleration_torque_coefficient(inertia_kg_m2: float) -> float:
@@ -214,11 +263,13 @@ def speed_derivative_series(n_rpm: Any, sample_period_s: float,
 __all__ = [
     "idle_table_arrays",
     "idle_table_slopes",
+    "idle_torque_at",
     "idle_torque_nm",
     "speed_filter_gain",
     "filtered_speed_rpm",
     "speed_derivative_rpm_per_s",
     "acceleration_torque_nm",
+    "acceleration_torque_at",
     "acceleration_torque_coefficient",
     "speed_derivative_series",
 ]

@@ -37,8 +37,12 @@ HAND = [
 
 
 def run_reference_steps(exp, rows):
-    state = observer.ObserverState.initial(exp)
-    return state, [observer.step(state, *row, exp, T_S) for row in rows]
+    state = engine.ReplayState.initial(exp)
+    steps = []
+    for row in rows:
+        state, s = observer.step(state, *row, exp, T_S)
+        steps.append(s)
+    return state, steps
 
 
 def test_hand_made_hold_and_skip_case_reference():
@@ -99,11 +103,10 @@ def test_skip_until_every_signal_was_seen(engine_name):
 
 
 def test_sign_model_above_measured_raises_the_estimate():
-    state = observer.ObserverState.initial(EXP)
-    s = observer.step(state, 10.0, 1000.0, 8300.0, EXP, T_S)  # model (~410 N·m) ≫ 10
+    state = engine.ReplayState.initial(EXP)
+    _, s = observer.step(state, 10.0, 1000.0, 8300.0, EXP, T_S)  # model (~410 N·m) ≫ 10
     assert s.e_nm > 0.0 and s.T_hat_c > EXP.T_init_c
-    state = observer.ObserverState.initial(EXP)
-    s = observer.step(state, 1e4, 1000.0, 8300.0, EXP, T_S)  # measured ≫ model: too hot
+    _, s = observer.step(state, 1e4, 1000.0, 8300.0, EXP, T_S)  # measured ≫ model: too hot
     assert s.e_nm < 0.0 and s.T_hat_c == EXP.material.T_inf_c and s.saturated
 
 
@@ -145,9 +148,9 @@ def test_converges_to_constant_input_steady_state(alloy, T_true):
 def test_step_model_uses_previous_estimate():
     """M_p,k is evaluated at T̂_{k−1} (no algebraic loop)."""
     exp = dataclasses.replace(EXP, twin=Twin(T_init_c=400.0))
-    state = observer.ObserverState.initial(exp)
-    s = observer.step(state, 150.0, 1000.0, 8300.0, exp, T_S)
+    state = engine.ReplayState.initial(exp)
+    state, s = observer.step(state, 150.0, 1000.0, 8300.0, exp, T_S)
     assert s.M_p_nm == torque.process_torque_nm(400.0, 1000.0, 8300.0, exp.material, exp.tool)
-    s2 = observer.step(state, 150.0, 1000.0, 8300.0, exp, T_S)
+    state, s2 = observer.step(state, 150.0, 1000.0, 8300.0, exp, T_S)
     assert s2.M_p_nm == torque.process_torque_nm(s.T_hat_c, 1000.0, 8300.0, exp.material,
                                                  exp.tool)

@@ -1,0 +1,106 @@
+"""numba compilation of the model's plain-Python functions (numba imported on first use).
+
+The equations of spec §3–§5 are written once, as plain scalar Python functions marked
+with :func:`scalar`. The reference engine calls them as they are. :func:`compiled` turns
+a loop that composes them (the replay kernel, the plant) into one numba function: every
+marked function it reaches is compiled with ``njit(inline="always")`` from the *same*
+source, in a copy of its module's namespace where its own callees are compiled too (the
+way pvlib's ``spa.py`` compiles its equations). No fastmath: the compiled and the
+plain-Python evaluation perform the same IEEE operations and call the same C library.
+
+The loop itself is compiled with ``cache=True``. numba keys a cache to the file of the
+loop only, so the name the loop is compiled under carries a digest of the sources of
+:mod:`fswlog.model`, :mod:`fswlog.signals` and the loop's own module: editing any
+equation compiles afresh instead of loading a stale cache.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import sys
+import types
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+_MARK = "__fswlog_scalar__"
+_inline: dict[Callable[..., Any], Any] = {}
+_loops: dict[Callable[..., Any], Any] = {}
+
+
+def scalar(func: F) -> F:
+    """Mark *func* as a scalar model function that :func:`compiled` inlines (no-op in
+    plain Python)."""
+    setattr(func, _MARK, True)
+    return func
+
+
+def _namespace(func: Callable[..., Any]) -> dict[str, Any]:
+    """A copy of *func*'s module globals with every marked function swapped for its
+    inlined numba version."""
+    ns = dict(func.__globals__)  # type: ignore[attr-defined]
+    for name, value in ns.items():
+        if callable(value) and getattr(value, _MARK, False):
+            ns[name] = _inlined(value)
+    return ns
+
+
+def _clone(func: Callable[..., Any], ns: dict[str, Any], qualname: str) -> types.FunctionType:
+    code = func.__code__  # type: ignore[attr-defined]
+    clone = types.FunctionType(code, ns, func.__name__,
+                               func.__defaults__)  # type: ignore[attr-defined]
+    clone.__qualname__ = qualname
+    clone.__module__ = func.__module__
+    return clone
+
+
+def _inlined(func: Callable[..., Any]) -> Any:
+    if func not in _inline:
+        import numba
+
+        # registered before its namespace is built, so recursive lookups terminate
+        _inline[func] = None
+        ns: dict[str, Any] = {}
+        dispatcher = numba.njit(inline="always")(_clone(func, ns, func.__qualname__))
+        _inline[func] = dispatcher
+        ns.update(_namespace(func))
+    return _inline[func]
+
+
+def source_digest(*modules: str) -> str:
+    """SHA-256 (first 12 hex digits) of the sources of :mod:`fswlog.model`,
+    :mod:`fswlog.signals` and the named modules."""
+    model = Path(__file__).resolve().parent
+    files = sorted(model.glob("*.py")) + [model.parent / "signals.py"]
+    files += [Path(sys.modules[m].__file__ or "") for m in modules]
+    h = hashlib.sha256()
+    for path in files:
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def compiled(loop: Callable[..., Any]) -> Any:
+    """*loop* compiled with ``njit(cache=True, nogil=True)``, its marked callees inlined.
+
+    Parameters
+    ----------
+    loop
+        A plain-Python function over arrays (e.g. :func:`fswlog.model.kernel.replay`).
+
+    Returns
+    -------
+    The numba dispatcher (created once per process).
+    """
+    if loop not in _loops:
+        import numba
+
+        digest = source_digest(loop.__module__)
+        clone = _clone(loop, _namespace(loop), f"{loop.__qualname__}_{digest}")
+        _loops[loop] = numba.njit(cache=True, nogil=True)(clone)
+    return _loops[loop]
+
+
+__all__ = ["scalar", "compiled", "source_digest"]
