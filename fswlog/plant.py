@@ -13,10 +13,13 @@ Everything here is SIMULATED. The plant is deliberately *not* the digital twin o
   pressure), plus idle torque, acceleration torque, robot vibration and noise;
 - the thermocouple lags, is noisy, is sent at 10 Hz and drops samples.
 
-The physics is a set of plain functions (numpy, also usable on scalars) plus one compiled
-time-stepping kernel :func:`advance` that the simulation driver (:mod:`fswlog.simulate`)
+The physics is a set of plain scalar functions (array versions loop over them) plus one
+time-stepping loop :func:`advance`, compiled with the twin's own equations inlined
+(:func:`fswlog.model.jit.compiled`), that the simulation driver (:mod:`fswlog.simulate`)
 calls over the whole weld (open loop) or one step at a time (closed loop, the spindle
-receiving the command n_set,k from step k+1 on, spec §6).
+receiving the command n_set,k from step k+1 on, spec §6). The process torque and the idle
+torque are the twin's functions (:mod:`fswlog.model.torque`, :mod:`fswlog.model.spindle`),
+evaluated with the twin's per-run constants (:class:`fswlog.model.parameters.ReplayParameters`).
 
 References
 ----------
@@ -36,10 +39,14 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
-from numba import njit
 
 from .errors import ParameterError
-from .params import Experiment
+from .model import spindle, torque
+from .model.jit import compiled, scalar
+from .model.parameters import ReplayParameters
+from .model.spindle import idle_torque_at
+from .model.torque import process_torque_at
+from .params import Experiment, Tool
 
 #: 1 in/min in mm/min.
 MM_PER_IN = 25.4
@@ -200,103 +207,105 @@ def plant_dict(p: PlantParams) -> dict[str, Any]:
 HEAT_INDEX_K: dict[str, float] = {"EN AW-6082-T6": 0.80, "EN AW-5083-H111": 0.72}
 
 
-def pseudo_heat_index(n_rpm, v_mm_min):
+@scalar
+def pseudo_heat_index_at(n_rpm: float, v_mm_min: float) -> float:
     """Pseudo-heat index n²/(v·10⁴) with n in 1/min and v in in/min. [-]"""
-    v_in = np.asarray(v_mm_min, dtype=np.float64) / MM_PER_IN
-    n = np.asarray(n_rpm, dtype=np.float64)
-    return n * n / (v_in * 1.0e4)
+    return n_rpm * n_rpm / (v_mm_min / MM_PER_IN * 1.0e4)
 
 
-def effective_speed(v_mm_min, dwell_speed_mm_min: float):
+@scalar
+def effective_speed_at(v_mm_min: float, dwell_speed_mm_min: float) -> float:
     """Welding speed seen by the heat balance: (v⁴ + v_d⁴)^(1/4) [mm/min].
 
     At rest (dwell) the heat still flows away as if the tool moved at v_d; fast welds are
     colder than their dwell, which is why they show a temperature drop when the welding
     motion starts.
     """
-    v = np.asarray(v_mm_min, dtype=np.float64)
-    return (v ** 4 + dwell_speed_mm_min ** 4) ** 0.25
+    return (v_mm_min ** 4 + dwell_speed_mm_min ** 4) ** 0.25
 
 
-def soft_saturation(u, start: float, maximum: float):
+@scalar
+def soft_saturation_at(u: float, start: float, maximum: float) -> float:
     """u below *start*, then a tanh knee that approaches *maximum*. [-]"""
-    u = np.asarray(u, dtype=np.float64)
-    span = maximum - start
-    return np.where(u <= start, u, start + span * np.tanh((u - start) / span))
+    if u > start:
+        return start + (maximum - start) * math.tanh((u - start) / (maximum - start))
+    return u
 
 
-def steady_state_temperature(n_rpm, v_mm_min, F_z_n, *, T_m_c: float, p: PlantParams):
+@scalar
+def steady_state_at(n_rpm: float, v_mm_min: float, F_z_n: float, heat_index_k: float,
+                    alpha: float, gamma: float, force_ref_n: float, dwell_speed_mm_min: float,
+                    saturation_start: float, saturation_max: float, T_m_c: float) -> float:
     """Steady weld temperature of the plant [°C] at the probe thermocouple.
 
     T/T_m = h(K·(F_z/F_ref)^γ·(n²/(v_eff·10⁴))^α) with h the soft saturation and v_eff
-    from :func:`effective_speed`; rises with n and F_z, falls with v.
+    from :func:`effective_speed_at`; rises with n and F_z, falls with v.
     """
-    v_eff = effective_speed(v_mm_min, p.dwell_speed_mm_min)
-    x = pseudo_heat_index(n_rpm, v_eff)
-    f = np.maximum(np.asarray(F_z_n, dtype=np.float64), 0.0) / p.force_ref_n
-    u = p.heat_index_k * f ** p.force_exponent * x ** p.heat_index_alpha
-    return T_m_c * soft_saturation(u, p.saturation_start, p.saturation_max)
+    x = pseudo_heat_index_at(n_rpm, effective_speed_at(v_mm_min, dwell_speed_mm_min))
+    u = heat_index_k * (max(F_z_n, 0.0) / force_ref_n) ** gamma * x ** alpha
+    return T_m_c * soft_saturation_at(u, saturation_start, saturation_max)
+
+
+def _looped(func: Any, *args: Any) -> np.ndarray:
+    arrays = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in args))
+    flat = [a.ravel().tolist() for a in arrays]
+    out = np.array([func(*v) for v in zip(*flat, strict=True)], dtype=np.float64)
+    return out.reshape(arrays[0].shape)
+
+
+def pseudo_heat_index(n_rpm: Any, v_mm_min: Any) -> np.ndarray:
+    """:func:`pseudo_heat_index_at` over arrays. [-]"""
+    return _looped(pseudo_heat_index_at, n_rpm, v_mm_min)
+
+
+def effective_speed(v_mm_min: Any, dwell_speed_mm_min: float) -> np.ndarray:
+    """:func:`effective_speed_at` over an array. [mm/min]"""
+    return _looped(lambda v: effective_speed_at(v, dwell_speed_mm_min), v_mm_min)
+
+
+def soft_saturation(u: Any, start: float, maximum: float) -> np.ndarray:
+    """:func:`soft_saturation_at` over an array. [-]"""
+    return _looped(lambda x: soft_saturation_at(x, start, maximum), u)
+
+
+def steady_state_temperature(n_rpm: Any, v_mm_min: Any, F_z_n: Any, *, T_m_c: float,
+                             p: PlantParams) -> np.ndarray:
+    """:func:`steady_state_at` over arrays, with the settings of *p*. [°C]"""
+    return _looped(lambda n, v, F: steady_state_at(
+        n, v, F, p.heat_index_k, p.heat_index_alpha, p.force_exponent, p.force_ref_n,
+        p.dwell_speed_mm_min, p.saturation_start, p.saturation_max, T_m_c),
+        n_rpm, v_mm_min, F_z_n)
 
 
 def probe_geometry_mm3(r_s_mm: float, r_p_mm: float, l_p_mm: float, alpha_p_deg: float) -> float:
-    """Geometry integral G of spec §3 step 8 [mm³]."""
-    ta = math.tan(math.radians(alpha_p_deg))
-    ca = math.cos(math.radians(alpha_p_deg))
-    return ((r_s_mm ** 3 - (r_p_mm + ta * l_p_mm) ** 3) / 3.0
-            + l_p_mm * (r_p_mm ** 2 + r_p_mm * l_p_mm * ta + l_p_mm ** 2 * ta ** 2 / 3.0) / ca
-            + r_p_mm ** 3 / 3.0)
+    """Geometry integral G of spec §3 step 8 (:func:`fswlog.model.torque.geometry_factor_mm3`)
+    [mm³]."""
+    return torque.geometry_factor_mm3(Tool(r_s_mm=r_s_mm, r_p_mm=r_p_mm, l_p_mm=l_p_mm,
+                                           alpha_p_deg=alpha_p_deg))
 
 
-def _material_vector(exp: Experiment) -> np.ndarray:
-    m, t = exp.material, exp.tool
-    return np.array([m.mu, m.j, m.A_mpa, m.B_mpa, m.C, m.m, m.k, m.eps0_per_s, m.T_inf_c,
-                     m.T_m_c, m.w_mm, m.E_mpa, t.r_s_mm, t.r_p_mm,
-                     probe_geometry_mm3(t.r_s_mm, t.r_p_mm, t.l_p_mm, t.alpha_p_deg),
-                     1.0 if exp.twin.friction == "coulomb" else 0.0])
-
-
-@njit(cache=True)
-def _process_torque(T, n, F, mat):  # pragma: no cover - compiled
-    mu, j, A, B, C, m, k, eps0 = mat[0], mat[1], mat[2], mat[3], mat[4], mat[5], mat[6], mat[7]
-    T_inf, T_m, w, E, r_s, r_p, G, coulomb = (mat[8], mat[9], mat[10], mat[11], mat[12],
-                                              mat[13], mat[14], mat[15])
-    theta = (T - T_inf) / (T_m - T_inf)
-    theta = min(max(theta, 0.0), 1.0)
-    eps = A / E
-    rate = (2.0 * math.pi * abs(n) / (8.0 * w)) * (3.0 * r_p + r_s) / 60.0
-    rate = max(rate, eps0)
-    sigma = (A + B * eps ** k) * (1.0 + C * math.log(rate / eps0)) * (1.0 - theta ** m)
-    tau_s = sigma / math.sqrt(3.0)
-    if coulomb > 0.5:
-        tau_f = mu * F / (math.pi * r_s ** 2)
-    else:
-        tau_f = mu * F / (math.pi * (r_s / 1000.0) ** 3) / 1.0e6
-    if tau_s > 0.0 and tau_f > 0.0:
-        tau_c = tau_s * math.tanh((tau_f / tau_s) ** j) ** (1.0 / j)
-    else:
-        tau_c = 0.0
-    return 2.0 * math.pi * tau_c * G / 1000.0
-
-
-def process_torque(T_c, n_rpm, F_z_n, exp: Experiment) -> np.ndarray:
-    """The paper's process torque M_p(T, n, F_z) (spec §3, eqs. 1–8) [N·m].
+def process_torque(T_c: Any, n_rpm: Any, F_z_n: Any, exp: Experiment) -> np.ndarray:
+    """The paper's process torque M_p(T, n, F_z) (spec §3, eqs. 1–8) [N·m]
+    (:func:`fswlog.model.torque.process_torque_nm`).
 
     The plant evaluates it at the TRUE temperature; the twin at its estimate.
     """
-    mat = _material_vector(exp)
-    T, n, F = np.broadcast_arrays(np.asarray(T_c, float), np.asarray(n_rpm, float),
-                                  np.asarray(F_z_n, float))
-    out = np.empty(T.shape)
-    for i in np.ndindex(T.shape):
-        out[i] = _process_torque(float(T[i]), float(n[i]), float(F[i]), mat)
-    return out
+    return np.asarray(torque.process_torque_nm(T_c, n_rpm, F_z_n, exp.material, exp.tool,
+                                               exp.twin.friction), dtype=np.float64)
 
 
-def idle_torque(n_rpm, table) -> np.ndarray:
-    """Idle torque from a table of (n [1/min], M_I [N·m]), linear, end values held."""
-    rpm = np.array([r for r, _ in table])
-    nm = np.array([m for _, m in table])
-    return np.interp(np.abs(np.asarray(n_rpm, dtype=np.float64)), rpm, nm)
+def idle_torque(n_rpm: Any, table: tuple[tuple[float, float], ...]) -> np.ndarray:
+    """Idle torque from a table of (n [1/min], M_I [N·m]), linear, end values held
+    (:func:`fswlog.model.spindle.idle_torque_nm`)."""
+    return np.asarray(spindle.idle_torque_nm(n_rpm, table), dtype=np.float64)
+
+
+@scalar
+def _process_torque_nm(T_c: float, n_rpm: float, F_z_n: float, c: ReplayParameters) -> float:
+    """M_p (spec §3) with the twin's per-run constants *c*. [N·m]"""
+    return process_torque_at(T_c, n_rpm, F_z_n, c.T_inf_c, c.T_m_c, c.m, c.strength_mpa, c.C,
+                             c.eps0_per_s, c.rate_coef, c.friction_coef, c.j, c.q_sat,
+                             c.torque_per_stress)[0]
 
 
 # --- torque mismatch --------------------------------------------------------------------
@@ -386,33 +395,24 @@ def parameter_vector(p: PlantParams, exp: Experiment, sample_period_s: float) ->
     return out
 
 
-@njit(cache=True)
-def _steady(n, v, F, par):  # pragma: no cover - compiled
-    vd = par[P_VD]
-    v_eff = (v ** 4 + vd ** 4) ** 0.25
-    x = n * n / (v_eff / MM_PER_IN * 1.0e4)
-    u = par[P_K] * (max(F, 0.0) / par[P_FREF]) ** par[P_GAMMA] * x ** par[P_ALPHA]
-    s0, s1 = par[P_SAT0], par[P_SAT1]
-    if u > s0:
-        u = s0 + (s1 - s0) * math.tanh((u - s0) / (s1 - s0))
-    return par[P_TM] * u
+def advance(k0: int, k1: int, n_set: np.ndarray, engagement: np.ndarray,
+            v_true: np.ndarray, F_set: np.ndarray, on_strip: np.ndarray, noise: np.ndarray,
+            state: np.ndarray, par: np.ndarray, twin: ReplayParameters, idle_x: np.ndarray,
+            idle_y: np.ndarray, idle_s: np.ndarray, out_torque: np.ndarray,
+            out_speed: np.ndarray, out_force: np.ndarray, out_T: np.ndarray,
+            out_n_true: np.ndarray, out_F_true: np.ndarray, out_M_proc: np.ndarray) -> None:
+    """Advance the plant over steps k0 ≤ k < k1 (in place; the loop :func:`_advance`,
+    compiled). Arguments as for :func:`_advance`."""
+    compiled(_advance)(k0, k1, n_set, engagement, v_true, F_set, on_strip, noise, state, par,
+                       twin, idle_x, idle_y, idle_s, out_torque, out_speed, out_force, out_T,
+                       out_n_true, out_F_true, out_M_proc)
 
 
-@njit(cache=True)
-def _interp(x, xs, ys):  # pragma: no cover - compiled
-    if x <= xs[0]:
-        return ys[0]
-    n = xs.shape[0]
-    if x >= xs[n - 1]:
-        return ys[n - 1]
-    i = np.searchsorted(xs, x) - 1
-    return ys[i] + (ys[i + 1] - ys[i]) * (x - xs[i]) / (xs[i + 1] - xs[i])
-
-
-@njit(cache=True)
-def advance(k0, k1, n_set, engagement, v_true, F_set, on_strip, noise, state, par, mat,
-            idle_rpm, idle_nm, out_torque, out_speed, out_force, out_T, out_n_true,
-            out_F_true, out_M_proc):  # pragma: no cover - compiled
+def _advance(k0: int, k1: int, n_set: Any, engagement: Any, v_true: Any, F_set: Any,
+             on_strip: Any, noise: Any, state: Any, par: Any, twin: ReplayParameters,
+             idle_x: Any, idle_y: Any, idle_s: Any, out_torque: Any, out_speed: Any,
+             out_force: Any, out_T: Any, out_n_true: Any, out_F_true: Any,
+             out_M_proc: Any) -> None:
     """Advance the plant over steps k0 ≤ k < k1 (in place).
 
     Parameters
@@ -426,8 +426,12 @@ def advance(k0, k1, n_set, engagement, v_true, F_set, on_strip, noise, state, pa
     noise
         (k, 6) standard-normal-derived noise already scaled: torque white, torque process,
         speed, force white, force disturbance, spare.
-    state, par, mat
-        State vector (updated), :func:`parameter_vector`, material vector.
+    state, par
+        State vector (updated), :func:`parameter_vector`.
+    twin
+        The twin's per-run constants (material, tool, friction variant) for M_p.
+    idle_x, idle_y, idle_s
+        Idle-torque table: speeds [1/min], torques [N·m], segment slopes [N·m·min].
     out_*
         Quantised measurements (torque 0.01 N·m, speed 0.1 1/min, force 1 N) and the
         true temperature, speed, force and process torque, written at rows k0..k1−1.
@@ -460,7 +464,9 @@ def advance(k0, k1, n_set, engagement, v_true, F_set, on_strip, noise, state, pa
         eng = engagement[k]
         v = v_true[k]
         if eng > 0.0:
-            T_ss = _steady(n, v, F, par) + par[P_JOINT_DT]
+            T_ss = steady_state_at(n, v, F, par[P_K], par[P_ALPHA], par[P_GAMMA], par[P_FREF],
+                                   par[P_VD], par[P_SAT0], par[P_SAT1],
+                                   par[P_TM]) + par[P_JOINT_DT]
             target = T_inf + (T_ss - T_inf) * eng ** par[P_PLUNGE_EXP]
         else:
             target = T_inf
@@ -475,9 +481,9 @@ def advance(k0, k1, n_set, engagement, v_true, F_set, on_strip, noise, state, pa
         inv_tau = eng / par[P_TAU_SLOW] + (1.0 - eng) / par[P_TAU_AIR]
         if eng > 0.0 and state[S_T_SLOW] < target:
             # heat generation ∝ flow stress: cold material heats up faster
-            m_target = _process_torque(target, n, F, mat)
+            m_target = _process_torque_nm(target, n, F, twin)
             if m_target > 0.0:
-                boost = _process_torque(state[S_T_SLOW], n, F, mat) / m_target
+                boost = _process_torque_nm(state[S_T_SLOW], n, F, twin) / m_target
                 inv_tau *= min(max(boost, 1.0), par[P_BOOST])
         a_s = ts * inv_tau / (1.0 + ts * inv_tau)
         state[S_T_SLOW] += a_s * (target - state[S_T_SLOW])
@@ -485,10 +491,10 @@ def advance(k0, k1, n_set, engagement, v_true, F_set, on_strip, noise, state, pa
         phi = par[P_FAST_FRAC] * eng
         T = phi * state[S_T_FAST] + (1.0 - phi) * state[S_T_SLOW]
         # torque: process (true T) × factor + mismatch, idle, acceleration, vibration
-        M_proc = eng * (par[P_TORQ_F] * _process_torque(T, n, F, mat) + par[P_TORQ_OFF])
+        M_proc = eng * (par[P_TORQ_F] * _process_torque_nm(T, n, F, twin) + par[P_TORQ_OFF])
         M_proc = max(M_proc, 0.0)
         M = (M_proc * (1.0 + par[P_VIB_M1] * z + par[P_VIB_M2] * z * z)
-             + par[P_IDLE_F] * _interp(n, idle_rpm, idle_nm)
+             + par[P_IDLE_F] * idle_torque_at(n, idle_x, idle_y, idle_s, 0)[0]
              + par[P_INERTIA] * ndot * 2.0 * math.pi / 60.0
              + eng * noise[k, 1] + noise[k, 0])
         Fm = F + eng * par[P_VIB_F] * z + noise[k, 4] * (F_set[k] > 0.0) + noise[k, 3]
@@ -564,6 +570,10 @@ __all__ = [
     "HEAT_INDEX_K",
     "MISMATCH_SPEEDS_MM_MIN",
     "MISMATCH_TABLE_NM",
+    "pseudo_heat_index_at",
+    "effective_speed_at",
+    "soft_saturation_at",
+    "steady_state_at",
     "pseudo_heat_index",
     "effective_speed",
     "soft_saturation",

@@ -42,6 +42,8 @@ import numpy as np
 from . import __version__
 from . import params as params_mod
 from . import plant as pl
+from .model.parameters import ReplayParameters
+from .model.spindle import idle_table_arrays, idle_table_slopes
 from .errors import FswlogError, OutputExistsError, ParameterError
 from .params import Experiment
 
@@ -362,14 +364,14 @@ def simulate(experiment: int | Experiment, *, duration_s: float | None = None,
     rng = np.random.default_rng(p.seed)
     noise = _noise(rng, n, p, ts)
     par = pl.parameter_vector(p, exp, ts)
-    mat = pl._material_vector(exp)
-    idle = np.array(exp.twin.idle_torque_table, dtype=np.float64)
-    idle_rpm, idle_nm = np.ascontiguousarray(idle[:, 0]), np.ascontiguousarray(idle[:, 1])
+    twin = ReplayParameters.from_experiment(exp, ts)
+    idle_x, idle_y = (a.copy() for a in idle_table_arrays(exp.twin.idle_torque_table))
+    idle_s = idle_table_slopes(exp.twin.idle_torque_table).copy()
     state = pl.initial_state(float(sch.n_set_operator_rpm[0]), exp.material.T_inf_c)
     out = {k: np.zeros(n) for k in ("M", "n", "F", "T", "n_true", "F_true", "M_proc")}
     n_set = sch.n_set_operator_rpm.copy()
     args = (sch.engagement, sch.welding_speed_mm_min, sch.force_set_n, sch.on_strip, noise,
-            state, par, mat, idle_rpm, idle_nm, out["M"], out["n"], out["F"], out["T"],
+            state, par, twin, idle_x, idle_y, idle_s, out["M"], out["n"], out["F"], out["T"],
             out["n_true"], out["F_true"], out["M_proc"])
     T_hat = None
     if sch.active is None:
@@ -423,7 +425,7 @@ def _closed_loop(exp: Experiment, sch: Schedule, n_set: np.ndarray, args: tuple,
     command n_set,k the spindle receives from step k+1 on (spec §6)."""
     assert sch.active is not None
     n = len(n_set)
-    M, n_meas, F = args[10], args[11], args[12]
+    M, n_meas, F = args[11], args[12], args[13]
     active = sch.active
     T_set = np.full(n, float(exp.controller.T_set_c))
     T_hat = np.full(n, np.nan)

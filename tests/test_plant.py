@@ -13,6 +13,8 @@ from hypothesis import strategies as st
 from fswlog import params
 from fswlog import plant as pl
 from fswlog.errors import ParameterError
+from fswlog.model import spindle
+from fswlog.model.parameters import ReplayParameters
 
 EXP_6082 = params.Experiment()
 EXP_5083 = params.from_dict({"experiment": {"alloy": "EN AW-5083-H111"}})
@@ -157,13 +159,14 @@ def test_ar1_noise_statistics():
 def _run_plant(n_set, eng, v, F, p=P, exp=EXP_6082, ts=0.001):
     n = len(n_set)
     par = pl.parameter_vector(p, exp, ts)
-    mat = pl._material_vector(exp)
-    idle = np.array(exp.twin.idle_torque_table)
+    twin = ReplayParameters.from_experiment(exp, ts)
+    table = exp.twin.idle_torque_table
+    idle_x, idle_y = (a.copy() for a in spindle.idle_table_arrays(table))
     out = [np.zeros(n) for _ in range(7)]
     state = pl.initial_state(float(n_set[0]), 25.0)
     pl.advance(0, n, np.asarray(n_set, float), np.asarray(eng, float), np.asarray(v, float),
-               np.asarray(F, float), np.zeros(n), np.zeros((n, 6)), state, par, mat,
-               np.ascontiguousarray(idle[:, 0]), np.ascontiguousarray(idle[:, 1]), *out)
+               np.asarray(F, float), np.zeros(n), np.zeros((n, 6)), state, par, twin,
+               idle_x, idle_y, spindle.idle_table_slopes(table).copy(), *out)
     return out, state
 
 

@@ -40,7 +40,7 @@ def scalar(func: F) -> F:
 def _namespace(func: Callable[..., Any]) -> dict[str, Any]:
     """A copy of *func*'s module globals with every marked function swapped for its
     inlined numba version."""
-    ns = dict(func.__globals__)  # type: ignore[attr-defined]
+    ns = dict(func.__globals__)
     for name, value in ns.items():
         if callable(value) and getattr(value, _MARK, False):
             ns[name] = _inlined(value)
@@ -48,9 +48,8 @@ def _namespace(func: Callable[..., Any]) -> dict[str, Any]:
 
 
 def _clone(func: Callable[..., Any], ns: dict[str, Any], qualname: str) -> types.FunctionType:
-    code = func.__code__  # type: ignore[attr-defined]
-    clone = types.FunctionType(code, ns, func.__name__,
-                               func.__defaults__)  # type: ignore[attr-defined]
+    code = func.__code__
+    clone = types.FunctionType(code, ns, func.__name__, func.__defaults__)
     clone.__qualname__ = qualname
     clone.__module__ = func.__module__
     return clone

@@ -17,13 +17,12 @@ rows of :data:`Row` and the state array (:data:`~fswlog.model.state.Slot`).
 
 from __future__ import annotations
 
-from enum import IntEnum
 from typing import Any
 
 from ..signals import CONTROLLER_OUTPUTS, REPLAY_SIGNALS
 from .controller import l1_step
 from .observer import observer_step
-from .state import Slot
+from .state import Slot, index_enum
 
 #: Twin outputs (every replay signal except time and the controller's), in row order.
 TWIN_ROWS: tuple[str, ...] = tuple(
@@ -31,9 +30,9 @@ TWIN_ROWS: tuple[str, ...] = tuple(
 #: Controller outputs, in row order after :data:`TWIN_ROWS`.
 CONTROLLER_ROWS: tuple[str, ...] = tuple(CONTROLLER_OUTPUTS)
 
-#: Row of each output signal in the output block.
-Row = IntEnum("Row", [(name, i) for i, name in enumerate(TWIN_ROWS + CONTROLLER_ROWS)],  # type: ignore[misc]
-              module=__name__)
+#: Row of each output signal in the output block (members generated from the signal
+#: names, so a type checker cannot know them: Any).
+Row: Any = index_enum("Row", TWIN_ROWS + CONTROLLER_ROWS, __name__)
 
 
 def replay(M_s: Any, n: Any, F_z: Any, n_set_log: Any, active: Any, r: Any, p: Any,

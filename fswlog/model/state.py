@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 from enum import IntEnum
+from typing import Any
 
 import numpy as np
 
@@ -125,12 +126,18 @@ class ReplayState:
         return tuple(np.array(vals, dtype=np.float64).view(np.int64).tolist())
 
 
+def index_enum(name: str, members: tuple[str, ...], module: str) -> Any:
+    """An :class:`~enum.IntEnum` *name* whose members are *members* numbered from 0 (numba
+    folds them to constants). Typed Any: its members are not known before run time."""
+    return IntEnum(name, [(member, i) for i, member in enumerate(members)], module=module)
+
+
 _ARRAY_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(ReplayState))[1:]
 _FLAG_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(ReplayState)
                                       if f.type in ("bool", bool))
 
-#: Index of each :class:`ReplayState` field (after ``step``) in the state array.
-Slot = IntEnum("Slot", [(name, i) for i, name in enumerate(_ARRAY_FIELDS)],  # type: ignore[misc]
-               module=__name__)
+#: Index of each :class:`ReplayState` field (after ``step``) in the state array. Its
+#: members are generated from the fields, so a type checker cannot know them (Any).
+Slot: Any = index_enum("Slot", _ARRAY_FIELDS, __name__)
 
-__all__ = ["ReplayState", "Slot"]
+__all__ = ["ReplayState", "Slot", "index_enum"]
