@@ -102,4 +102,9 @@ def compiled(loop: Callable[..., Any]) -> Any:
     return _loops[loop]
 
 
-__all__ = ["scalar", "compiled", "source_digest"]
+def dispatchers() -> dict[str, Any]:
+    """The loops compiled so far in this process, by qualified name (for cache probes)."""
+    return {f"{loop.__module__}.{loop.__qualname__}": d for loop, d in _loops.items()}
+
+
+__all__ = ["scalar", "compiled", "source_digest", "dispatchers"]
