@@ -29,14 +29,16 @@ engines are compared in the tests.
 
 Details
 -------
-Engines. ``engine="reference"`` runs the plain-Python model modules
-(:mod:`fswlog.model.observer`, :mod:`fswlog.model.controller`, which call
-:mod:`fswlog.model.torque` and :mod:`fswlog.model.spindle`) one step at a time: slow
-(tens of µs per step), readable, the definition the tests check the vectors against.
-``engine="compiled"`` (the default) runs :func:`fswlog.model.kernel.replay`, a numba
-loop that performs the same floating-point operations in the same order; on this
-project's test data the two agree bit for bit (docs/model.md). numba is imported on the
-first compiled run only, so ``import fswlog.engine`` stays cheap.
+Engines. Both run the one replay loop :func:`fswlog.model.kernel.replay`, which composes
+the step functions :func:`fswlog.model.observer.observer_step` and
+:func:`fswlog.model.controller.l1_step` (and through them the equations of
+:mod:`fswlog.model.torque` and :mod:`fswlog.model.spindle`). ``engine="reference"`` runs
+it as plain Python on Python floats: slow (µs per step), the definition the tests check
+the vectors against. ``engine="compiled"`` (the default) runs the same source compiled by
+numba (:func:`fswlog.model.jit.compiled`); the two agree bit for bit (docs/model.md).
+numba is imported on the first compiled run only, so ``import fswlog.engine`` stays
+cheap. The state crosses calls as :class:`~fswlog.model.state.ReplayState` (re-exported
+here), the per-run constants as :class:`~fswlog.model.parameters.ReplayParameters`.
 
 Outputs. Every output is a float64 array of the input length; flags are 0.0/1.0.
 The arrays of one call are rows of one block (views): copy one before mutating it if
@@ -88,6 +90,7 @@ import numpy as np
 from .errors import InputError, ParameterError
 from .model import kernel as _kernel
 from .model import spindle as _spindle
+from .model.jit import compiled
 from .model.parameters import ReplayParameters
 from .model.state import ReplayState
 from .params import Experiment
@@ -384,19 +387,20 @@ def run(inputs: ReplayInputs, exp: Experiment, sample_period_s: float, *,
 _EMPTY_F = np.empty(0, dtype=np.float64)
 _EMPTY_B = np.empty(0, dtype=np.bool_)
 # (exp, T_s) -> (parameters, idle_x, idle_y, idle_s); identity-keyed (Experiment is frozen)
-_param_cache: list[tuple[Experiment, float, tuple[ReplayParameters, np.ndarray, np.ndarray,
+_param_cache: list[tuple[Experiment, float, tuple[tuple[float, ...], np.ndarray, np.ndarray,
                                                   np.ndarray]]] = []
 
 
-def _kernel_parameters(exp: Experiment, T_s: float) -> tuple[ReplayParameters, np.ndarray,
+def _kernel_parameters(exp: Experiment, T_s: float) -> tuple[tuple[float, ...], np.ndarray,
                                                              np.ndarray, np.ndarray]:
-    """(parameters, idle_x, idle_y, idle_s) of one run, cached per experiment object."""
+    """(constants, idle_x, idle_y, idle_s) of one run, cached per experiment object; the
+    constants are ``tuple(ReplayParameters)``, a plain tuple (numba dispatches on it fast)."""
     for e, ts, arrays in _param_cache:
         if e is exp and ts == T_s:
             return arrays
     table = exp.twin.idle_torque_table
     ix, iy = _spindle.idle_table_arrays(table)
-    arrays = (ReplayParameters.from_experiment(exp, T_s),
+    arrays = (tuple(ReplayParameters.from_experiment(exp, T_s)),
               ix.copy(), iy.copy(),  # writable: one numba signature
               _spindle.idle_table_slopes(table).copy())
     _param_cache.insert(0, (exp, T_s, arrays))
@@ -407,8 +411,6 @@ def _kernel_parameters(exp: Experiment, T_s: float) -> tuple[ReplayParameters, n
 def _run_compiled(inputs: ReplayInputs, exp: Experiment, T_s: float, state: ReplayState,
                   n_set: np.ndarray | None, active: np.ndarray | None,
                   r: np.ndarray | None) -> ReplayResult:
-    from .model.jit import compiled
-
     p, idle_x, idle_y, idle_s = _kernel_parameters(exp, T_s)
     with_controller = active is not None
     n_steps = len(inputs)

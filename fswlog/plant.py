@@ -404,12 +404,12 @@ def advance(k0: int, k1: int, n_set: np.ndarray, engagement: np.ndarray,
     """Advance the plant over steps k0 ≤ k < k1 (in place; the loop :func:`_advance`,
     compiled). Arguments as for :func:`_advance`."""
     compiled(_advance)(k0, k1, n_set, engagement, v_true, F_set, on_strip, noise, state, par,
-                       twin, idle_x, idle_y, idle_s, out_torque, out_speed, out_force, out_T,
+                       tuple(twin), idle_x, idle_y, idle_s, out_torque, out_speed, out_force, out_T,
                        out_n_true, out_F_true, out_M_proc)
 
 
 def _advance(k0: int, k1: int, n_set: Any, engagement: Any, v_true: Any, F_set: Any,
-             on_strip: Any, noise: Any, state: Any, par: Any, twin: ReplayParameters,
+             on_strip: Any, noise: Any, state: Any, par: Any, constants: tuple[float, ...],
              idle_x: Any, idle_y: Any, idle_s: Any, out_torque: Any, out_speed: Any,
              out_force: Any, out_T: Any, out_n_true: Any, out_F_true: Any,
              out_M_proc: Any) -> None:
@@ -428,14 +428,16 @@ def _advance(k0: int, k1: int, n_set: Any, engagement: Any, v_true: Any, F_set: 
         speed, force white, force disturbance, spare.
     state, par
         State vector (updated), :func:`parameter_vector`.
-    twin
-        The twin's per-run constants (material, tool, friction variant) for M_p.
+    constants
+        ``tuple(ReplayParameters)``: the twin's per-run constants (material, tool,
+        friction variant) for M_p, as a plain tuple (fast numba dispatch).
     idle_x, idle_y, idle_s
         Idle-torque table: speeds [1/min], torques [N·m], segment slopes [N·m·min].
     out_*
         Quantised measurements (torque 0.01 N·m, speed 0.1 1/min, force 1 N) and the
         true temperature, speed, force and process torque, written at rows k0..k1−1.
     """
+    twin = ReplayParameters(*constants)
     ts = par[P_TS]
     a_n = ts / (par[P_TAU_N] + ts)
     a_f = ts / (par[P_TAU_FAST] + ts)

@@ -22,6 +22,7 @@ from typing import Any
 from ..signals import CONTROLLER_OUTPUTS, REPLAY_SIGNALS
 from .controller import l1_step
 from .observer import observer_step
+from .parameters import ReplayParameters
 from .state import Slot, index_enum
 
 #: Twin outputs (every replay signal except time and the controller's), in row order.
@@ -35,7 +36,8 @@ CONTROLLER_ROWS: tuple[str, ...] = tuple(CONTROLLER_OUTPUTS)
 Row: Any = index_enum("Row", TWIN_ROWS + CONTROLLER_ROWS, __name__)
 
 
-def replay(M_s: Any, n: Any, F_z: Any, n_set_log: Any, active: Any, r: Any, p: Any,
+def replay(M_s: Any, n: Any, F_z: Any, n_set_log: Any, active: Any, r: Any,
+           constants: tuple[float, ...],
            idle_x: Any, idle_y: Any, idle_s: Any, state: Any, out: Any, counts: Any,
            with_controller: bool) -> None:
     """Run spec §4 (and §5/§6 if *with_controller*) over all samples.
@@ -50,8 +52,9 @@ def replay(M_s: Any, n: Any, F_z: Any, n_set_log: Any, active: Any, r: Any, p: A
         Controller on at each step (spec §6).
     r : float64[N] (or [1]: the same for every step; [0] without controller)
         Set point per step. [°C]
-    p : ReplayParameters
-        Per-run constants (:class:`~fswlog.model.parameters.ReplayParameters`).
+    constants : tuple of float
+        ``tuple(ReplayParameters)``: the per-run constants as a plain tuple, which numba
+        dispatches on fast; the loop turns it back into the record.
     idle_x, idle_y, idle_s
         Idle-torque table: speeds [1/min], torques [N·m], segment slopes [N·m·min].
     state : float64[len(Slot)]
@@ -64,6 +67,7 @@ def replay(M_s: Any, n: Any, F_z: Any, n_set_log: Any, active: Any, r: Any, p: A
     with_controller
         Also run the controller (rows of :data:`CONTROLLER_ROWS`).
     """
+    p = ReplayParameters(*constants)
     x = state[Slot.x_c]
     T_hat = state[Slot.T_hat_c]
     n_f = state[Slot.n_f_rpm]

@@ -113,11 +113,11 @@ class ReplayState:
     @classmethod
     def from_array(cls, step: int, values: np.ndarray | list[float]) -> ReplayState:
         """The inverse of :meth:`to_array`: a state at *step* from its array of values."""
-        vals = [float(v) for v in values]
-        kw: dict[str, float | bool] = dict(zip(_ARRAY_FIELDS, vals, strict=True))
-        for name in _FLAG_FIELDS:
-            kw[name] = kw[name] != 0.0
-        return cls(step, **kw)  # type: ignore[arg-type]
+        vals: list[float | bool] = list(values.tolist() if isinstance(values, np.ndarray)
+                                        else values)
+        for i in _FLAG_SLOTS:
+            vals[i] = vals[i] != 0.0
+        return cls(step, *vals)  # type: ignore[arg-type]
 
     def bits(self) -> tuple[int, ...]:
         """The state as integers of its IEEE bit patterns: equal bits ⇔ equal tuples
@@ -133,8 +133,8 @@ def index_enum(name: str, members: tuple[str, ...], module: str) -> Any:
 
 
 _ARRAY_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(ReplayState))[1:]
-_FLAG_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(ReplayState)
-                                      if f.type in ("bool", bool))
+_FLAG_SLOTS: tuple[int, ...] = tuple(i for i, f in enumerate(fields(ReplayState)[1:])
+                                     if f.type in ("bool", bool))
 
 #: Index of each :class:`ReplayState` field (after ``step``) in the state array. Its
 #: members are generated from the fields, so a type checker cannot know them (Any).

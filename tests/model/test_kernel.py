@@ -54,7 +54,7 @@ def _run(loop, n: int, as_python: bool):
         ix, iy, isl = ix.tolist(), iy.tolist(), isl.tolist()
         state = state.tolist()
         counts = [0, 0]
-    loop(*args, p, ix, iy, isl, state, out, counts, True)
+    loop(*args, tuple(p), ix, iy, isl, state, out, counts, True)
     return out, list(state), list(counts)
 
 
