@@ -42,9 +42,9 @@ import numpy as np
 from . import __version__
 from . import params as params_mod
 from . import plant as pl
+from .errors import FswlogError, OutputExistsError, ParameterError
 from .model.parameters import ReplayParameters
 from .model.spindle import idle_table_arrays, idle_table_slopes
-from .errors import FswlogError, OutputExistsError, ParameterError
 from .params import Experiment
 
 DEFAULT_SAMPLE_PERIOD_S = 0.001

@@ -3,9 +3,10 @@
 :class:`ReplayParameters` is computed once per run from an
 :class:`~fswlog.params.Experiment` and a sample period by the per-run functions of
 :mod:`~fswlog.model.torque`, :mod:`~fswlog.model.spindle` and :func:`l1_coefficients`
-(spec §5 constants). The compiled kernel, the reference loop and the plant read it as a
-float64 array in the order of its fields (:meth:`ReplayParameters.to_array`), addressed
-through :data:`Param`, an :class:`~enum.IntEnum` generated from those fields.
+(spec §5 constants). It is a :class:`~typing.NamedTuple` rather than a dataclass because
+numba reads a named tuple by field name and by value: the replay loop, the step
+functions and the plant use ``p.T_inf_c`` in plain Python and compiled alike, and the
+compiled loop keeps every constant in a register instead of reloading it from memory.
 """
 
 from __future__ import annotations

@@ -449,8 +449,10 @@ def process_torque_at(T_c: float, n_rpm: float, F_z_n: float, T_inf_c: float, T_
         Spindle speed n. [1/min]
     F_z_n
         Axial force F_z. [N]
-    T_inf_c, T_m_c, m, strength_mpa, C, eps0_per_s, rate_coef, friction_coef, j, q_sat, torque_per_stress
+    T_inf_c, T_m_c, m, strength_mpa, C, eps0_per_s, rate_coef, friction_coef, j, q_sat
         Per-run constants (:class:`fswlog.model.parameters.ReplayParameters`).
+    torque_per_stress
+        2π·G/1000. [N·m/MPa]
 
     Returns
     -------
