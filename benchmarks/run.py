@@ -9,8 +9,8 @@ Measures, through the public library and the installed ``fswlog`` entry point on
 
 1. replay kernel (``fswlog.engine.run``): twin + observer and twin + observer + L1,
    samples/s, and the ratio to ``engine="reference"`` timed on the 100 k log;
-2. MCAP write (``fswlog.dataset.write_mcap`` → ``mcapio.Writer.write_columns``) and read
-   (``fswlog.mcapio.read`` into numpy; also ``dataset.read_mcap``) of the /weld channel
+2. MCAP write (``fswlog.dataset.write_mcap`` → ``fswlog.mcap.Writer.write_columns``) and read
+   (``fswlog.mcap.read`` into numpy; also ``dataset.read_mcap``) of the /weld channel
    (8 float64 fields per sample), the ratio to a plain mcap-library loop timed on 100 k
    rows, and ``rerun mcap check`` of every file written;
 3. end to end ``fswlog ingest`` → ``fswlog replay`` → ``fswlog report rmspe`` of generated
@@ -524,7 +524,7 @@ def _plain_read(path: Path) -> dict[str, np.ndarray]:
 
 
 def bench_mcap(sizes: tuple[int, ...], data: Data, tmp: Path) -> dict[str, Any]:
-    from fswlog import dataset, mcapio
+    from fswlog import dataset, mcap
 
     res: dict[str, Any] = {"fields": list(gen.WELD_FIELDS), "fswlog": {}, "plain": {}}
     for n in sizes:
@@ -537,9 +537,9 @@ def bench_mcap(sizes: tuple[int, ...], data: Data, tmp: Path) -> dict[str, Any]:
         doc["write"] = timing_doc(n, walls, cpus)
         doc["file_bytes"] = path.stat().st_size
         doc["bytes_per_sample"] = doc["file_bytes"] / n
-        walls, cpus = repeat(lambda: mcapio.read(str(path)), reps)
+        walls, cpus = repeat(lambda: mcap.read(str(path)), reps)
         doc["read"] = timing_doc(n, walls, cpus)
-        got = mcapio.read(str(path)).columns.get("/weld", {})
+        got = mcap.read(str(path)).columns.get("/weld", {})
         doc["roundtrip_exact"] = all(k in got and np.array_equal(got[k], c[k])
                                      for k in gen.WELD_FIELDS)
         del got

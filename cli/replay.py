@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+from typing import TYPE_CHECKING
 
 import click
 
@@ -17,6 +18,9 @@ from ._common import (
     meta_option,
     set_option,
 )
+
+if TYPE_CHECKING:
+    from fswlog.replay import ReplayOutcome
 
 
 @click.command()
@@ -97,7 +101,7 @@ def replay(files, output, meta, overrides, resample, mode, do_verify, tolerance,
         sys.exit(1)
 
 
-def _print(o) -> None:
+def _print(o: ReplayOutcome) -> None:
     rep = o.report
     mode_txt = {"off": "twin only", "closed_loop": "twin + controller (closed loop)",
                 "shadow": "twin + controller in SHADOW mode (not applied to the plant)"}
@@ -116,10 +120,10 @@ def _print(o) -> None:
     for w in rep.warnings:
         echo(f"  note: {w}")
     if o.verify:
-        for name, e in o.verify["signals"].items():
-            status = "OK" if e["first_step"] is None else (
-                f"DIFFERS from step {e['first_step']} (t = {e['first_time_s']:.6g} s), "
-                f"{e['steps_differing']} step(s)")
-            echo(f"  verify {name}: largest deviation {e['max_abs_diff']:.6g}, {status}")
+        for name, c in o.verify.signals.items():
+            status = "OK" if c.first_step is None else (
+                f"DIFFERS from step {c.first_step} (t = {c.first_time_s:.6g} s), "
+                f"{c.steps_differing} step(s)")
+            echo(f"  verify {name}: largest deviation {c.max_abs_diff:.6g}, {status}")
     if o.output:
         echo(f"wrote {o.output}")

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from .errors import FswlogError, InputError, OutputExistsError
-from .mcapio import atomic_output
+from .outputs import atomic_output
 
 
 @dataclass

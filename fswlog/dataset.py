@@ -267,9 +267,9 @@ def write_mcap(log: WeldLog, stream: Any, *, attachments: list[tuple[str, bytes,
     the data, then the ``replay`` record — so a reader meets everything it needs to
     interpret the data before the data (the streaming replay relies on it).
     """
-    from . import mcapio, schema
+    from . import mcap, schema
 
-    w = mcapio.Writer(stream, library=f"fswlog {__version__}")
+    w = mcap.Writer(stream, library=f"fswlog {__version__}")
     fds = schema.file_descriptor_set()
     sid = w.add_schema(schema.WELD, fds)
     origin = log_time_origin(log)
@@ -382,12 +382,12 @@ def read_mcap(path: str | os.PathLike[str], *,
         does not match its schema, or a ``time_s`` that is not finite and strictly
         increasing.
     """
-    from . import mcapio
+    from . import mcap
     from .errors import warn
 
     p = os.fspath(path)
-    c = mcapio.read(p, drop=drop)
-    by_topic: dict[str, mcapio.ChannelInfo] = {}
+    c = mcap.read(p, drop=drop)
+    by_topic: dict[str, mcap.ChannelInfo] = {}
     for ch in sorted(c.channels.values(), key=lambda ch: ch.id):
         by_topic.setdefault(ch.topic, ch)
     base_info = by_topic.get(BASE_TOPIC)

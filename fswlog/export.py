@@ -13,7 +13,7 @@ import numpy as np
 
 from .dataset import WeldLog, check_not_input
 from .errors import InputError
-from .mcapio import atomic_output
+from .outputs import atomic_output
 
 FORMATS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
 

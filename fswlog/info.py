@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from . import mcap
+
 
 def _timing(t: np.ndarray) -> dict[str, Any]:
     n = int(len(t))
@@ -33,10 +35,8 @@ def _timing(t: np.ndarray) -> dict[str, Any]:
 
 def describe(path: str | os.PathLike[str]) -> dict[str, Any]:
     """A JSON-able description of an MCAP file (any MCAP; fswlog channels in detail)."""
-    from . import mcapio
-
     p = os.fspath(path)
-    c = mcapio.read(p)
+    c = mcap.read(p)
     channels = []
     for ch in sorted(c.channels.values(), key=lambda x: x.id):
         entry: dict[str, Any] = {"topic": ch.topic, "schema": ch.schema_name,

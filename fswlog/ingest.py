@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 from . import params as params_mod
 from .dataset import WeldLog, check_not_input, from_raw, sidecar_toml, write_mcap
-from .mcapio import atomic_output
+from .outputs import atomic_output
 
 
 @dataclass

@@ -55,8 +55,8 @@ def require_matplotlib() -> tuple[Any, Any]:
 
 def _save(fig: Any, canvas_cls: Any, path: str) -> None:
     """Render on the Agg canvas and write the PNG atomically
-    (:func:`fswlog.mcapio.atomic_path`; figures of the same name are overwritten)."""
-    from .mcapio import atomic_path
+    (:func:`fswlog.outputs.atomic_path`; figures of the same name are overwritten)."""
+    from .outputs import atomic_path
 
     canvas_cls(fig)
     with atomic_path(path, force=True, what=" the figure") as tmp, open(tmp, "xb") as f:

@@ -14,8 +14,12 @@ import struct
 import zlib
 from dataclasses import dataclass, field
 
-from . import mcapio
+from mcap.records import Attachment, Channel, Metadata, Schema
+
+from . import mcap
 from .errors import InputError, McapError
+from .mcap import Opcode
+from .outputs import atomic_output
 
 
 @dataclass
@@ -56,9 +60,6 @@ def repair(in_path: str, output: str, *, force: bool = False) -> RepairResult:
     McapError
         Not an MCAP file, or nothing recoverable (no complete record after the header).
     """
-    from mcap.data_stream import ReadDataStream
-    from mcap.records import Attachment, Metadata
-
     if os.path.abspath(in_path) == os.path.abspath(output):
         raise InputError("output would overwrite the input", path=output)
     try:
@@ -69,106 +70,89 @@ def repair(in_path: str, output: str, *, force: bool = False) -> RepairResult:
     except OSError as err:
         raise McapError(f"cannot read: {err.strerror or err}", path=in_path) from err
     res = RepairResult(output=output, size_bytes=size)
-    with f, mcapio.atomic_output(output, force=force) as out:
+    with f, atomic_output(output, force=force) as out:
         head = f.read(8)
-        if head != mcapio.MAGIC:
+        if head != mcap.MAGIC:
             raise McapError("is not an MCAP file (bad magic bytes at byte 0)"
                             if size else "is empty (0 bytes), not an MCAP file", path=in_path)
-        w = mcapio.Writer(out, library="fswlog repair")
-        pos = 8
-        saw_footer = False
-        seen_schema: set[int] = set()
-        seen_channel: set[int] = set()
-        in_summary = False
-        while True:
-            hdr = f.read(9)
-            if len(hdr) < 9 or hdr[:8] == mcapio.MAGIC[:8]:
-                if len(hdr) < 9 and not saw_footer:
-                    res.truncated_at = pos
-                break
-            op = hdr[0]
-            (length,) = struct.unpack_from("<Q", hdr, 1)
-            if length > size - pos - 9:
-                res.truncated_at = pos
-                break
-            body = f.read(length)
-            where = f"record at byte {pos}"
-            pos += 9 + length
+        copy = _Copy(mcap.Writer(out, library="fswlog repair"), res)
+        walker = mcap.iter_records(f, size)
+        for rec in walker:
             try:
-                if op == mcapio.OP_DATA_END:
-                    in_summary = True
-                elif op == mcapio.OP_FOOTER:
-                    saw_footer = True
-                elif op in (mcapio.OP_SCHEMA, mcapio.OP_CHANNEL):
-                    _copy_definition(op, body, w, seen_schema, seen_channel)
-                elif in_summary:
-                    continue
-                elif op == mcapio.OP_CHUNK:
-                    try:
-                        t0, t1, data = mcapio._chunk_data(body, where)
-                    except McapError as err:
-                        res.dropped.append(f"{where}: {err.message}")
-                        continue
-                    _define_inside(data, w, seen_schema, seen_channel)
-                    before = sum(w._counts.values())
-                    w.add_raw_chunk(body, data)
-                    res.kept_messages += sum(w._counts.values()) - before
-                    res.kept_chunks += 1
-                    res.last_log_time_ns = max(res.last_log_time_ns or 0, t1)
-                elif op == mcapio.OP_MESSAGE:
-                    w.add_raw_message(body)
-                    res.kept_messages += 1
-                elif op == mcapio.OP_METADATA:
-                    m = Metadata.read(ReadDataStream(mcapio._BytesIO(body)))
-                    w.add_metadata(m.name, dict(m.metadata))
-                    res.kept_metadata += 1
-                elif op == mcapio.OP_ATTACHMENT:
-                    a = Attachment.read(ReadDataStream(mcapio._BytesIO(body)))
-                    if zlib.crc32(body[:-4]) != struct.unpack_from("<I", body, len(body) - 4)[0] \
-                            and struct.unpack_from("<I", body, len(body) - 4)[0] != 0:
-                        res.dropped.append(f"{where}: attachment {a.name!r} failed its CRC")
-                        continue
-                    w.add_attachment(a.name, a.data, media_type=a.media_type,
-                                     log_time=a.log_time, create_time=a.create_time)
-                    res.kept_attachments += 1
+                copy.record(rec)
             except (struct.error, UnicodeDecodeError, ValueError, McapError) as err:
-                res.dropped.append(f"{where}: malformed record (opcode 0x{op:02x}): {err}")
-        if res.kept_chunks == 0 and res.kept_messages == 0 and not seen_channel:
+                res.dropped.append(f"{rec.where}: malformed record (opcode 0x{rec.opcode:02x}): "
+                                   f"{err}")
+        if walker.cut or (len(walker.tail) < 9 and not copy.saw_footer):
+            res.truncated_at = walker.pos
+        if res.kept_chunks == 0 and res.kept_messages == 0 and not copy.channels:
             raise McapError(f"nothing to recover: no complete record after the header "
                             f"(the file ends at byte {size})", path=in_path)
-        res.intact = saw_footer and not res.dropped and res.truncated_at is None
-        w.finish()
+        res.intact = copy.saw_footer and not res.dropped and res.truncated_at is None
+        copy.writer.finish()
     return res
 
 
-def _define_inside(data: bytes, w: mcapio.Writer, seen_schema: set[int],
-                   seen_channel: set[int]) -> None:
-    """Schemas and channels declared inside a chunk (other writers do that) are also
-    declared outside it, before the chunk, so the summary lists them."""
-    pos = 0
-    while pos + 9 <= len(data):
-        op = data[pos]
-        (length,) = struct.unpack_from("<Q", data, pos + 1)
-        if op in (mcapio.OP_SCHEMA, mcapio.OP_CHANNEL):
-            _copy_definition(op, data[pos + 9: pos + 9 + length], w, seen_schema,
-                             seen_channel)
-        pos += 9 + length
+class _Copy:
+    """Copies the records worth keeping into a writer, counting them in *res*."""
 
+    def __init__(self, writer: mcap.Writer, res: RepairResult) -> None:
+        self.writer, self.res = writer, res
+        self.schemas: set[int] = set()
+        self.channels: set[int] = set()
+        self.in_summary = False
+        self.saw_footer = False
 
-def _copy_definition(op: int, body: bytes, w: mcapio.Writer, seen_schema: set[int],
-                     seen_channel: set[int]) -> None:
-    """Declare a Schema or Channel record in the output once, with its own id."""
-    from mcap.data_stream import ReadDataStream
-    from mcap.records import Channel, Schema
+    def record(self, rec: mcap.RawRecord) -> None:
+        op, body, res, w = rec.opcode, rec.body, self.res, self.writer
+        if op == Opcode.DATA_END:
+            self.in_summary = True
+        elif op == Opcode.FOOTER:
+            self.saw_footer = True
+        elif op in (Opcode.SCHEMA, Opcode.CHANNEL):
+            self.definition(op, body)
+        elif self.in_summary:
+            return
+        elif op == Opcode.CHUNK:
+            try:
+                head, data = mcap.chunk_data(body, rec.where)
+            except McapError as err:
+                res.dropped.append(f"{rec.where}: {err.message}")
+                return
+            for inner_op, start, length in mcap.iter_buffer_records(data):
+                if inner_op in (Opcode.SCHEMA, Opcode.CHANNEL):
+                    # declared outside the chunk too, so the summary lists them
+                    self.definition(inner_op, data[start: start + length])
+            res.kept_messages += w.add_raw_chunk(body, data)
+            res.kept_chunks += 1
+            res.last_log_time_ns = max(res.last_log_time_ns or 0, head.end_time_ns)
+        elif op == Opcode.MESSAGE:
+            w.add_raw_message(body)
+            res.kept_messages += 1
+        elif op == Opcode.METADATA:
+            m = mcap.parse(Metadata, body)
+            w.add_metadata(m.name, dict(m.metadata))
+            res.kept_metadata += 1
+        elif op == Opcode.ATTACHMENT:
+            a = mcap.parse(Attachment, body)
+            (crc,) = struct.unpack_from("<I", body, len(body) - 4)
+            if crc != 0 and zlib.crc32(body[:-4]) != crc:
+                res.dropped.append(f"{rec.where}: attachment {a.name!r} failed its CRC")
+                return
+            w.add_attachment(a.name, a.data, media_type=a.media_type, log_time=a.log_time,
+                             create_time=a.create_time)
+            res.kept_attachments += 1
 
-    if op == mcapio.OP_SCHEMA:
-        s = Schema.read(ReadDataStream(mcapio._BytesIO(body)))
-        if s.id not in seen_schema:
-            seen_schema.add(s.id)
-            w.add_schema(s.name, s.data, s.encoding, id=s.id)
-    else:
-        c = Channel.read(ReadDataStream(mcapio._BytesIO(body)))
-        if c.id not in seen_channel:
-            seen_channel.add(c.id)
-            w.add_channel(c.topic, c.schema_id, metadata=dict(c.metadata),
-                          message_encoding=c.message_encoding, id=c.id)
+    def definition(self, op: int, body: bytes) -> None:
+        """Declare a Schema or Channel record in the output once, with its own id."""
+        if op == Opcode.SCHEMA:
+            s = mcap.parse(Schema, body)
+            if s.id not in self.schemas:
+                self.schemas.add(s.id)
+                self.writer.add_schema(s.name, s.data, s.encoding, id=s.id)
+        else:
+            c = mcap.parse(Channel, body)
+            if c.id not in self.channels:
+                self.channels.add(c.id)
+                self.writer.add_channel(c.topic, c.schema_id, metadata=dict(c.metadata),
+                                        message_encoding=c.message_encoding, id=c.id)

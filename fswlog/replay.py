@@ -9,17 +9,39 @@ writes the result. The arithmetic itself lives in :mod:`fswlog.engine` and
 
 from __future__ import annotations
 
+import contextlib
+import json
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
-from . import __version__
+from . import __version__, schema
+from . import engine as eng
 from . import params as params_mod
-from .dataset import WeldLog, check_not_input, write_mcap, zero_order_hold
+from .dataset import (
+    BASE_TOPIC,
+    PARAM_RECORDS,
+    REPLAY_TOPIC,
+    WeldLog,
+    check_not_input,
+    load,
+    write_mcap,
+    zero_order_hold,
+)
 from .errors import FswlogError, InputError, VerificationError
-from .signals import CONTROLLER_REQUIRED, LOG_SIGNALS, TWIN_REQUIRED
+from .io.suffixes import is_mcap, log_stem
+from .mcap import FSWLOG_SCHEMAS, ChannelInfo, McapContents, ScanHooks, Writer, scan
+from .outputs import atomic_output
+from .signals import (
+    CONTROLLER_REQUIRED,
+    LOG_SIGNALS,
+    REPLAY_BY_NAME,
+    REPLAY_SIGNALS,
+    TWIN_REQUIRED,
+)
 
 #: Largest allowed deviation of a time step from the nominal period, as a fraction of
 #: the period, before a log counts as non-uniform (jitter is fine, a missing sample is not).
@@ -58,7 +80,6 @@ class ReplayReport:
     skipped_steps: int
     zoh_held: dict[str, int] = field(default_factory=dict)
     online_max_abs_diff_c: float | None = None
-    verify: dict[str, Any] | None = None
     warnings: list[str] = field(default_factory=list)
 
     def record(self) -> dict[str, str]:
@@ -244,13 +265,98 @@ def _compare(a: np.ndarray, b: np.ndarray, tolerance: float) -> tuple[float, np.
     return (float(diff.max()) if len(diff) else 0.0), np.flatnonzero(diff > tolerance)
 
 
+def verify_pairs(present: set[str], controller: bool) -> list[tuple[str, str]]:
+    """(logged, replayed) signal pairs a verification compares: the controller command
+    (when the controller was replayed) and the online T̂, as far as the log has them."""
+    pairs = []
+    if controller and "spindle_speed_set_rpm" in present:
+        pairs.append(("spindle_speed_set_rpm", "spindle_speed_set_replay_rpm"))
+    if "temperature_hat_c" in present:
+        pairs.append(("temperature_hat_c", "temperature_hat_replay_c"))
+    return pairs
+
+
+@dataclass(frozen=True, slots=True)
+class SignalCheck:
+    """One logged signal against its replay."""
+
+    replayed: str  # the replay output it is compared with
+    max_abs_diff: float
+    first_step: int | None  # first step deviating more than the tolerance
+    first_time_s: float | None  # its time [s]
+    steps_differing: int
+
+    def as_dict(self) -> dict[str, float | int | None]:
+        return {"max_abs_diff": self.max_abs_diff, "first_step": self.first_step,
+                "first_time_s": self.first_time_s, "steps_differing": self.steps_differing}
+
+
+@dataclass(frozen=True, slots=True)
+class VerifyResult:
+    """What a verification found: per logged signal, the largest absolute deviation
+    from the replay and where it first exceeds *tolerance*."""
+
+    tolerance: float
+    signals: dict[str, SignalCheck]
+    path: str | None = None
+
+    @property
+    def ok(self) -> bool:
+        return all(c.first_step is None for c in self.signals.values())
+
+    def as_dict(self) -> dict[str, Any]:
+        """The JSON form (``fswlog replay --format json``)."""
+        return {"tolerance": self.tolerance,
+                "signals": {k: c.as_dict() for k, c in self.signals.items()}, "ok": self.ok}
+
+    def error(self) -> VerificationError | None:
+        """The error a failed verification raises (None if it passed)."""
+        failed = [f"{a} differs from {c.replayed} at {c.steps_differing} step(s); first at "
+                  f"step {c.first_step} (t = {c.first_time_s:.6g} s), largest deviation "
+                  f"{c.max_abs_diff:.6g}" for a, c in self.signals.items()
+                  if c.first_step is not None]
+        if not failed:
+            return None
+        return VerificationError("; ".join(failed) + f" (tolerance {self.tolerance:g})",
+                                 path=self.path)
+
+
+class _Verifier:
+    """Compares logged signals with their replay block by block (steps counted from
+    the first block)."""
+
+    def __init__(self, pairs: list[tuple[str, str]], tolerance: float,
+                 path: str | None) -> None:
+        self.pairs, self.tolerance, self.path = pairs, tolerance, path
+        self.checks = {a: SignalCheck(b, 0.0, None, None, 0) for a, b in pairs}
+
+    def feed(self, step0: int, time_s: np.ndarray, logged: Mapping[str, np.ndarray],
+             replayed: Mapping[str, np.ndarray]) -> None:
+        for a, b in self.pairs:
+            mx, bad = _compare(logged[a], replayed[b], self.tolerance)
+            c = self.checks[a]
+            first_step, first_time = c.first_step, c.first_time_s
+            if len(bad) and first_step is None:
+                first_step, first_time = step0 + int(bad[0]), float(time_s[bad[0]])
+            self.checks[a] = SignalCheck(b, max(c.max_abs_diff, mx), first_step, first_time,
+                                         c.steps_differing + int(len(bad)))
+
+    def result(self) -> VerifyResult:
+        """The verification (InputError when there is nothing to compare)."""
+        if not self.pairs:
+            raise InputError("nothing to verify: the log has neither a logged controller "
+                             "command with a controller replay nor a logged temperature_hat_c",
+                             path=self.path)
+        return VerifyResult(self.tolerance, dict(self.checks), self.path)
+
+
 class _Session:
     """Replays blocks of consecutive base-clock rows, carrying the engine state, the
     controller schedule offset and the verify / online-T̂ comparisons across blocks."""
 
     def __init__(self, exp: params_mod.Experiment, ts: float, mode: str, engine: str,
-                 present: set[str], path: str | None, *, verify_pairs: bool = False,
-                 tolerance: float = 0.0) -> None:
+                 present: set[str], path: str | None, *, verifier: _Verifier | None = None,
+                 ) -> None:
         if mode not in MODES:
             raise InputError(f"unknown replay mode {mode!r}")
         missing = [s for s in TWIN_REQUIRED if s not in present]
@@ -258,7 +364,6 @@ class _Session:
             raise InputError(f"cannot replay: missing signal(s) {', '.join(missing)}",
                              path=path)
         self.exp, self.ts, self.mode, self.engine, self.path = exp, ts, mode, engine, path
-        self.present = present
         self.warnings: list[str] = []
         if mode != "off":
             if "spindle_speed_set_rpm" not in present:
@@ -270,25 +375,14 @@ class _Session:
             if "temperature_set_c" not in present and exp.controller.T_set_c is None:
                 raise InputError("cannot replay the controller: no temperature_set_c signal "
                                  "and no [controller] T_set_c", path=path)
-        self.state = None
+        self.state: eng.ReplayState | None = None
         self.k = 0
         self.held = 0
         self.skipped = 0
         self.online_max: float | None = None
-        self.tolerance = tolerance
-        self.pairs: list[tuple[str, str]] = []
-        if verify_pairs:
-            if mode != "off" and "spindle_speed_set_rpm" in present:
-                self.pairs.append(("spindle_speed_set_rpm", "spindle_speed_set_replay_rpm"))
-            if "temperature_hat_c" in present:
-                self.pairs.append(("temperature_hat_c", "temperature_hat_replay_c"))
-        self.acc: dict[str, dict[str, Any]] = {
-            a: {"max_abs_diff": 0.0, "first_step": None, "first_time_s": None,
-                "steps_differing": 0} for a, _b in self.pairs}
+        self.verifier = verifier
 
-    def block(self, cols: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        from . import engine as eng
-
+    def block(self, cols: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         n = len(cols["time_s"])
         ctrl = self.mode != "off"
         n_set = cols.get("spindle_speed_set_rpm")
@@ -319,37 +413,10 @@ class _Session:
             if len(finite):
                 m = float(finite.max())
                 self.online_max = m if self.online_max is None else max(self.online_max, m)
-        for a, b in self.pairs:
-            mx, bad = _compare(cols[a], out[b], self.tolerance)
-            e = self.acc[a]
-            e["max_abs_diff"] = max(e["max_abs_diff"], mx)
-            if len(bad):
-                if e["first_step"] is None:
-                    e["first_step"] = self.k + int(bad[0])
-                    e["first_time_s"] = float(cols["time_s"][bad[0]])
-                e["steps_differing"] += int(len(bad))
+        if self.verifier is not None:
+            self.verifier.feed(self.k, cols["time_s"], cols, out)
         self.k += n
         return out
-
-    def verify_result(self) -> dict[str, Any]:
-        if not self.pairs:
-            raise InputError("nothing to verify: the log has neither a logged controller "
-                             "command with a controller replay nor a logged temperature_hat_c",
-                             path=self.path)
-        failed = []
-        for (a, b) in self.pairs:
-            e = self.acc[a]
-            if e["first_step"] is not None:
-                failed.append(f"{a} differs from {b} at {e['steps_differing']} step(s); first "
-                              f"at step {e['first_step']} (t = {e['first_time_s']:.6g} s), "
-                              f"largest deviation {e['max_abs_diff']:.6g}")
-        result = {"tolerance": self.tolerance, "signals": self.acc, "ok": not failed}
-        if failed:
-            err = VerificationError("; ".join(failed) + f" (tolerance {self.tolerance:g})",
-                                    path=self.path)
-            err.result = result  # type: ignore[attr-defined]
-            raise err
-        return result
 
 
 def replay_log(log: WeldLog, *, engine: str = "compiled", resample: bool = False,
@@ -375,237 +442,273 @@ def replay_log(log: WeldLog, *, engine: str = "compiled", resample: bool = False
     return log, rep
 
 
-def verify(log: WeldLog, tolerance: float = 0.0) -> dict[str, Any]:
-    """Compare a replayed log's n_set (and T̂, if logged) with the logged values.
+def compare(log: WeldLog, tolerance: float = 0.0) -> VerifyResult:
+    """Compare a replayed log's n_set (and T̂, if logged) with the logged values: per
+    compared signal the largest absolute deviation and the first step where it exceeds
+    *tolerance*.
 
-    Returns per compared signal the largest absolute deviation and the first step
-    where it exceeds *tolerance*; raises :class:`VerificationError` if any does.
+    Raises
+    ------
+    InputError
+        The log has no replay outputs, or nothing to compare them with.
     """
     if not log.replay:
         raise InputError("has no replay outputs to verify", path=log.path)
     present = set(log.signals) | set(log.sparse)
-    mode = "closed_loop" if "spindle_speed_set_replay_rpm" in log.replay else "off"
-    sess = _Session.__new__(_Session)
-    sess.path, sess.tolerance = log.path, tolerance
-    sess.pairs = []
-    if mode != "off" and "spindle_speed_set_rpm" in present:
-        sess.pairs.append(("spindle_speed_set_rpm", "spindle_speed_set_replay_rpm"))
-    if "temperature_hat_c" in present:
-        sess.pairs.append(("temperature_hat_c", "temperature_hat_replay_c"))
-    sess.acc = {a: {"max_abs_diff": 0.0, "first_step": None, "first_time_s": None,
-                    "steps_differing": 0} for a, _b in sess.pairs}
-    for a, b in sess.pairs:
-        logged, _ = log.signal(a)
-        mx, bad = _compare(logged, log.replay[b], tolerance)
-        e = sess.acc[a]
-        e["max_abs_diff"] = mx
-        if len(bad):
-            e["first_step"], e["first_time_s"] = int(bad[0]), float(log.time_s[bad[0]])
-            e["steps_differing"] = int(len(bad))
-    return sess.verify_result()
+    pairs = verify_pairs(present, "spindle_speed_set_replay_rpm" in log.replay)
+    verifier = _Verifier(pairs, tolerance, log.path)
+    verifier.feed(0, log.time_s, {a: log.signal(a)[0] for a, _b in pairs}, log.replay)
+    return verifier.result()
 
 
-class _NotStreamable(Exception):
-    """The file needs the in-memory replay (parameters after the data, multi-rate inputs,
-    another tool's layout)."""
-
-
-def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
-                  overrides: tuple[str, ...] | list[str] = (), engine: str = "compiled",
-                  mode: str | None = None, do_verify: bool = False, tolerance: float = 0.0,
-                  force: bool = False, block_rows: int = STREAM_BLOCK_ROWS):
-    """Replay an MCAP file block by block with constant memory, writing *output* as it
-    goes. Returns ``(report, experiment, verify_result)``, or ``None`` when the file
-    cannot be streamed (the caller then uses :func:`replay_log`). The replay outputs are
-    bit-identical to the in-memory path (chunked replay, spec §7)."""
-    from . import mcapio, schema
-    from .dataset import BASE_TOPIC, PARAM_RECORDS, REPLAY_TOPIC
-    from .signals import REPLAY_BY_NAME, REPLAY_SIGNALS
-
-    check_not_input(output, [in_path])
-    exp_file = params_mod.load(meta) if meta else None
-    # state of the scan callbacks: metadata records met, the session, the base-channel
-    # rows waiting for a block, the writer, the old replay channel's ids, chunks met
-    # before the writer exists
-    st: dict[str, Any] = {"records": {}, "exp": None, "sess": None, "buf": [], "rows": 0,
-                          "writer": None, "clock": None, "tb": None, "mode": None,
-                          "old_replay_ids": set(), "early_chunks": []}
-    channels: dict[str, Any] = {}
-    ctx = mcapio.atomic_output(output, force=force) if output else None
-    f = ctx.__enter__() if ctx else None
-
-    def on_channel(info: Any) -> None:
-        if info.topic == REPLAY_TOPIC:
-            st["old_replay_ids"].add(info.id)  # an older replay is replaced
-            return
-        if info.topic.startswith(BASE_TOPIC + "/") and info.topic[len(BASE_TOPIC) + 1:] in (
-                *TWIN_REQUIRED, "spindle_speed_set_rpm", "controller_active",
-                "temperature_set_c", "temperature_hat_c"):
-            raise _NotStreamable  # a multi-rate replay input
-        if info.schema_name not in mcapio.FSWLOG_SCHEMAS:
-            raise _NotStreamable
-        channels[info.topic] = info
-        if st["writer"] is not None:  # a channel declared after the data started
-            raise _NotStreamable
-
-    def on_metadata(name: str, values: dict[str, str]) -> None:
-        if st["writer"] is not None:
-            raise _NotStreamable  # parameters after the data
-        st["records"][name] = values
-
-    def start(first: dict[str, np.ndarray]) -> None:
-        recs = st["records"]
-        if BASE_TOPIC not in channels:
-            raise _NotStreamable
-        exp = exp_file
-        if exp is None:
-            params = {k: v for k, v in recs.items() if k in PARAM_RECORDS}
-            exp = params_mod.from_metadata(params, path=in_path) if params else (
-                params_mod.Experiment())
-        if overrides:
-            exp = params_mod.with_overrides(exp, list(overrides))
-        st["exp"] = exp
-        present = {k for k in first if k not in ("log_time_ns",)}
-        m = mode or _mode_for(present, exp)
-        ts, source = nominal_period(exp, first["time_s"], in_path)
-        st["tb"] = Timebase(sample_period_s=ts, source=source)
-        st["clock"] = _ClockCheck(ts, source, in_path)
-        st["sess"] = _Session(exp, ts, m, engine, present, in_path, verify_pairs=do_verify,
-                              tolerance=tolerance)
-        st["mode"] = m
-        if f is None:
-            return
-        w = mcapio.Writer(f, library=f"fswlog {__version__}")
-        fds = schema.file_descriptor_set()
-        # the input's channels keep their ids: their chunks are copied byte for byte
-        sids: dict[int, int] = {}
-        for topic, info in channels.items():
-            if info.schema_id not in sids:
-                sids[info.schema_id] = w.add_schema(info.schema_name, fds, id=info.schema_id)
-            w.add_channel(topic, info.schema_id, metadata=info.metadata, id=info.id)
-        used_ids = set(sids) | {i.id for i in channels.values()} | st["old_replay_ids"]
-        next_id = max(used_ids, default=0) + 1
-        rnames = ["time_s"] + [s.name for s in REPLAY_SIGNALS[1:]
-                               if m != "off" or s.name not in _CONTROLLER_ONLY]
-        rsid = w.add_schema(schema.REPLAY, fds, id=next_id)
-        import json
-
-        rmeta = {"fswlog.role": "replay", "fields": ",".join(rnames),
-                 "units": json.dumps({n: REPLAY_BY_NAME[n].unit for n in rnames},
-                                     ensure_ascii=False),
-                 "mode": m, "controller_applied": "true" if m == "closed_loop" else "false"}
-        if m == "shadow":
-            rmeta["note"] = ("shadow mode: what the controller would have commanded; "
-                             "NOT applied to the plant")
-        st["replay_names"] = rnames
-        st["replay_channel"] = w.add_channel(REPLAY_TOPIC, rsid, metadata=rmeta, id=next_id)
-        out_records = {k: v for k, v in recs.items() if k not in PARAM_RECORDS
-                       and k != "replay"}
-        out_records.update(params_mod.to_metadata(exp))
-        for name in sorted(out_records):
-            w.add_metadata(name, out_records[name])
-        st["writer"] = w
-        for body, data in st["early_chunks"]:
-            copy_chunk(body, data)
-        st["early_chunks"].clear()
-
-    def copy_chunk(body: bytes, data: bytes) -> None:
-        try:
-            st["writer"].add_raw_chunk(body, data, skip_channels=st["old_replay_ids"])
-        except ValueError:
-            raise _NotStreamable from None
-
-    def on_chunk(body: bytes | None, data: bytes) -> None:
-        if body is None:
-            raise _NotStreamable  # a message outside chunks
-        if f is None:
-            return
-        if st["writer"] is None:
-            st["early_chunks"].append((body, data))
-        else:
-            copy_chunk(body, data)
-
-    def process() -> None:
-        if not st["buf"]:
-            return
-        blocks = st["buf"]
-        st["buf"], st["rows"] = [], 0
-        cols = {k: np.concatenate([b[k] for b in blocks]) if len(blocks) > 1 else blocks[0][k]
-                for k in blocks[0]}
-        if st["sess"] is None:
-            start(cols)
-        st["clock"].feed(cols["time_s"])
-        if not st["clock"].ok():
-            raise st["clock"].error()
-        out = st["sess"].block(cols)
-        if st["writer"] is not None:
-            rnames = st["replay_names"]
-            st["writer"].write_columns(
-                st["replay_channel"], cols["log_time_ns"],
-                [("time_s", 1, cols["time_s"])] + [
-                    (n, REPLAY_BY_NAME[n].field_number, out[n]) for n in rnames[1:]])
-
-    def on_block(topic: str, block: dict[str, np.ndarray]) -> None:
-        if topic == BASE_TOPIC:
-            st["buf"].append(block)
-            st["rows"] += len(block["log_time_ns"])
-            if st["rows"] >= block_rows:
-                process()
-            return
-        # other channels travel as copied chunks (on_chunk)
-
-    try:
-        try:
-            contents = mcapio.scan(in_path, on_block=on_block, on_metadata=on_metadata,
-                                   on_channel=on_channel, on_chunk=on_chunk,
-                                   topics={BASE_TOPIC})  # the rest is copied, not decoded
-            process()
-            if st["early_chunks"] and st["sess"] is None:
-                raise _NotStreamable  # other channels but no base samples
-        except _NotStreamable:
-            if ctx:
-                ctx.__exit__(_NotStreamable, _NotStreamable(), None)
-                ctx = None
-            return None
-        sess = st["sess"]
-        if sess is None:
-            raise InputError(f"has no {BASE_TOPIC} samples to replay", path=in_path)
-        rep = ReplayReport(mode=st["mode"], timebase=st["tb"], engine=engine,
-                           n_steps=sess.k, held_steps=sess.held, skipped_steps=sess.skipped,
-                           warnings=sess.warnings, online_max_abs_diff_c=sess.online_max)
-        if contents.truncated_at is not None:
-            rep.warnings.append(f"input truncated at byte {contents.truncated_at}: replayed "
-                                "the complete chunks")
-        ver = None
-        ver_err = None
-        if do_verify:
-            try:
-                ver = sess.verify_result()
-            except VerificationError as err:
-                ver_err, ver = err, getattr(err, "result", None)
-            rep.verify = ver
-        if st["writer"] is not None:
-            st["writer"].add_metadata("replay", rep.record())
-            st["writer"].finish()
-        if ctx:
-            ctx.__exit__(None, None, None)
-            ctx = None
-        return rep, st["exp"], ver, ver_err
-    except BaseException as err:
-        if ctx:
-            ctx.__exit__(type(err), err, err.__traceback__)
-        raise
+def verify(log: WeldLog, tolerance: float = 0.0) -> VerifyResult:
+    """:func:`compare`, raising :class:`VerificationError` if any signal deviates more
+    than *tolerance*."""
+    result = compare(log, tolerance)
+    err = result.error()
+    if err is not None:
+        raise err
+    return result
 
 
 _CONTROLLER_ONLY = frozenset({"spindle_speed_set_replay_rpm", "l1_sigma_hat_rpm",
                               "l1_predictor_c", "l1_filter_output_rpm",
                               "controller_active_replay"})
 
+#: Base-clock inputs of a replay: as separate multi-rate channels they need the
+#: in-memory replay (zero-order hold onto the base clock).
+_REPLAY_INPUTS = (*TWIN_REQUIRED, "spindle_speed_set_rpm", "controller_active",
+                  "temperature_set_c", "temperature_hat_c")
+
+
+@dataclass(frozen=True, slots=True)
+class _Started:
+    """What the stream knows once the first block of base rows is in."""
+
+    exp: params_mod.Experiment
+    mode: str
+    timebase: Timebase
+    clock: _ClockCheck
+    session: _Session
+
+
+class _ReplayStream(ScanHooks):
+    """Replays an MCAP file block by block while :func:`fswlog.mcap.scan` reads it.
+
+    The base channel's blocks are replayed in blocks of *block_rows* rows; every other
+    chunk is copied to the output byte for byte (an older replay channel is left out),
+    and the replay channel is written as it goes. A file the stream cannot take — a
+    multi-rate replay input, another tool's schema, a channel or parameters after the
+    data, a message outside chunks — stops the scan (:meth:`stop`); the caller then
+    uses the in-memory replay.
+    """
+
+    def __init__(self, in_path: str, exp_file: params_mod.Experiment | None,
+                 overrides: tuple[str, ...] | list[str], engine: str, mode: str | None,
+                 do_verify: bool, tolerance: float, block_rows: int) -> None:
+        self.in_path, self.exp_file, self.overrides = in_path, exp_file, overrides
+        self.engine, self.mode, self.block_rows = engine, mode, block_rows
+        self.do_verify, self.tolerance = do_verify, tolerance
+        self.records: dict[str, dict[str, str]] = {}  # metadata met before the data
+        self.channels: dict[str, ChannelInfo] = {}  # the input's channels, by topic
+        self.old_replay_ids: set[int] = set()  # an older replay: replaced, not copied
+        self.buf: list[dict[str, np.ndarray]] = []  # base rows waiting for a block
+        self.rows = 0
+        self.out: IO[bytes] | None = None  # the output file, if any
+        self.early_chunks: list[tuple[bytes, bytes]] = []  # met before the writer exists
+        self.started: _Started | None = None
+        self.writer: Writer | None = None
+        self.replay_names: list[str] = []
+        self.replay_channel = 0
+
+    # --- the scan's hooks -------------------------------------------------------------
+
+    def channel(self, info: ChannelInfo) -> None:
+        if info.topic == REPLAY_TOPIC:
+            self.old_replay_ids.add(info.id)
+        elif (info.topic.startswith(BASE_TOPIC + "/")
+              and info.topic[len(BASE_TOPIC) + 1:] in _REPLAY_INPUTS):
+            self.stop()  # a multi-rate replay input
+        elif info.schema_name not in FSWLOG_SCHEMAS:
+            self.stop()
+        else:
+            self.channels[info.topic] = info
+            if self.writer is not None:
+                self.stop()  # a channel declared after the data started
+
+    def metadata(self, name: str, values: dict[str, str]) -> None:
+        if self.writer is not None:
+            self.stop()  # parameters after the data
+        else:
+            self.records[name] = values
+
+    def chunk(self, body: bytes | None, data: bytes) -> None:
+        if body is None:
+            self.stop()  # a message outside chunks
+        elif self.out is None:
+            return
+        elif self.writer is None:
+            self.early_chunks.append((body, data))
+        else:
+            self.copy_chunk(self.writer, body, data)
+
+    def block(self, topic: str, columns: dict[str, np.ndarray]) -> None:
+        if topic == BASE_TOPIC:  # other channels travel as copied chunks
+            self.buf.append(columns)
+            self.rows += len(columns["log_time_ns"])
+            if self.rows >= self.block_rows:
+                self.process()
+
+    # --- replaying ----------------------------------------------------------------------
+
+    def copy_chunk(self, writer: Writer, body: bytes, data: bytes) -> None:
+        try:
+            writer.add_raw_chunk(body, data, skip_channels=self.old_replay_ids)
+        except ValueError:  # the older replay shares chunks with other channels
+            self.stop()
+
+    def process(self) -> None:
+        """Replay the rows waiting in the buffer (the first block starts the replay)."""
+        if not self.buf:
+            return
+        blocks = self.buf
+        self.buf, self.rows = [], 0
+        cols = {k: np.concatenate([b[k] for b in blocks]) if len(blocks) > 1 else blocks[0][k]
+                for k in blocks[0]}
+        if self.started is None:
+            self.start(cols)
+            if self.started is None or self.stopped:
+                return
+        st = self.started
+        st.clock.feed(cols["time_s"])
+        if not st.clock.ok():
+            raise st.clock.error()
+        out = st.session.block(cols)
+        if self.writer is not None:
+            names = self.replay_names
+            self.writer.write_columns(
+                self.replay_channel, cols["log_time_ns"],
+                [("time_s", 1, cols["time_s"])] + [
+                    (n, REPLAY_BY_NAME[n].field_number, out[n]) for n in names[1:]])
+
+    def experiment(self) -> params_mod.Experiment:
+        """The parameters: the experiment file, else the stored ones; then --set."""
+        exp = self.exp_file
+        if exp is None:
+            params = {k: v for k, v in self.records.items() if k in PARAM_RECORDS}
+            exp = params_mod.from_metadata(params, path=self.in_path) if params else (
+                params_mod.Experiment())
+        if self.overrides:
+            exp = params_mod.with_overrides(exp, list(self.overrides))
+        return exp
+
+    def start(self, first: dict[str, np.ndarray]) -> None:
+        """Set up the replay from the first block of base rows, and the output."""
+        if BASE_TOPIC not in self.channels:
+            self.stop()
+            return
+        exp = self.experiment()
+        present = {k for k in first if k not in ("log_time_ns",)}
+        mode = self.mode or _mode_for(present, exp)
+        ts, source = nominal_period(exp, first["time_s"], self.in_path)
+        verifier = (_Verifier(verify_pairs(present, mode != "off"), self.tolerance,
+                              self.in_path) if self.do_verify else None)
+        session = _Session(exp, ts, mode, self.engine, present, self.in_path,
+                           verifier=verifier)
+        self.started = _Started(exp, mode, Timebase(sample_period_s=ts, source=source),
+                                _ClockCheck(ts, source, self.in_path), session)
+        if self.out is None:
+            return
+        w = self.start_output(self.out, exp, mode)
+        for body, data in self.early_chunks:
+            self.copy_chunk(w, body, data)
+            if self.stopped:
+                return
+        self.early_chunks.clear()
+        self.writer = w
+
+    def start_output(self, out: IO[bytes], exp: params_mod.Experiment, mode: str) -> Writer:
+        """A writer with the input's channels (same ids: their chunks are copied byte for
+        byte), the replay channel, and the metadata."""
+        w = Writer(out, library=f"fswlog {__version__}")
+        fds = schema.file_descriptor_set()
+        sids: dict[int, int] = {}
+        for topic, info in self.channels.items():
+            if info.schema_id not in sids:
+                sids[info.schema_id] = w.add_schema(info.schema_name, fds, id=info.schema_id)
+            w.add_channel(topic, info.schema_id, metadata=info.metadata, id=info.id)
+        used_ids = set(sids) | {i.id for i in self.channels.values()} | self.old_replay_ids
+        next_id = max(used_ids, default=0) + 1
+        self.replay_names = ["time_s"] + [s.name for s in REPLAY_SIGNALS[1:]
+                                          if mode != "off" or s.name not in _CONTROLLER_ONLY]
+        rsid = w.add_schema(schema.REPLAY, fds, id=next_id)
+        rmeta = {"fswlog.role": "replay", "fields": ",".join(self.replay_names),
+                 "units": json.dumps({n: REPLAY_BY_NAME[n].unit for n in self.replay_names},
+                                     ensure_ascii=False),
+                 "mode": mode, "controller_applied": "true" if mode == "closed_loop" else "false"}
+        if mode == "shadow":
+            rmeta["note"] = ("shadow mode: what the controller would have commanded; "
+                             "NOT applied to the plant")
+        self.replay_channel = w.add_channel(REPLAY_TOPIC, rsid, metadata=rmeta, id=next_id)
+        out_records = {k: v for k, v in self.records.items() if k not in PARAM_RECORDS
+                       and k != "replay"}
+        out_records.update(params_mod.to_metadata(exp))
+        for name in sorted(out_records):
+            w.add_metadata(name, out_records[name])
+        return w
+
+    def finish(self, contents: McapContents) -> tuple[ReplayReport, params_mod.Experiment,
+                                                      VerifyResult | None]:
+        """The report (and verification) after the whole file; the output's last records."""
+        st = self.started
+        if st is None:
+            raise InputError(f"has no {BASE_TOPIC} samples to replay", path=self.in_path)
+        sess = st.session
+        rep = ReplayReport(mode=st.mode, timebase=st.timebase, engine=self.engine,
+                           n_steps=sess.k, held_steps=sess.held, skipped_steps=sess.skipped,
+                           warnings=sess.warnings, online_max_abs_diff_c=sess.online_max)
+        if contents.truncated_at is not None:
+            rep.warnings.append(f"input truncated at byte {contents.truncated_at}: replayed "
+                                "the complete chunks")
+        ver = sess.verifier.result() if sess.verifier is not None else None
+        if self.writer is not None:
+            self.writer.add_metadata("replay", rep.record())
+            self.writer.finish()
+        return rep, st.exp, ver
+
+
+def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
+                  overrides: tuple[str, ...] | list[str] = (), engine: str = "compiled",
+                  mode: str | None = None, do_verify: bool = False, tolerance: float = 0.0,
+                  force: bool = False, block_rows: int = STREAM_BLOCK_ROWS,
+                  ) -> ReplayOutcome | None:
+    """Replay an MCAP file block by block with constant memory, writing *output* as it
+    goes. Returns the outcome, or None when the file cannot be streamed (nothing is
+    written; the caller then uses :func:`replay_log`). The replay outputs are
+    bit-identical to the in-memory path (chunked replay, spec §7)."""
+    check_not_input(output, [in_path])
+    exp_file = params_mod.load(meta) if meta else None
+    stream = _ReplayStream(in_path, exp_file, overrides, engine, mode, do_verify, tolerance,
+                           block_rows)
+    with contextlib.ExitStack() as stack:
+        target = atomic_output(output, force=force) if output else None
+        if target is not None:
+            stream.out = stack.enter_context(target)
+        contents = scan(in_path, stream, topics={BASE_TOPIC})  # the rest is copied
+        if contents is not None:
+            stream.process()
+            if stream.early_chunks and stream.started is None:
+                stream.stop()  # other channels but no base samples
+        if contents is None or stream.stopped:
+            if target is not None:
+                target.discard()
+            return None
+        rep, exp, ver = stream.finish(contents)
+    return ReplayOutcome(in_path, output, rep, params_mod.flat(exp), ver, streamed=True)
+
 
 def write_replay(log: WeldLog, report: ReplayReport, output: str, *, force: bool = False) -> None:
     """Write the input channels, the replay channel and the metadata atomically."""
-    from .mcapio import atomic_output
-
     check_not_input(output, [log.path])
     chan_meta = {"mode": report.mode,
                  "controller_applied": "true" if report.mode == "closed_loop" else "false"}
@@ -618,21 +721,7 @@ def write_replay(log: WeldLog, report: ReplayReport, output: str, *, force: bool
         write_mcap(log, f, replay_channel_metadata=chan_meta)
 
 
-__all__ = [
-    "JITTER_TOLERANCE",
-    "Timebase",
-    "ReplayReport",
-    "check_timebase",
-    "resample_log",
-    "controller_mode",
-    "replay_log",
-    "verify",
-    "write_replay",
-    "LOG_SIGNALS",
-]
-
-
-@dataclass
+@dataclass(frozen=True, slots=True)
 class ReplayOutcome:
     """What :func:`replay_file` did (picklable, for the process pool)."""
 
@@ -640,11 +729,16 @@ class ReplayOutcome:
     output: str | None
     report: ReplayReport
     parameters: dict[str, Any]
-    verify: dict[str, Any] | None = None
-    verify_error: VerificationError | None = None
+    verify: VerifyResult | None = None
     streamed: bool = False
 
+    @property
+    def verify_error(self) -> VerificationError | None:
+        """The failed verification as an error (None if it passed or did not run)."""
+        return None if self.verify is None else self.verify.error()
+
     def info(self) -> dict[str, Any]:
+        """The JSON form (``fswlog replay --format json``)."""
         rep = self.report
         return {
             "file": self.file, "output": self.output, "mode": rep.mode,
@@ -655,7 +749,8 @@ class ReplayOutcome:
             "held_input_steps": rep.held_steps, "skipped_steps": rep.skipped_steps,
             "zero_order_hold_rows": rep.zoh_held,
             "online_temperature_hat_max_abs_diff_c": rep.online_max_abs_diff_c,
-            "verify": self.verify, "warnings": rep.warnings, "parameters": self.parameters,
+            "verify": None if self.verify is None else self.verify.as_dict(),
+            "warnings": rep.warnings, "parameters": self.parameters,
         }
 
 
@@ -665,30 +760,22 @@ def replay_file(file: str, output: str | None, *, meta: str | None = None,
                 tolerance: float = 0.0, force: bool = False) -> ReplayOutcome:
     """Replay one file: an MCAP file streams block by block (constant memory); a raw log,
     ``resample`` or a layout the stream cannot take use the in-memory replay. Both give
-    the same outputs to the bit. A verification failure is returned, not raised."""
-    from .dataset import load
-
+    the same outputs to the bit. A verification failure is returned
+    (``outcome.verify_error``), not raised."""
     if output is None and not do_verify:
         raise InputError("nothing to do: give an output file or ask to verify", path=file)
-    res = None
-    if str(file).lower().endswith(".mcap") and not resample:
-        res = stream_replay(file, output, meta=meta, overrides=overrides, engine=engine,
-                            mode=mode, do_verify=do_verify, tolerance=tolerance, force=force)
-    if res is not None:
-        rep, exp, ver, ver_err = res
-        return ReplayOutcome(file, output, rep, params_mod.flat(exp), ver, ver_err, True)
+    if is_mcap(file) and not resample:
+        streamed = stream_replay(file, output, meta=meta, overrides=overrides, engine=engine,
+                                 mode=mode, do_verify=do_verify, tolerance=tolerance,
+                                 force=force)
+        if streamed is not None:
+            return streamed
     log = load(file, meta=meta, overrides=overrides)
     log, rep = replay_log(log, engine=engine, resample=resample, mode=mode)
-    ver = ver_err = None
-    if do_verify:
-        try:
-            ver = verify(log, tolerance)
-        except VerificationError as err:
-            ver_err, ver = err, getattr(err, "result", None)
-        rep.verify = ver
+    ver = compare(log, tolerance) if do_verify else None
     if output:
         write_replay(log, rep, output, force=force)
-    return ReplayOutcome(file, output, rep, params_mod.flat(log.experiment), ver, ver_err)
+    return ReplayOutcome(file, output, rep, params_mod.flat(log.experiment), ver)
 
 
 def _replay_one(item: tuple[str, str | None], **kwargs: Any) -> ReplayOutcome | FswlogError:
@@ -706,18 +793,9 @@ def replay_files(files: list[str], out_dir: str | None, *, jobs: int | None = 0,
 
     from .parallel import map_ordered
 
-    items: list[tuple[str, str | None]] = []
-    for f in files:
-        out = None
-        if out_dir is not None:
-            name = os.path.basename(f)
-            for ext in (".replay.mcap", ".mcap", ".csv.gz", ".csv", ".tsv", ".txt",
-                        ".parquet", ".mat", ".mf4", ".mdf"):
-                if name.lower().endswith(ext):
-                    name = name[: -len(ext)]
-                    break
-            out = os.path.join(out_dir, name + ".replay.mcap")
-        items.append((f, out))
+    items: list[tuple[str, str | None]] = [
+        (f, None if out_dir is None else os.path.join(out_dir, log_stem(f) + ".replay.mcap"))
+        for f in files]
     outs = [o for _f, o in items if o]
     if len(set(outs)) != len(outs):
         raise InputError("two inputs would write the same output name; replay them "
@@ -730,3 +808,27 @@ def replay_files(files: list[str], out_dir: str | None, *, jobs: int | None = 0,
             progress(done[0], len(items), items[i][0])
 
     return map_ordered(partial(_replay_one, **kwargs), items, jobs=jobs, on_done=finished)
+
+
+__all__ = [
+    "JITTER_TOLERANCE",
+    "MODES",
+    "Timebase",
+    "ReplayReport",
+    "ReplayOutcome",
+    "VerifyResult",
+    "SignalCheck",
+    "check_timebase",
+    "nominal_period",
+    "resample_log",
+    "controller_mode",
+    "replay_log",
+    "stream_replay",
+    "replay_file",
+    "replay_files",
+    "compare",
+    "verify",
+    "verify_pairs",
+    "write_replay",
+    "LOG_SIGNALS",
+]

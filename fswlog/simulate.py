@@ -515,9 +515,9 @@ def csv_text(result: SimResult) -> str:
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
-    """Write *data* to *path* atomically (:func:`fswlog.mcapio.atomic_path`), creating
+    """Write *data* to *path* atomically (:func:`fswlog.outputs.atomic_path`), creating
     its folder if needed; an OSError becomes a :class:`FswlogError` naming *path*."""
-    from .mcapio import atomic_path
+    from .outputs import atomic_path
 
     try:
         path.parent.mkdir(parents=True, exist_ok=True)

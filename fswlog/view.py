@@ -855,7 +855,7 @@ def blueprint(prepared: Sequence[PreparedLog]) -> rrb.Blueprint:
 
 
 def _check_output(out: str | os.PathLike[str], *, force: bool) -> str:
-    from .mcapio import check_output
+    from .outputs import check_output
 
     return check_output(out, force=force)
 
@@ -872,7 +872,7 @@ def write_rrd(rec: rr.RecordingStream, out: str | os.PathLike[str], *,
     FswlogError
         The file cannot be written (disk full, read-only folder).
     """
-    from .mcapio import atomic_path
+    from .outputs import atomic_path
 
     # rerun creates the temporary file itself; it is renamed over *out* at the end
     with atomic_path(out, force=force) as tmp:

@@ -146,12 +146,12 @@ def test_read_returns_dataframe_and_metadata(tmp_path):
 
 
 def test_read_mcap_without_weld_channel(tmp_path):
-    from fswlog import mcapio, schema
+    from fswlog import mcap, schema
     from fswlog.errors import McapError
 
     p = tmp_path / "other.mcap"
     with open(p, "wb") as f:
-        w = mcapio.Writer(f)
+        w = mcap.Writer(f)
         sid = w.add_schema(schema.REPLAY, schema.file_descriptor_set())
         cid = w.add_channel("/something", sid)
         w.write_columns(cid, np.arange(3, dtype=np.uint64), [("time_s", 1, np.zeros(3))])

@@ -10,9 +10,10 @@ import pytest
 from click.testing import CliRunner
 from tests.helpers import rerun_check
 
-from fswlog import dataset, mcapio
+from fswlog import dataset, mcap
 from fswlog.cli import main
 from fswlog.errors import McapError, OutputExistsError
+from fswlog.outputs import atomic_output
 from fswlog.repair import repair
 
 
@@ -31,7 +32,7 @@ def make_log(n=40000):
 @pytest.fixture
 def good(tmp_path):
     p = tmp_path / "good.mcap"
-    with mcapio.atomic_output(p) as f:
+    with atomic_output(p) as f:
         dataset.write_mcap(make_log(), f)
     return p
 
@@ -82,7 +83,7 @@ def test_crc_failure_drops_the_chunk(tmp_path, good):
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(bytes(raw))
     with pytest.raises(McapError, match="corrupt"):
-        mcapio.read(bad)
+        mcap.read(bad)
     res = repair(str(bad), str(tmp_path / "fixed.mcap"))
     assert len(res.dropped) == 1 and f"byte {ci.chunk_start_offset}" in res.dropped[0]
     fixed = dataset.read_mcap(tmp_path / "fixed.mcap")
@@ -106,7 +107,7 @@ def test_other_tools_file(tmp_path):
     (tmp_path / "cut.mcap").write_bytes(raw[: len(raw) - 40])
     res = repair(str(tmp_path / "cut.mcap"), str(tmp_path / "fixed.mcap"))
     assert res.kept_messages == 50
-    c = mcapio.read(tmp_path / "fixed.mcap")
+    c = mcap.read(tmp_path / "fixed.mcap")
     assert c.unknown == {"/status": 50}
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fswlog import dataset, params, replay
+from fswlog import dataset, mcap, params, replay
 from fswlog.errors import InputError, VerificationError
 
 
@@ -85,9 +85,7 @@ def test_shadow_mode_is_labelled_not_applied(tmp_path):
     assert rep.mode == "shadow"
     out = tmp_path / "s.mcap"
     replay.write_replay(log, rep, str(out))
-    from fswlog import mcapio
-
-    c = mcapio.read(out)
+    c = mcap.read(out)
     ch = next(ch for ch in c.channels.values() if ch.topic == "/replay")
     assert ch.metadata["controller_applied"] == "false"
     assert "NOT applied" in ch.metadata["note"]
@@ -101,11 +99,12 @@ def test_verify_detects_a_changed_command():
         replay.verify(log)
     assert info.value.exit_code == 3
     assert "first at step 1000" in str(info.value)
-    res = info.value.result
-    assert res["signals"]["spindle_speed_set_rpm"]["first_step"] == 1000
+    res = replay.compare(log)
+    assert not res.ok and str(res.error()) == str(info.value)
+    assert res.signals["spindle_speed_set_rpm"].first_step == 1000
     # writing the replayed command into the log makes it verify bit-exact
     log.signals["spindle_speed_set_rpm"] = log.replay["spindle_speed_set_replay_rpm"].copy()
-    assert replay.verify(log)["ok"]
+    assert replay.verify(log).ok
 
 
 def test_verify_tolerance():
@@ -113,7 +112,7 @@ def test_verify_tolerance():
     log.signals["temperature_hat_c"] = log.replay["temperature_hat_replay_c"] + 1e-6
     with pytest.raises(VerificationError):
         replay.verify(log, 0.0)
-    assert replay.verify(log, 1e-5)["ok"]
+    assert replay.verify(log, 1e-5).ok
 
 
 def test_missing_required_signal():

@@ -7,10 +7,10 @@ import warnings
 import numpy as np
 import pytest
 
-from fswlog import dataset, replay, simulate
+from fswlog import dataset, mcap, replay, simulate
 from fswlog.errors import InputError, VerificationError
 from fswlog.ingest import ingest
-from fswlog.mcapio import atomic_output
+from fswlog.outputs import atomic_output
 
 
 @pytest.fixture(scope="module")
@@ -32,8 +32,9 @@ def in_memory(path):
 @pytest.mark.parametrize("block_rows", [997, 4096, 1 << 20])
 def test_stream_equals_in_memory_bit_for_bit(tmp_path, closed_loop_mcap, block_rows):
     out = tmp_path / "s.mcap"
-    rep, exp, _ver, _err = replay.stream_replay(str(closed_loop_mcap), str(out),
-                                                block_rows=block_rows)
+    res = replay.stream_replay(str(closed_loop_mcap), str(out), block_rows=block_rows)
+    assert res is not None and res.streamed
+    rep = res.report
     mem_log, mem_rep = in_memory(closed_loop_mcap)
     got = dataset.read_mcap(out)
     assert rep.mode == mem_rep.mode == "closed_loop"
@@ -53,19 +54,22 @@ def test_stream_equals_in_memory_bit_for_bit(tmp_path, closed_loop_mcap, block_r
 
 
 def test_stream_verify_is_bit_exact_on_a_simulated_weld(tmp_path, closed_loop_mcap):
-    rep, _exp, ver, err = replay.stream_replay(str(closed_loop_mcap), None, do_verify=True,
-                                               block_rows=1500)
-    assert err is None and ver["ok"]
-    assert ver["signals"]["spindle_speed_set_rpm"]["max_abs_diff"] == 0.0
-    assert ver["signals"]["temperature_hat_c"]["max_abs_diff"] == 0.0
+    res = replay.stream_replay(str(closed_loop_mcap), None, do_verify=True, block_rows=1500)
+    assert res is not None and res.verify is not None
+    ver, rep = res.verify, res.report
+    assert res.verify_error is None and ver.ok
+    assert ver.signals["spindle_speed_set_rpm"].max_abs_diff == 0.0
+    assert ver.signals["temperature_hat_c"].max_abs_diff == 0.0
     assert rep.online_max_abs_diff_c == 0.0
 
 
 def test_stream_verify_finds_a_changed_parameter(closed_loop_mcap):
-    _rep, _exp, ver, err = replay.stream_replay(str(closed_loop_mcap), None, do_verify=True,
-                                                overrides=("twin.K_i=900",))
-    assert isinstance(err, VerificationError)
-    assert not ver["ok"] and ver["signals"]["temperature_hat_c"]["first_step"] is not None
+    res = replay.stream_replay(str(closed_loop_mcap), None, do_verify=True,
+                               overrides=("twin.K_i=900",))
+    assert res is not None and res.verify is not None
+    ver = res.verify
+    assert isinstance(res.verify_error, VerificationError)
+    assert not ver.ok and ver.signals["temperature_hat_c"].first_step is not None
 
 
 def test_stream_is_deterministic(tmp_path, closed_loop_mcap):
@@ -117,7 +121,7 @@ def test_stream_of_a_truncated_file_keeps_the_complete_chunks(tmp_path, closed_l
         res = replay.stream_replay(str(cut), str(tmp_path / "o.mcap"))
     if res is None:  # parameters or channels not reached: the in-memory path handles it
         return
-    rep = res[0]
+    rep = res.report
     assert any("truncated" in str(w.message) for w in rec)
     assert any("truncated" in w for w in rep.warnings)
     got = dataset.read_mcap(tmp_path / "o.mcap")
@@ -130,9 +134,7 @@ def test_replaying_a_replayed_file_replaces_its_replay(tmp_path, closed_loop_mca
     replay.stream_replay(str(closed_loop_mcap), str(first))
     res = replay.stream_replay(str(first), str(second), overrides=("twin.K_i=900",))
     assert res is not None  # streamed, not the in-memory fallback
-    from fswlog import mcapio
-
-    c = mcapio.read(second)
+    c = mcap.read(second)
     assert [ch.topic for ch in c.channels.values()].count("/replay") == 1
     got = dataset.read_mcap(second)
     assert got.experiment.twin.K_i == 900.0

@@ -667,14 +667,14 @@ def test_mcapio_does_not_decode_a_packed_field_where_the_schema_has_a_double(tmp
     optional double in the schema comes back as a 2-D column (n × 2), where the protobuf
     library drops it. dataset.read_mcap now refuses such a /weld; mcapio.read itself
     should raise McapError (payload does not match the schema) or decode per schema."""
-    from fswlog import mcapio, schema
+    from fswlog import mcap, schema
     from fswlog.errors import McapError
 
     extra = schema.message_class(schema.EXTRA)
     p = foreign_mcap(tmp_path / "acme.mcap", payload=lambda i, d: extra(
         time_s=i * 0.01, values=[1.0, 2.0]).SerializeToString())
     try:
-        c = mcapio.read(p)
+        c = mcap.read(p)
     except McapError:
         return
     shapes = {k: v.shape for k, v in c.columns["/weld"].items()}
@@ -688,7 +688,7 @@ def test_mcapio_says_when_it_drops_a_field_of_the_wrong_wire_type(tmp_path):
     import struct
     import warnings
 
-    from fswlog import mcapio
+    from fswlog import mcap
     from fswlog.errors import McapError
 
     p = foreign_mcap(tmp_path / "acme.mcap", payload=lambda i, d: (
@@ -696,7 +696,7 @@ def test_mcapio_says_when_it_drops_a_field_of_the_wrong_wire_type(tmp_path):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            c = mcapio.read(p)
+            c = mcap.read(p)
         except McapError as err:
             assert "spindle_torque_nm" in str(err) or "field 2" in str(err)
             return
@@ -858,9 +858,9 @@ def test_epoch_milliseconds_labelled_seconds_keep_valid_log_times(tmp_path):
     src = write(tmp_path / "w.csv", csv_text(cols))
     r = cli("ingest", src, "-o", tmp_path / "w.mcap")
     assert r.exit_code == 0 and not r.stderr, r.output
-    from fswlog import mcapio
+    from fswlog import mcap
 
-    c = mcapio.read(tmp_path / "w.mcap")
+    c = mcap.read(tmp_path / "w.mcap")
     lt = c.columns["/weld"]["log_time_ns"]
     assert lt[0] == 0 and np.all(np.diff(lt.astype(np.int64)) > 0)
     assert c.channels[min(c.channels)].metadata["log_time_origin_s"] == repr(1.7e12)
@@ -1017,7 +1017,7 @@ FAILURES = [
     ("ingest", "fswlog.ingest", "write_mcap", OSError(28, "No space left on device"), 1,
      "No space left on device"),
     ("ingest", "fswlog.ingest", "write_mcap", KeyboardInterrupt(), 130, "interrupted"),
-    ("replay (streaming)", "fswlog.mcapio.Writer", "finish",
+    ("replay (streaming)", "fswlog.mcap.Writer", "finish",
      OSError(28, "No space left on device"), 1, "No space left on device"),
     ("replay (in memory)", "fswlog.replay", "write_mcap", RuntimeError("boom"), 70,
      "internal error: RuntimeError: boom"),

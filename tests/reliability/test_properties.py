@@ -5,8 +5,8 @@ Already covered elsewhere, and not repeated here:
 - the CSV reader on arbitrary bytes with no required signal:
   tests/io/test_tabular.py::test_garbage_gives_input_error_or_table; repr floats read
   back bit for bit: ::test_repr_round_trip_is_bit_identical;
-- mcapio.read on arbitrary bytes and on every prefix of a good file:
-  tests/test_mcapio.py::test_read_arbitrary_bytes, ::TestBadInputs::test_every_cut_is_handled;
+- fswlog.mcap.read on arbitrary bytes and on every prefix of a good file:
+  tests/mcap/test_reader.py::test_read_arbitrary_bytes, ::TestBadInputs::test_every_cut_is_handled;
 - M_p non-increasing in T for the Table A1 materials, T in [-50, 700] °C:
   tests/model/test_torque.py::test_process_torque_non_increasing_in_T;
 - the observer's steady state at six fixed points (seed friction):
@@ -47,7 +47,7 @@ from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 from tests.reliability.builders import cli, csv_text, weld_columns
 
-from fswlog import dataset, engine, mcapio, params, replay, schema
+from fswlog import dataset, engine, mcap, params, replay, schema
 from fswlog.errors import FswlogError, FswlogWarning
 from fswlog.io.tabular import read_table
 from fswlog.model import spindle, torque
@@ -230,7 +230,7 @@ def _good_mcap_bytes() -> bytes:
 
 GOOD_MCAP = _good_mcap_bytes()
 GOOD_LOG = _good_log()
-MCAP_PIECES = [mcapio.MAGIC, b"\x00" * 9, b"\xff" * 9, b"\x06" + b"\xff" * 8]
+MCAP_PIECES = [mcap.MAGIC, b"\x00" * 9, b"\xff" * 9, b"\x06" + b"\xff" * 8]
 
 
 def check_prefix(log: dataset.WeldLog) -> None:

@@ -1,0 +1,444 @@
+"""Reading an MCAP file into numpy columns (:func:`read`), or streaming it block by
+block through named hooks (:func:`scan`).
+
+The records are walked linearly (:func:`~fswlog.mcap.records.iter_records`) with chunk
+and data-section CRC validation; chunks are decompressed and decoded on worker threads
+and applied in file order. A file that ends early keeps every complete chunk and says
+what was lost.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import zlib
+from collections import deque
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import IO, TypeVar
+
+import numpy as np
+from mcap.records import Attachment, Channel, Metadata, Schema
+
+from ..errors import McapError, warn
+from .chunks import chunk_data
+from .decode import (
+    FSWLOG_SCHEMAS,
+    Block,
+    ChannelDecoder,
+    ChannelInfo,
+    Item,
+    apply_items,
+    decode_chunk_records,
+)
+from .layout import MESSAGE_HEADER_SIZE
+from .records import MAGIC, Opcode, RawRecord, iter_buffer_records, iter_records, parse
+
+
+@dataclass(frozen=True, slots=True)
+class McapContents:
+    """Everything read from an MCAP file.
+
+    ``columns[topic]`` maps field names to float64 arrays (``log_time_ns`` included) for
+    every channel with an fswlog schema; ``unknown`` lists channels that were not
+    decoded (another tool's encodings), with their message counts.
+    """
+
+    path: str
+    channels: dict[int, ChannelInfo]
+    columns: dict[str, dict[str, np.ndarray]]
+    text_columns: dict[str, list[list[str]]]
+    metadata: dict[str, dict[str, str]]
+    attachments: list[tuple[str, str, int]]  # name, media type, size
+    unknown: dict[str, int]
+    truncated_at: int | None = None
+    chunks: int = 0
+    size_bytes: int = 0
+
+
+class ScanHooks:
+    """What :func:`scan` hands over while it walks a file; override what you need.
+
+    Every method is called in file order. Call :meth:`stop` from any of them to end the
+    scan there (then :func:`scan` returns None).
+    """
+
+    stopped: bool = False
+
+    def stop(self) -> None:
+        """End the scan after the current call."""
+        self.stopped = True
+
+    def channel(self, info: ChannelInfo) -> None:
+        """A Channel record, as it is met."""
+
+    def metadata(self, name: str, values: dict[str, str]) -> None:
+        """A Metadata record; every block before it was delivered first."""
+
+    def chunk(self, body: bytes | None, data: bytes) -> None:
+        """A CRC-checked Chunk record (*body* after opcode and length; *data* its
+        decompressed records), before its blocks; ``body=None`` for a Message record
+        outside any chunk (*data* is that record's body)."""
+
+    def block(self, topic: str, columns: Block) -> None:
+        """Decoded columns of a run of messages of *topic* (views into the chunk: copy
+        what you keep)."""
+
+    def text(self, topic: str, log_time_ns: int, values: list[str]) -> None:
+        """One message of an ``fswlog.ExtraTextSample`` channel."""
+
+
+def read(path: str | os.PathLike[str], *, topics: set[str] | None = None,
+         drop: dict[str, set[str]] | None = None) -> McapContents:
+    """Read an MCAP file: every fswlog channel into numpy columns, the metadata, the
+    attachment list. *topics* limits the channels decoded; *drop* names fields per topic
+    not to decode (to save memory).
+
+    The records are walked linearly with chunk and data-section CRC validation. A file
+    that ends early (truncated, no footer) keeps every complete chunk; the loss is
+    reported with a :class:`~fswlog.errors.FswlogWarning` and ``truncated_at``.
+
+    Raises
+    ------
+    McapError
+        Not an MCAP file, a CRC mismatch, a malformed record, an unknown compression.
+    """
+    out = _with_file(path, lambda f, p: _Scan(f, p, topics, None, drop).run())
+    assert out is not None  # only hooks stop a scan
+    return out
+
+
+def scan(path: str | os.PathLike[str], hooks: ScanHooks, *,
+         topics: set[str] | None = None) -> McapContents | None:
+    """Stream an MCAP file: like :func:`read`, but every decoded block goes to
+    ``hooks.block`` in file order instead of being kept (constant memory), and the
+    channels, metadata and chunks to the other :class:`ScanHooks` methods as they are
+    met. Returns the contents without columns, or None when the hooks stopped the scan.
+
+    Raises
+    ------
+    McapError
+        As :func:`read`.
+    """
+    return _with_file(path, lambda f, p: _Scan(f, p, topics, hooks, None).run())
+
+
+T = TypeVar("T")
+
+
+def _with_file(path: str | os.PathLike[str], fn: Callable[[IO[bytes], str], T]) -> T:
+    """Open *path* for reading and run ``fn(file, path)``; every McapError raised names
+    the file."""
+    p = os.fspath(path)
+    try:
+        f = open(p, "rb")
+    except IsADirectoryError:
+        raise McapError("is a directory, not an MCAP file", path=p) from None
+    except OSError as err:
+        raise McapError(f"cannot read: {err.strerror or err}", path=p) from err
+    with f:
+        try:
+            return fn(f, p)
+        except McapError as err:
+            if err.path is None:
+                raise McapError(err.message, path=p, where=err.where) from err
+            raise
+
+
+_ChunkResult = tuple[int, list[Item] | None, bytes]
+
+
+def _chunk_job(body: bytes, where: str, decoders: dict[int, ChannelDecoder],
+               skipped: set[int]) -> _ChunkResult:
+    """Decompress and decode one chunk on a worker thread: (end time, items or None
+    when the chunk defines schemas or channels, data)."""
+    try:
+        head, data = chunk_data(body, where)
+    except (struct.error, UnicodeDecodeError, IndexError) as err:
+        raise McapError(f"malformed chunk record: {err}", where=where) from err
+    return head.end_time_ns, decode_chunk_records(data, dict(decoders), skipped), data
+
+
+class _Scan:
+    """One pass over a file: the records met so far, the channel decoders, the chunks
+    being decoded on worker threads."""
+
+    def __init__(self, f: IO[bytes], path: str, topics: set[str] | None,
+                 hooks: ScanHooks | None, drop: dict[str, set[str]] | None) -> None:
+        self.f, self.path, self.topics, self.hooks = f, path, topics, hooks
+        self.drop = drop or {}
+        self.size = os.fstat(f.fileno()).st_size
+        self.counts: dict[int, int] = {}
+        self.schemas: dict[int, tuple[str, str]] = {}
+        self.channels: dict[int, ChannelInfo] = {}
+        self.decoders: dict[int, ChannelDecoder] = {}
+        self.unknown_counts: dict[int, int] = {}
+        self.skipped: set[int] = set()
+        self.metadata: dict[str, dict[str, str]] = {}
+        self.attachments: list[tuple[str, str, int]] = []
+        self.crc = 0
+        self.in_summary = False
+        self.saw_footer = False
+        self.truncated_at: int | None = None
+        self.nchunks = 0
+        self.last_time: int | None = None
+        self.loose = 0
+        self.workers = max(1, min(4, os.cpu_count() or 1))
+        self.pool: ThreadPoolExecutor | None = None
+        self.pending: deque[tuple[bytes, str, Future[_ChunkResult]]] = deque()
+        self.sync_mode = False  # a chunk defined channels: decode in order from then on
+
+    def stopped(self) -> bool:
+        return self.hooks is not None and self.hooks.stopped
+
+    def run(self) -> McapContents | None:
+        head = self.f.read(8)
+        if len(head) < 8 or head != MAGIC:
+            if self.size == 0:
+                raise McapError("is empty (0 bytes), not an MCAP file")
+            raise McapError("is not an MCAP file (bad magic bytes at byte 0)")
+        if self.hooks is None:
+            self.counts = _summary_counts(self.f, self.size)
+        self.f.seek(8)
+        self.crc = zlib.crc32(head)
+        if self.workers > 1 and self.size > (4 << 20):
+            self.pool = ThreadPoolExecutor(self.workers, thread_name_prefix="fswlog-mcap-read")
+        try:
+            walker = iter_records(self.f, self.size)
+            for rec in walker:
+                self.record(rec)
+                if self.stopped():
+                    return None
+                if self.saw_footer:
+                    end = rec.end
+                    self.closing_magic(end)
+                    break
+            else:
+                end = walker.pos
+                if walker.tail[:8] != MAGIC or len(walker.tail) < 9:
+                    self.truncated_at = end  # the records end without a closing magic
+            self.drain()
+            if self.stopped():
+                return None
+        finally:
+            if self.pool is not None:
+                for _b, _w, fut in self.pending:
+                    fut.cancel()
+                self.pool.shutdown()
+        return self.contents(end)
+
+    def record(self, rec: RawRecord) -> None:
+        crc_before = self.crc
+        if not self.in_summary:
+            self.crc = zlib.crc32(rec.body, zlib.crc32(rec.header, self.crc))
+        op, body, where = rec.opcode, rec.body, rec.where
+        try:
+            if op in (Opcode.SCHEMA, Opcode.CHANNEL):
+                self.definition(op, body)
+            elif op == Opcode.CHUNK:
+                self.chunk(body, where)
+            elif op == Opcode.MESSAGE and not self.in_summary:
+                self.message(body)
+            elif op == Opcode.METADATA:
+                m = parse(Metadata, body)
+                self.metadata[m.name] = dict(m.metadata)
+                if self.hooks is not None:
+                    self.drain()  # blocks before the record are delivered first
+                    if not self.stopped():
+                        self.hooks.metadata(m.name, dict(m.metadata))
+            elif op == Opcode.ATTACHMENT:
+                a = parse(Attachment, body)
+                self.attachments.append((a.name, a.media_type, len(a.data)))
+            elif op == Opcode.DATA_END:
+                (dcrc,) = struct.unpack_from("<I", body, 0)
+                if dcrc != 0 and dcrc != crc_before:
+                    raise McapError("data section CRC mismatch: the file is corrupt",
+                                    where=where)
+                self.in_summary = True
+            elif op == Opcode.FOOTER:
+                self.saw_footer = True
+        except McapError:
+            raise
+        except (struct.error, UnicodeDecodeError, ValueError, IndexError, KeyError) as err:
+            raise McapError(f"malformed record (opcode 0x{op:02x}): {err}", where=where) from err
+
+    def closing_magic(self, pos: int) -> None:
+        """After the footer: the closing magic, or what is left of it."""
+        tail = self.f.read(8)
+        if tail != MAGIC:
+            if MAGIC.startswith(tail):
+                self.truncated_at = pos + len(tail)
+                warn(f"truncated at byte {pos + len(tail)}: the closing magic bytes are "
+                     "incomplete; all records were read", path=self.path)
+            else:
+                raise McapError("footer is not followed by the closing magic bytes",
+                                where=f"byte {pos}")
+
+    def definition(self, op: int, body: bytes) -> bool:
+        """A Schema or Channel record (also inside a chunk); False once stopped."""
+        if op == Opcode.SCHEMA:
+            sch = parse(Schema, body)
+            self.schemas.setdefault(sch.id, (sch.name, sch.encoding))
+        else:
+            ch = parse(Channel, body)
+            if ch.id not in self.channels:
+                self.register_channel(ch)
+        return not self.stopped()
+
+    def register_channel(self, ch: Channel) -> None:
+        sname, senc = self.schemas.get(ch.schema_id, ("", ""))
+        info = ChannelInfo(ch.id, ch.topic, sname, senc, ch.message_encoding, dict(ch.metadata),
+                           ch.schema_id)
+        self.channels[ch.id] = info
+        if self.topics is not None and ch.topic not in self.topics:
+            self.skipped.add(ch.id)
+        elif (sname in FSWLOG_SCHEMAS and info.message_encoding == "protobuf"
+                and senc == "protobuf"):
+            dec = ChannelDecoder(info)
+            if self.hooks is not None:
+                dec.sink, dec.text_sink = self.hooks.block, self.hooks.text
+            dec.drop = set(self.drop.get(ch.topic, ()))
+            dec.capacity = int(self.counts.get(ch.id, 0))
+            self.decoders[ch.id] = dec
+        if self.hooks is not None:
+            self.hooks.channel(info)
+
+    def chunk(self, body: bytes, where: str) -> None:
+        if self.pool is None or self.sync_mode:
+            self.drain()
+            if self.stopped():
+                return
+            head, data = chunk_data(body, where)
+            self.apply_chunk(body, data, head.end_time_ns)
+        else:
+            self.pending.append((body, where, self.pool.submit(
+                _chunk_job, body, where, self.decoders, self.skipped)))
+            while len(self.pending) > 2 * self.workers and not self.stopped():
+                self.finish_one()
+
+    def apply_chunk(self, body: bytes, data: bytes, end_time: int,
+                    items: list[Item] | None = None) -> None:
+        """Deliver one decompressed chunk (decoding it here unless *items* are given)."""
+        if self.hooks is not None:
+            self.hooks.chunk(body, data)
+            if self.stopped():
+                return
+        if items is None:
+            items = decode_chunk_records(data, self.decoders, self.skipped, self.definition)
+            if items is None or self.stopped():
+                return
+        apply_items(items, self.decoders, self.unknown_counts, self.stopped)
+        self.nchunks += 1
+        self.last_time = end_time if self.last_time is None else max(self.last_time, end_time)
+
+    def finish_one(self) -> None:
+        body, _where, fut = self.pending.popleft()
+        t1, items, data = fut.result()
+        if items is not None:
+            self.apply_chunk(body, data, t1, items)
+            return
+        # schemas or channels inside: decode in order from here on
+        self.sync_mode = True
+        self.apply_chunk(body, data, t1)
+        rest = list(self.pending)
+        self.pending.clear()
+        for _b, _w, fu in rest:
+            fu.cancel()
+        for b, w, _fu in rest:
+            if self.stopped():
+                return
+            head, d = chunk_data(b, w)
+            self.apply_chunk(b, d, head.end_time_ns)
+
+    def drain(self) -> None:
+        while self.pending and not self.stopped():
+            self.finish_one()
+
+    def message(self, body: bytes) -> None:
+        """A Message record outside any chunk."""
+        self.loose += 1
+        if self.hooks is not None:
+            self.hooks.chunk(None, body)
+            if self.stopped():
+                return
+        (ch,) = struct.unpack_from("<H", body, 0)
+        dec = self.decoders.get(ch)
+        if dec is None:
+            if ch not in self.skipped:
+                self.unknown_counts[ch] = self.unknown_counts.get(ch, 0) + 1
+        else:
+            (lt,) = struct.unpack_from("<Q", body, 6)
+            dec.add_slow(lt, body[MESSAGE_HEADER_SIZE - 9:])
+
+    def contents(self, pos: int) -> McapContents:
+        """The end of the file: report a truncation, collect the columns."""
+        truncated_at = self.truncated_at
+        if (truncated_at is not None or not self.saw_footer) and self.nchunks == 0 \
+                and not self.loose:
+            at = truncated_at if truncated_at is not None else pos
+            raise McapError(f"is truncated at byte {at} before any complete data (no chunk, "
+                            "no message)")
+        if not self.saw_footer:
+            if self.in_summary:
+                lost = "; every data record was read (only the summary or footer is missing)"
+            else:
+                lost = "" if self.last_time is None else (
+                    f"; data after log time {self.last_time / 1e9:.6f} s is lost")
+            at = truncated_at if truncated_at is not None else pos
+            warn(f"truncated at byte {at} (no footer): kept {self.nchunks} complete "
+                 f"chunk(s){lost}", path=self.path)
+            truncated_at = at
+        columns: dict[str, dict[str, np.ndarray]] = {}
+        text_columns: dict[str, list[list[str]]] = {}
+        for cid, dec in self.decoders.items():
+            topic = self.channels[cid].topic
+            if dec.text:
+                if dec.text_rows:
+                    text_columns[topic] = dec.text_rows
+                    columns[topic] = {"log_time_ns": np.array(dec.text_times, dtype=np.uint64)}
+                continue
+            res = dec.result()
+            if res:
+                columns[topic] = res
+        unknown = {self.channels[c].topic if c in self.channels else f"channel {c}": n
+                   for c, n in self.unknown_counts.items()}
+        return McapContents(path=self.path, channels=self.channels, columns=columns,
+                            text_columns=text_columns, metadata=self.metadata,
+                            attachments=self.attachments, unknown=unknown,
+                            truncated_at=truncated_at, chunks=self.nchunks,
+                            size_bytes=self.size)
+
+
+def _summary_counts(f: IO[bytes], size: int) -> dict[int, int]:
+    """Per-channel message counts from the Statistics record of the summary (to
+    preallocate); empty when the file has no (valid) footer or statistics."""
+    try:
+        if size < 8 + 37 + 8:
+            return {}
+        f.seek(size - 8 - 29)
+        foot = f.read(29 + 8)
+        if foot[-8:] != MAGIC or foot[0] != Opcode.FOOTER:
+            return {}
+        summary_start, _so_start = struct.unpack_from("<QQ", foot, 9)
+        (summary_crc,) = struct.unpack_from("<I", foot, 25)
+        if not summary_start or summary_start >= size - 8 - 29:
+            return {}
+        f.seek(summary_start)
+        data = f.read(size - 8 - 29 - summary_start)
+        if summary_crc and zlib.crc32(foot[:25], zlib.crc32(data)) != summary_crc:
+            return {}  # a damaged summary is not trusted for allocation sizes
+        for op, start, length in iter_buffer_records(data):
+            if op == Opcode.STATISTICS:
+                body = data[start: start + length]
+                (total,) = struct.unpack_from("<Q", body, 0)
+                (n_bytes,) = struct.unpack_from("<I", body, 42)
+                out = {}
+                for i in range(n_bytes // 10):
+                    cid, cnt = struct.unpack_from("<HQ", body, 46 + 10 * i)
+                    if cnt <= total and cnt < (1 << 34):
+                        out[cid] = cnt
+                return out
+    except (OSError, struct.error, ValueError):
+        return {}
+    return {}
