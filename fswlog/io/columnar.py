@@ -261,6 +261,7 @@ def _open_mdf(MDF: Any, path: str) -> Any:
     on stderr; it is dropped here, while the object is freed."""
     import gc
     import sys
+    import warnings
 
     message = None
     previous = sys.unraisablehook
@@ -275,7 +276,9 @@ def _open_mdf(MDF: Any, path: str) -> Any:
             return MDF(path)
         except Exception as err:  # asammdf raises many types on corrupt files
             message = f"not a readable MF4/MDF file: {err}"
-        gc.collect()  # the traceback is gone: free the half-built object now
+        with warnings.catch_warnings():  # its temporary file is freed unclosed
+            warnings.simplefilter("ignore", ResourceWarning)
+            gc.collect()  # the traceback is gone: free the half-built object now
     finally:
         sys.unraisablehook = previous
     raise InputError(message, path=path)
