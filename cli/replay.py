@@ -69,6 +69,7 @@ def replay(files, output, meta, overrides, resample, mode, do_verify, tolerance,
     kwargs = dict(meta=meta, overrides=tuple(overrides), engine=engine,
                   mode=None if mode == "auto" else mode, resample=resample,
                   do_verify=do_verify, tolerance=tolerance, force=force)
+    outcomes: list[ReplayOutcome | FswlogError]
     if len(files) == 1:
         outcomes = [replay_file(files[0], output, **kwargs)]
     else:

@@ -775,7 +775,8 @@ def replay_file(file: str, output: str | None, *, meta: str | None = None,
     ver = compare(log, tolerance) if do_verify else None
     if output:
         write_replay(log, rep, output, force=force)
-    return ReplayOutcome(file, output, rep, params_mod.flat(log.experiment), ver)
+    return ReplayOutcome(file, output, rep,
+                         params_mod.flat(log.experiment or params_mod.Experiment()), ver)
 
 
 def _replay_one(item: tuple[str, str | None], **kwargs: Any) -> ReplayOutcome | FswlogError:

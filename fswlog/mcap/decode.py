@@ -170,14 +170,10 @@ class ChannelDecoder:
     def result(self) -> dict[str, np.ndarray]:
         """Every decoded column, sorted by log time."""
         if self.arrays is not None:
-            out = {k: (v if self.filled == self.capacity else v[:self.filled])
-                   for k, v in self.arrays.items()}
-            out["log_time_ns"] = out["log_time_ns"].astype(np.uint64, copy=False)
-            lt = out["log_time_ns"]
-            if len(lt) > 1 and np.any(lt[1:] < lt[:-1]):
-                order = np.argsort(lt, kind="stable")
-                out = {k: v[order] for k, v in out.items()}
-            return out
+            filled = {k: (v if self.filled == self.capacity else v[:self.filled])
+                      for k, v in self.arrays.items()}
+            filled["log_time_ns"] = filled["log_time_ns"].astype(np.uint64, copy=False)
+            return _by_log_time(filled)
         if not self.blocks:
             return {}
         names: list[str] = []
@@ -200,11 +196,16 @@ class ChannelDecoder:
             except ValueError as err:
                 raise McapError(f"channel {self.info.topic!r}: field {k!r} has a different "
                                 f"number of values in different messages") from err
-        lt = out["log_time_ns"]
-        if len(lt) > 1 and np.any(lt[1:] < lt[:-1]):
-            order = np.argsort(lt, kind="stable")
-            out = {k: v[order] for k, v in out.items()}
-        return out
+        return _by_log_time(out)
+
+
+def _by_log_time(columns: Block) -> Block:
+    """*columns* with their rows in log-time order (stable; as they are if sorted)."""
+    lt = columns["log_time_ns"]
+    if len(lt) > 1 and np.any(lt[1:] < lt[:-1]):
+        order = np.argsort(lt, kind="stable")
+        return {k: v[order] for k, v in columns.items()}
+    return columns
 
 
 @dataclass(frozen=True, slots=True)
