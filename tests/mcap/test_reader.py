@@ -28,7 +28,7 @@ from tests.mcap.samples import (
 
 from fswlog import schema
 from fswlog.errors import FswlogError, FswlogWarning, McapError
-from fswlog.mcap import McapContents, Writer, read
+from fswlog.mcap import McapContents, ScanHooks, Writer, read, scan
 
 
 # --- bad inputs ---------------------------------------------------------------------------
@@ -305,3 +305,65 @@ def test_read_arbitrary_bytes(fuzz_dir, body, with_magic):
             return
     assert isinstance(c, McapContents)
     assert raw.startswith(MAGIC)  # anything else is not an MCAP file
+
+
+# --- scan: the streaming hooks ------------------------------------------------------------
+
+
+class Recorder(ScanHooks):
+    """Keeps what the scan hands over; stops at the *stop_at*-th block."""
+
+    def __init__(self, stop_at: int | None = None) -> None:
+        self.events: list[str] = []
+        self.blocks: list[tuple[str, dict[str, np.ndarray]]] = []
+        self.texts: list[tuple[str, int, list[str]]] = []
+        self.stop_at = stop_at
+
+    def channel(self, info):
+        self.events.append(f"channel {info.topic}")
+
+    def metadata(self, name, values):
+        self.events.append(f"metadata {name}")
+
+    def chunk(self, body, data):
+        self.events.append("chunk")
+
+    def block(self, topic, columns):
+        self.events.append(f"block {topic}")
+        self.blocks.append((topic, {k: np.array(v) for k, v in columns.items()}))
+        if self.stop_at is not None and len(self.blocks) >= self.stop_at:
+            self.stop()
+
+    def text(self, topic, log_time_ns, values):
+        self.texts.append((topic, log_time_ns, values))
+
+
+def test_scan_hands_over_in_file_order(tmp_path):
+    p = tmp_path / "s.mcap"
+    buf = io.BytesIO()
+    data = write_sample(buf)
+    p.write_bytes(buf.getvalue())
+    rec = Recorder()
+    c = scan(p, rec)
+    assert c is not None and c.columns == {} and c.chunks == 4
+    assert rec.events[:4] == ["channel /weld", "channel /replay", "channel /extra",
+                              "channel /text"]
+    assert rec.events[4:] == ["chunk", "block /weld", "chunk", "block /replay", "chunk",
+                              "block /extra", "chunk", "metadata twin", "metadata provenance"]
+    for topic, cols in rec.blocks:
+        for name, want in data[topic].items():
+            if name != "log_time_ns":
+                assert_bit_identical(cols[name], want)
+    assert [(t, v) for t, _lt, v in rec.texts] == [("/text", r) for r in
+                                                   [["ok", "°C"], ["", "warn, \"quoted\""],
+                                                    ["x", "y"]]]
+
+
+def test_scan_stops_when_the_hooks_say_so(tmp_path, good):
+    raw, _ = good
+    p = put(tmp_path, raw[: len(raw) // 2])  # truncated: a full scan would warn
+    rec = Recorder(stop_at=2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FswlogWarning)
+        assert scan(p, rec) is None
+    assert len(rec.blocks) == 2 and rec.events[-1] == "block /weld"
