@@ -143,3 +143,15 @@ def test_replaying_a_replayed_file_replaces_its_replay(tmp_path, closed_loop_mca
     mem, _ = replay.replay_log(ref)
     for k, v in mem.replay.items():
         assert np.array_equal(got.replay[k], v, equal_nan=True), k
+
+
+def test_one_verify_path_streamed_or_in_memory(closed_loop_mcap):
+    """The streamed verification and the in-memory one find the same, to the bit."""
+    kw = dict(do_verify=True, overrides=("twin.K_i=900",))
+    streamed = replay.replay_file(str(closed_loop_mcap), None, **kw)
+    in_memory = replay.replay_file(str(closed_loop_mcap), None, resample=True, **kw)
+    assert streamed.streamed and not in_memory.streamed
+    assert streamed.verify is not None and in_memory.verify is not None
+    assert streamed.verify == in_memory.verify and not streamed.verify.ok
+    assert str(streamed.verify_error) == str(in_memory.verify_error)
+    assert streamed.info()["verify"] == in_memory.info()["verify"]

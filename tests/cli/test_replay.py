@@ -1,0 +1,55 @@
+"""`fswlog replay`: the text report of a verification and of a fallback to the in-memory
+replay (the bit-exact verification of the Table-2 welds is in test_closed_loop_verify)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from tests.helpers import cli, cli_ok
+
+from fswlog import dataset, simulate
+from fswlog.ingest import ingest
+from fswlog.outputs import atomic_output
+
+
+@pytest.fixture(scope="module")
+def weld(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cl")
+    res = simulate.simulate(11, duration_s=6.0)
+    csv, toml = simulate.write_raw(res, d, stem="w")
+    ingest(str(csv), str(d / "w.mcap"), meta=str(toml))
+    return d / "w.mcap"
+
+
+def test_verify_text_report(weld):
+    out = cli_ok("replay", weld, "--verify").stdout
+    assert "twin + controller (closed loop)" in out
+    assert "verify spindle_speed_set_rpm: largest deviation 0, OK" in out
+    assert "verify temperature_hat_c: largest deviation 0, OK" in out
+
+
+def test_failed_verify_text_report(weld):
+    r = cli("replay", weld, "--verify", "--set", "twin.K_i=900")
+    assert r.exit_code == 3
+    assert "verify temperature_hat_c: largest deviation" in r.stdout
+    assert "DIFFERS from step" in r.stdout
+    assert r.stderr.startswith("error: ") and "temperature_hat_c differs" in r.stderr
+
+
+def test_multi_rate_input_is_replayed_in_memory(tmp_path):
+    n = 300
+    log = dataset.WeldLog(time_s=np.arange(n) * 0.001)
+    log.signals["spindle_speed_rpm"] = np.full(n, 1000.0)
+    log.signals["axial_force_n"] = np.full(n, 8300.0)
+    keep = np.arange(0, n, 3)
+    log.sparse["spindle_torque_nm"] = (log.time_s[keep], np.full(len(keep), 110.0))
+    p = tmp_path / "m.mcap"
+    with atomic_output(p) as f:
+        dataset.write_mcap(log, f)
+    info = json.loads(cli_ok("replay", p, "-o", tmp_path / "o.mcap", "--format",
+                             "json").stdout)
+    assert not info["streamed"] and info["steps"] == n
+    assert info["zero_order_hold_rows"] == {"spindle_torque_nm": 200}
+    assert info["verify"] is None
