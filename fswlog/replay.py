@@ -14,6 +14,7 @@ import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import partial
 from typing import IO, Any
 
 import numpy as np
@@ -35,6 +36,7 @@ from .errors import FswlogError, InputError, VerificationError
 from .io.suffixes import is_mcap, log_stem
 from .mcap import FSWLOG_SCHEMAS, ChannelInfo, McapContents, ScanHooks, Writer, scan
 from .outputs import atomic_output
+from .parallel import map_ordered
 from .signals import (
     CONTROLLER_REQUIRED,
     LOG_SIGNALS,
@@ -363,7 +365,7 @@ class _Session:
         if missing:
             raise InputError(f"cannot replay: missing signal(s) {', '.join(missing)}",
                              path=path)
-        self.exp, self.ts, self.mode, self.engine, self.path = exp, ts, mode, engine, path
+        self.exp, self.ts, self.mode, self.engine = exp, ts, mode, engine
         self.warnings: list[str] = []
         if mode != "off":
             if "spindle_speed_set_rpm" not in present:
@@ -790,10 +792,6 @@ def replay_files(files: list[str], out_dir: str | None, *, jobs: int | None = 0,
                  progress: Any = None, **kwargs: Any) -> list[ReplayOutcome | FswlogError]:
     """Replay several files on *jobs* processes (0 = one per core) into *out_dir* as
     ``<stem>.replay.mcap``; results (or each file's error) in input order."""
-    from functools import partial
-
-    from .parallel import map_ordered
-
     items: list[tuple[str, str | None]] = [
         (f, None if out_dir is None else os.path.join(out_dir, log_stem(f) + ".replay.mcap"))
         for f in files]

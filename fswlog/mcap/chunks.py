@@ -8,6 +8,7 @@ import zlib
 from dataclasses import dataclass
 
 import numpy as np
+import zstandard
 
 from ..errors import McapError
 from .layout import MESSAGE_HEADER_SIZE
@@ -49,8 +50,6 @@ def decompress(compression: str, raw: bytes, uncompressed_size: int, where: str)
         if compression == "":
             return raw
         if compression == "zstd":
-            import zstandard
-
             return zstandard.ZstdDecompressor().decompress(raw,
                                                            max_output_size=uncompressed_size)
         if compression == "lz4":

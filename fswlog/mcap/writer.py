@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import IO
 
 import numpy as np
+import zstandard
 from mcap.data_stream import RecordBuilder
 from mcap.records import (
     Attachment,
@@ -230,8 +231,6 @@ class Writer:
     def _compress(self, data: bytes) -> tuple[int, bytes]:
         crc = zlib.crc32(data)
         if self._compression == "zstd":
-            import zstandard
-
             comp = zstandard.ZstdCompressor(level=self._level).compress(data)
         else:
             comp = data
