@@ -7,11 +7,11 @@ import json
 
 import numpy as np
 import pytest
-from tests.mcap.samples import write_sample
 
 from fswlog import dataset
 from fswlog.info import describe, format_text
 from fswlog.outputs import atomic_output
+from tests.mcap.samples import write_sample
 
 
 def weld_with_gap(path):

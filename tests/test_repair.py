@@ -8,13 +8,13 @@ import warnings
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from tests.helpers import rerun_check
 
 from fswlog import dataset, mcap
 from fswlog.cli import main
 from fswlog.errors import McapError, OutputExistsError
 from fswlog.outputs import atomic_output
 from fswlog.repair import repair
+from tests.helpers import rerun_check
 
 
 def make_log(n=40000):

@@ -23,7 +23,15 @@ from __future__ import annotations
 from .chunks import ChunkHeader, chunk_data
 from .decode import FSWLOG_SCHEMAS, ChannelInfo
 from .reader import McapContents, ScanHooks, read, scan
-from .records import MAGIC, Opcode, RawRecord, RecordWalker, iter_buffer_records, iter_records, parse
+from .records import (
+    MAGIC,
+    Opcode,
+    RawRecord,
+    RecordWalker,
+    iter_buffer_records,
+    iter_records,
+    parse,
+)
 from .writer import Writer
 
 __all__ = [

@@ -5,10 +5,9 @@ from __future__ import annotations
 import io
 import json
 
+from fswlog.info import describe, format_text
 from tests.helpers import cli, cli_ok
 from tests.mcap.samples import write_sample
-
-from fswlog.info import describe, format_text
 
 
 def test_cli_info_text_and_json(tmp_path):
@@ -23,4 +22,5 @@ def test_cli_info_text_and_json(tmp_path):
 def test_cli_info_of_a_missing_file_is_one_error_line(tmp_path):
     r = cli("info", tmp_path / "nope.mcap")
     assert r.exit_code == 1
-    assert r.stderr.strip() == f"error: {tmp_path / 'nope.mcap'}: cannot read: No such file or directory"
+    missing = tmp_path / "nope.mcap"
+    assert r.stderr.strip() == f"error: {missing}: cannot read: No such file or directory"

@@ -7,11 +7,11 @@ import json
 
 import numpy as np
 import pytest
-from tests.helpers import cli, cli_ok
 
 from fswlog import dataset, simulate
 from fswlog.ingest import ingest
 from fswlog.outputs import atomic_output
+from tests.helpers import cli, cli_ok
 
 
 @pytest.fixture(scope="module")

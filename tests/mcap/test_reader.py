@@ -14,6 +14,10 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
+
+from fswlog import schema
+from fswlog.errors import FswlogError, FswlogWarning, McapError
+from fswlog.mcap import McapContents, ScanHooks, Writer, read, scan
 from tests.helpers import rerun_check
 from tests.mcap.samples import (
     FDS,
@@ -25,11 +29,6 @@ from tests.mcap.samples import (
     read_quiet,
     write_sample,
 )
-
-from fswlog import schema
-from fswlog.errors import FswlogError, FswlogWarning, McapError
-from fswlog.mcap import McapContents, ScanHooks, Writer, read, scan
-
 
 # --- bad inputs ---------------------------------------------------------------------------
 

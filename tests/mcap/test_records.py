@@ -7,10 +7,10 @@ import struct
 
 import pytest
 from mcap.records import Metadata
-from tests.mcap.samples import write_sample
 
 from fswlog.errors import McapError
 from fswlog.mcap import MAGIC, Opcode, iter_buffer_records, iter_records, parse
+from tests.mcap.samples import write_sample
 
 
 def sample_bytes() -> bytes:

@@ -8,7 +8,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from fswlog import schema
-from fswlog.mcap.wire import WireType, decode_varint, encode_varint, field_key, fixed_fields, wire_types
+from fswlog.mcap.wire import (
+    WireType,
+    decode_varint,
+    encode_varint,
+    field_key,
+    fixed_fields,
+    wire_types,
+)
 
 
 @given(st.integers(0, 2**64 - 1))

@@ -12,6 +12,10 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
+
+from fswlog import schema
+from fswlog.mcap import Writer
+from fswlog.outputs import atomic_output
 from tests.helpers import rerun_check
 from tests.mcap.samples import (
     ATTACHMENT,
@@ -27,10 +31,6 @@ from tests.mcap.samples import (
     summary_of,
     write_sample,
 )
-
-from fswlog import schema
-from fswlog.mcap import Writer
-from fswlog.outputs import atomic_output
 
 
 @pytest.fixture(scope="module")
