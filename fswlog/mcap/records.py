@@ -11,7 +11,7 @@ from __future__ import annotations
 import struct
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import IO, Protocol, TypeVar
+from typing import IO, Protocol, TypeVar, cast
 
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
@@ -134,4 +134,4 @@ def parse(record_type: _Readable[R_co], body: bytes) -> R_co:
     McapError
         The body is shorter than the record's fields.
     """
-    return record_type.read(ReadDataStream(_Body(body)))  # type: ignore[arg-type]
+    return record_type.read(ReadDataStream(cast("IO[bytes]", _Body(body))))
