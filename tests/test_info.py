@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from fswlog import dataset
-from fswlog.info import describe, format_text
+from fswlog.info import describe, format_text, inspect
 from fswlog.outputs import atomic_output
 from tests.mcap.samples import write_sample
 
@@ -54,3 +54,13 @@ def test_describe_lists_text_channels_and_attachments(tmp_path):
                                  "size_bytes": len("Schweißnaht 7\n".encode())}]
     assert "attachments:\n  notes.txt (text/plain" in format_text(d)
 
+
+
+def test_inspect_is_a_typed_record(tmp_path):
+    p = tmp_path / "w.mcap"
+    weld_with_gap(p)
+    fi = inspect(p)
+    (weld,) = fi.channels
+    assert weld.timing is not None and weld.timing.samples == 1000 and weld.timing.gaps == 1
+    assert weld.fields == ("time_s", "spindle_torque_nm") and weld.role == "base"
+    assert fi.as_dict() == describe(p)
