@@ -84,7 +84,7 @@ class ChannelSummary:
 
 @dataclass(frozen=True, slots=True)
 class FileInfo:
-    """What an MCAP file holds (:func:`inspect`)."""
+    """What an MCAP file holds (:func:`file_info`)."""
 
     file: str
     size_bytes: int
@@ -108,7 +108,7 @@ class FileInfo:
         }
 
 
-def inspect(path: str | os.PathLike[str]) -> FileInfo:
+def file_info(path: str | os.PathLike[str]) -> FileInfo:
     """What an MCAP file holds (any MCAP; fswlog channels in detail)."""
     p = os.fspath(path)
     c = mcap.read(p)
@@ -135,8 +135,8 @@ def inspect(path: str | os.PathLike[str]) -> FileInfo:
 
 
 def describe(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """A JSON-able description of an MCAP file (:func:`inspect` as a dict)."""
-    return inspect(path).as_dict()
+    """A JSON-able description of an MCAP file (:func:`file_info` as a dict)."""
+    return file_info(path).as_dict()
 
 
 def format_text(d: dict[str, Any]) -> str:

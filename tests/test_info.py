@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from fswlog import dataset
-from fswlog.info import describe, format_text, inspect
+from fswlog.info import describe, file_info, format_text
 from fswlog.outputs import atomic_output
 from tests.mcap.samples import write_sample
 
@@ -59,7 +59,7 @@ def test_describe_lists_text_channels_and_attachments(tmp_path):
 def test_inspect_is_a_typed_record(tmp_path):
     p = tmp_path / "w.mcap"
     weld_with_gap(p)
-    fi = inspect(p)
+    fi = file_info(p)
     (weld,) = fi.channels
     assert weld.timing is not None and weld.timing.samples == 1000 and weld.timing.gaps == 1
     assert weld.fields == ("time_s", "spindle_torque_nm") and weld.role == "base"
