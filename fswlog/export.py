@@ -16,7 +16,7 @@ import pyarrow.parquet as pq
 
 from .dataset import WeldLog, check_not_input
 from .errors import InputError
-from .mcapio import atomic_output
+from .outputs import atomic_output
 
 #: Output file ending -> export format.
 FORMATS: dict[str, str] = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}

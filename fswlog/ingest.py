@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from . import params as params_mod
 from .dataset import WeldLog, check_not_input, file_digest, from_raw, sidecar_toml, write_mcap
 from .io import load_mapping, read_table
-from .mcapio import atomic_output
+from .outputs import atomic_output
 
 
 @dataclass(frozen=True)

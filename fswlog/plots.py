@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from .errors import FswlogError
-from .mcapio import atomic_path
+from .outputs import atomic_path
 from .phases import Phases
 
 #: Shading of the weld phases (light colours, drawn behind the lines).
@@ -87,7 +87,7 @@ def require_matplotlib() -> tuple[Any, Any]:
 
 def _save(fig: Any, canvas_cls: Any, path: str) -> None:
     """Render on the Agg canvas and write the PNG atomically
-    (:func:`fswlog.mcapio.atomic_path`; figures of the same name are overwritten)."""
+    (:func:`fswlog.outputs.atomic_path`; figures of the same name are overwritten)."""
     canvas_cls(fig)
     with atomic_path(path, force=True, what=" the figure") as tmp, open(tmp, "xb") as f:
         fig.savefig(f, format="png", dpi=DPI, metadata={"Software": None})
