@@ -25,12 +25,13 @@ from ..errors import InputError
 from ..signals import LOG_BY_NAME, TWIN_REQUIRED
 from .cells import BadCell, extra_column, strings_to_float
 from .checks import check_time
-from .columnar import read_mat, read_mf4, read_parquet
+from .columnar import read_mat, read_mf4, read_parquet, read_tdms
 from .delimited import read_csv, sniff_decimal, sniff_delimiter
 from .mapping import (
     DECIMALS,
     DELIMITERS,
     Mapping,
+    is_codec,
     load_mapping,
     mapping_from_dict,
     normalize_delimiter,
@@ -95,9 +96,11 @@ def read_table(
     mapping: Mapping | str | os.PathLike[str] | None = None,
     delimiter: str | None = None,
     decimal: str | None = None,
+    encoding: str | None = None,
     required: tuple[str, ...] = TWIN_REQUIRED,
 ) -> RawTable:
-    """Read a raw weld log (CSV, Parquet, MATLAB .mat or MF4) into a :class:`RawTable`.
+    """Read a raw weld log (CSV, Parquet, MATLAB .mat, MF4 or TDMS) into a
+    :class:`RawTable`.
 
     Parameters
     ----------
@@ -111,6 +114,9 @@ def read_table(
         CSV dialect; overrides the mapping's ``[csv]`` section and detection. The
         delimiter is one of ``,`` ``;`` TAB (also ``"tab"``, ``"\\t"``) ``|``; the decimal
         ``.`` or ``,``. Ignored (with a note) for the binary formats.
+    encoding
+        CSV text encoding (a Python codec name); overrides ``[csv] encoding`` and
+        detection (:func:`~fswlog.io.delimited.decode_text`).
     required
         Canonical signals that must be present; ``time_s`` is always required.
 
@@ -133,6 +139,9 @@ def read_table(
                          f"not {delimiter!r}", path=p)
     if decimal is not None and decimal not in DECIMALS:
         raise InputError(f"decimal must be '.' or ',', not {decimal!r}", path=p)
+    if encoding is not None and not is_codec(encoding):
+        raise InputError(f"unknown text encoding {encoding!r} (e.g. utf-8, cp1252, utf-16)",
+                         path=p)
     if mapping is not None and not isinstance(mapping, Mapping):
         mapping = load_mapping(mapping)
     if os.path.isdir(p):
@@ -142,11 +151,12 @@ def read_table(
     req = tuple(dict.fromkeys(("time_s", *required)))
     if fmt == "csv":
         return read_csv(p, mapping=mapping, delimiter=delimiter, decimal=decimal,
-                        required=req)
-    reader = {"parquet": read_parquet, "mat": read_mat, "mf4": read_mf4}[fmt]
+                        encoding=encoding, required=req)
+    reader = {"parquet": read_parquet, "mat": read_mat, "mf4": read_mf4,
+              "tdms": read_tdms}[fmt]
     table = reader(p, mapping=mapping, required=req)
-    if delimiter is not None or decimal is not None:
-        table.notes.insert(0, f"delimiter/decimal options ignored for {fmt}")
+    if delimiter is not None or decimal is not None or encoding is not None:
+        table.notes.insert(0, f"delimiter/decimal/encoding options ignored for {fmt}")
     return table
 
 
@@ -167,6 +177,7 @@ __all__ = [
     "read_parquet",
     "read_mat",
     "read_mf4",
+    "read_tdms",
     "sniff_delimiter",
     "sniff_decimal",
     "Mapping",

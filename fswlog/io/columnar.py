@@ -40,6 +40,14 @@ from .checks import check_time
 from .mapping import Mapping
 from .resolve import resolve_columns
 from .table import RawTable, assemble
+from .timestamps import (
+    EPOCH_NS,
+    Clock,
+    datenum_clock,
+    looks_like_datenum,
+    parse_text_clock,
+    timestamp_clock,
+)
 
 
 def _row(i: int) -> str:
@@ -111,12 +119,58 @@ def read_parquet(path: str, *, mapping: Mapping | None = None,
         units.append(unit.decode("utf-8", errors="replace") if unit is not None else None)
     res = resolve_columns(headers, path=path, mapping=mapping, required=required,
                           header_units=units)
+    clock = _arrow_clock(table.column(res.signals["time_s"].index), path,
+                         mapping.time_format if mapping is not None else None)
     data = {name: _arrow_numbers(table.column(r.index), r.header, path)
-            for name, r in res.signals.items()}
+            for name, r in res.signals.items() if not (name == "time_s" and clock)}
     extra = {h: _arrow_extra(table.column(i)) for i, h in res.extras}
     notes = [_unnamed_note(i) for i in res.unnamed]
     return assemble(path=path, source_format="parquet", n_rows=table.num_rows, resolution=res,
-                    data=data, extra=extra, notes=notes, locate=_row)
+                    data=data, extra=extra, notes=notes, locate=_row, clock=clock)
+
+
+def _arrow_clock(col: pa.ChunkedArray, path: str, fmt: str | None) -> Clock | None:
+    """The clock of a Parquet time column that holds date-times: a ``timestamp``
+    column, date-time text, or numbers in the MAP file's epoch or datenum format."""
+    t = col.type
+    if pa.types.is_timestamp(t):
+        return timestamp_clock(col)
+    if pa.types.is_string(t) or pa.types.is_large_string(t):
+        valid = col.drop_null()
+        first = str(valid[0].as_py()) if len(valid) else ""
+        if fmt is not None or (first and not _is_float_text(first)):
+            return parse_text_clock(col, path=path, fmt=fmt, locate=_row)
+        return None
+    if fmt in EPOCH_NS and pa.types.is_integer(t):
+        arr = col.combine_chunks()
+        present = np.asarray(pc.is_valid(arr).to_numpy(zero_copy_only=False), dtype=bool)
+        ints = np.asarray(arr.cast(pa.int64()).fill_null(0).to_numpy(zero_copy_only=False),
+                          dtype=np.int64)
+        return Clock(ints * np.int64(EPOCH_NS[fmt]), present, fmt)
+    if fmt is not None:
+        vals, present = _arrow_numbers(col, "time_s", path)
+        return numeric_time(vals, present, fmt)
+    return None
+
+
+def _is_float_text(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def numeric_time(values: np.ndarray, present: np.ndarray, fmt: str) -> Clock:
+    """A :class:`Clock` from numeric stamps in a MAP file's time format (epoch or
+    datenum); epoch stamps are rounded to whole nanoseconds."""
+    if fmt == "datenum":
+        return datenum_clock(values, present)
+    if fmt not in EPOCH_NS:
+        raise InputError(f"time format {fmt!r} needs text stamps, but the time column "
+                         f"holds numbers")
+    v = np.where(present, values, 0.0)
+    return Clock(np.round(v * EPOCH_NS[fmt]).astype(np.int64), present, fmt)
 
 
 # --- MATLAB -------------------------------------------------------------------------------------
@@ -214,8 +268,15 @@ def read_mat(path: str, *, mapping: Mapping | None = None,
             extra[h] = extra_column(pa.array(list(vec), type=pa.string()))
         else:
             extra[h] = vec.astype(np.float64)
+    fmt = mapping.time_format if mapping is not None else None
+    t_vals, t_pres = data["time_s"]
+    clock = None
+    if fmt is not None:
+        clock = numeric_time(t_vals, t_pres, fmt)
+    elif looks_like_datenum(t_vals):
+        clock = datenum_clock(t_vals, t_pres)
     return assemble(path=path, source_format="mat", n_rows=n_rows, resolution=res, data=data,
-                    extra=extra, notes=notes, locate=_row)
+                    extra=extra, notes=notes, locate=_row, clock=clock)
 
 
 # --- MF4 ------------------------------------------------------------------------------------------
@@ -380,4 +441,109 @@ def read_mf4(path: str, *, mapping: Mapping | None = None,
                     extra=extra, notes=notes, locate=_row)
 
 
-__all__ = ["read_parquet", "read_mat", "read_mf4"]
+# --- TDMS ---------------------------------------------------------------------------------------
+
+
+def _import_tdms() -> Any:
+    try:
+        from nptdms import TdmsFile
+    except ImportError as err:
+        raise InputError("reading TDMS needs the optional dependency npTDMS: "
+                         "pip install 'fswlog[tdms]'") from err
+    return TdmsFile
+
+
+#: Header of the clock made from a TDMS channel's waveform properties.
+WAVEFORM_CLOCK = "wf_start_time+wf_increment"
+
+
+def _waveform_clock(channel: Any, n: int) -> Clock | None:
+    """The clock of a TDMS waveform channel: ``wf_start_time`` (absolute, or 0) plus k
+    times ``wf_increment`` [s], in whole nanoseconds; None without ``wf_increment``."""
+    props = channel.properties
+    inc = props.get("wf_increment")
+    if inc is None:
+        return None
+    inc_ns = int(round(float(inc) * 1e9))
+    start = props.get("wf_start_time")
+    start_ns = 0 if start is None else int(np.datetime64(start, "ns").astype(np.int64))
+    fmt = "wf_start_time" if start is not None else "wf_increment"
+    ns = np.int64(start_ns) + np.arange(n, dtype=np.int64) * np.int64(inc_ns)
+    return Clock(ns, np.ones(n, dtype=bool), fmt)
+
+
+def read_tdms(path: str, *, mapping: Mapping | None = None,
+              required: Sequence[str] = ("time_s",)) -> RawTable:
+    """Read a LabVIEW TDMS weld log (npTDMS, an optional extra). See
+    :func:`fswlog.io.read_table`.
+
+    Channels are named ``"Group/Channel"``; their ``unit_string`` property is their unit.
+    Every channel as long as the longest one is a column; shorter ones are listed in the
+    notes. ``time_s`` is a (mapped or ``time_s``-named) time channel — numbers in seconds
+    or date-times — else the waveform properties ``wf_start_time`` and ``wf_increment``
+    of the first full-length channel. File properties are kept as metadata.
+    """
+    TdmsFile = _import_tdms()
+    try:
+        tdms = TdmsFile.read(path)
+        chans = [(f"{g.name}/{c.name}", c, c[:]) for g in tdms.groups() for c in g.channels()]
+        file_props = dict(tdms.properties)
+    except Exception as err:  # npTDMS raises many types on corrupt files
+        raise InputError(f"not a readable TDMS file: {err}", path=path) from err
+    if not chans or max(len(d) for _, _, d in chans) == 0:
+        raise InputError("TDMS file holds no samples", path=path)
+    n_rows = max(len(d) for _, _, d in chans)
+    notes = [f"tdms: channel {h!r} has {len(d)} values, not {n_rows}: not read"
+             for h, _, d in chans if len(d) != n_rows]
+    cols = [(h, c, d) for h, c, d in chans if len(d) == n_rows]
+    headers = [h for h, _, _ in cols]
+    units: list[str | None] = [str(c.properties.get("unit_string") or "") or None
+                               for _, c, _ in cols]
+    wf = _waveform_clock(cols[0][1], n_rows)
+    if wf is not None:
+        headers.append(WAVEFORM_CLOCK)
+        units.append("s")
+    res = resolve_columns(headers, path=path, mapping=mapping, required=required,
+                          header_units=units,
+                          time_index=len(headers) - 1 if wf is not None else None)
+    t_index = res.signals["time_s"].index
+    clock: Clock | None = None
+    fmt = mapping.time_format if mapping is not None else None
+    data: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for name, r in res.signals.items():
+        if r.index == len(cols):  # the waveform clock
+            clock = wf
+            continue
+        d = np.asarray(cols[r.index][2])
+        if name == "time_s" and d.dtype.kind == "M":
+            clock = Clock(d.astype("datetime64[ns]").astype(np.int64),
+                          np.ones(n_rows, dtype=bool), "tdms timestamp")
+            continue
+        if d.dtype.kind not in "biuf":
+            raise InputError("channel holds text, not numbers", path=path,
+                             where=f"channel {r.header!r}")
+        values = d.astype(np.float64)
+        if name == "time_s" and fmt is not None:
+            clock = numeric_time(values, np.ones(n_rows, dtype=bool), fmt)
+            continue
+        data[name] = (values, np.ones(n_rows, dtype=bool))
+    if r_t := res.signals.get("time_s"):
+        notes.append(f"tdms: time_s from {r_t.header!r}" if t_index < len(cols) else
+                     "tdms: time_s from the waveform properties wf_start_time, wf_increment")
+    extra: dict[str, np.ndarray] = {}
+    for i, h in res.extras:
+        if i == len(cols):
+            continue
+        d = np.asarray(cols[i][2])
+        extra[h] = (d.astype(np.float64) if d.dtype.kind in "biuf"
+                    else np.asarray([str(x) for x in d], dtype=object))
+    if clock is not None and clock.format == "wf_increment":
+        # no absolute start: seconds since the first sample, and no start time
+        data["time_s"] = ((clock.ns - clock.ns[0]).astype(np.float64) / 1e9, clock.present)
+        clock = None
+    metadata = {str(k): str(v) for k, v in file_props.items()}
+    return assemble(path=path, source_format="tdms", n_rows=n_rows, resolution=res, data=data,
+                    extra=extra, notes=notes, locate=_row, metadata=metadata, clock=clock)
+
+
+__all__ = ["read_parquet", "read_mat", "read_mf4", "read_tdms", "numeric_time"]

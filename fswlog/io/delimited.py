@@ -4,9 +4,11 @@
 A file is read in stages, each a function of its own:
 
 1. **bytes** (:func:`read_bytes`): the file, gunzipped when it is gzip data;
-2. **text** (:func:`check_text`, :func:`normalize_line_ends`): UTF-8 is required (a
-   UTF-8 byte-order mark is skipped); classic Mac line ends (CR only) become line breaks;
-3. **header** (:func:`find_header`): blank lines and ``#`` comments, then the header line;
+2. **text** (:func:`decode_text`, :func:`normalize_line_ends`): the encoding (given, or
+   a byte-order mark: UTF-8 or UTF-16; else UTF-8; else cp1252 with a note) turned into
+   UTF-8; classic Mac line ends (CR only) become line breaks;
+3. **header** (:func:`find_header`): blank lines, ``#`` comments and a metadata block
+   (``Anlage:<TAB>KUKA ...`` lines, kept as key/value provenance), then the header line;
 4. **dialect** (:func:`sniff_dialect`): the delimiter (``,`` ``;`` TAB ``|``) and the
    decimal separator, from the arguments, the MAP file's ``[csv]`` section, or detected;
 5. **parse** (:func:`parse_body`): pyarrow's multi-threaded C++ CSV parser with
@@ -23,6 +25,7 @@ counted).
 
 from __future__ import annotations
 
+import codecs
 import csv
 import gzip
 import io
@@ -42,6 +45,7 @@ from .cells import BadCell, cell_text, extra_column, strings_to_float
 from .mapping import DELIMITERS, Mapping
 from .resolve import Resolution, resolve_columns
 from .table import RawTable, assemble
+from .timestamps import looks_like_datetime, parse_text_clock
 
 #: Longest comment or header line accepted [bytes].
 MAX_HEADER_LINE_BYTES = 1 << 20
@@ -64,6 +68,7 @@ class Preamble:
     header_line: int  #: its 1-based physical line number
     body_start: int  #: byte offset of the line after the header
     comments: tuple[str, ...]  #: the ``#`` comment lines before the header, as written
+    block: tuple[tuple[int, str], ...] = ()  #: (line, text) of the metadata block
 
 
 @dataclass(frozen=True, slots=True)
@@ -107,30 +112,69 @@ def read_bytes(path: str) -> tuple[bytes, list[str]]:
     return raw, notes
 
 
-def check_text(path: str, raw: bytes) -> None:
-    """Refuse UTF-16, binary data (a NUL byte) and bytes that are not UTF-8.
+#: The encoding text that is not UTF-8 is read in (German and English Windows tools).
+FALLBACK_ENCODING = "cp1252"
+_BOMS: tuple[tuple[bytes, str], ...] = ((b"\xef\xbb\xbf", "utf-8-sig"),
+                                        (b"\xff\xfe", "utf-16"), (b"\xfe\xff", "utf-16"))
+
+
+def _decode_error(path: str, raw: bytes, start: int, what: str) -> InputError:
+    line = raw.count(b"\n", 0, start) + 1
+    return InputError(f"{what}: invalid byte 0x{raw[start]:02x} at byte offset {start}",
+                      path=path, where=f"line {line}")
+
+
+def decode_text(path: str, raw: bytes, encoding: str | None = None) -> tuple[bytes, str, str | None]:
+    """*raw* as UTF-8 bytes (line numbers unchanged), the encoding it was read in, and a
+    note when that was not UTF-8.
+
+    *encoding* forces one; else a byte-order mark decides (UTF-8, or UTF-16 as Excel's
+    "Unicode text" export writes it), else UTF-8, else :data:`FALLBACK_ENCODING`.
 
     Raises
     ------
     InputError
-        Naming the line and the byte offset of the first offending byte.
+        For binary data (a NUL byte in 8-bit text), or bytes the encoding cannot decode,
+        naming the line and the byte offset.
     """
-    if raw[:2] in (b"\xff\xfe", b"\xfe\xff"):
-        raise InputError("is UTF-16 text; save it as UTF-8", path=path)
+    if encoding is None:
+        encoding = next((enc for bom, enc in _BOMS if raw.startswith(bom)), None)
+        if encoding == "utf-8-sig":
+            encoding = None  # the header stage skips a UTF-8 byte-order mark
+    if encoding is not None:
+        try:
+            text = raw.decode(encoding)
+        except UnicodeDecodeError as err:
+            if encoding == "utf-16":
+                raise InputError(f"broken UTF-16 text: {err.reason} at byte offset "
+                                 f"{err.start}", path=path) from None
+            raise _decode_error(path, raw, err.start, f"not {encoding} text") from None
+        note = None if codecs.lookup(encoding).name == "utf-8" else (
+            f"text encoding {encoding}" + (" (byte-order mark)" if raw[:2] in (
+                b"\xff\xfe", b"\xfe\xff") else ""))
+        return text.lstrip("\ufeff").encode("utf-8"), encoding, note
     nul = raw.find(b"\x00")
     if nul >= 0:
         line = raw.count(b"\n", 0, nul) + 1
         raise InputError(f"binary data, not a text CSV: NUL byte at byte offset {nul}",
                          path=path, where=f"line {line}")
-    if not raw.isascii():
-        try:
-            raw.decode("utf-8")
-        except UnicodeDecodeError as err:
-            line = raw.count(b"\n", 0, err.start) + 1
-            raise InputError(
-                f"not UTF-8 text: invalid byte 0x{raw[err.start]:02x} at byte offset "
-                f"{err.start} (binary data, or another encoding: save it as UTF-8)",
-                path=path, where=f"line {line}") from err
+    if raw.isascii():
+        return raw, "utf-8", None
+    try:
+        raw.decode("utf-8")
+        return raw, "utf-8", None
+    except UnicodeDecodeError as err:
+        first_bad = err.start
+    try:
+        text = raw.decode(FALLBACK_ENCODING)
+    except UnicodeDecodeError as err:
+        raise _decode_error(path, raw, err.start,
+                            f"neither UTF-8 nor {FALLBACK_ENCODING} text (binary data?)"
+                            ) from None
+    line = raw.count(b"\n", 0, first_bad) + 1
+    return text.encode("utf-8"), FALLBACK_ENCODING, (
+        f"not UTF-8 (byte 0x{raw[first_bad]:02x} on line {line}): read as "
+        f"{FALLBACK_ENCODING}; pass --encoding or set [csv] encoding if that is wrong")
 
 
 def normalize_line_ends(raw: bytes) -> tuple[bytes, str | None]:
@@ -145,19 +189,17 @@ def normalize_line_ends(raw: bytes) -> tuple[bytes, str | None]:
 # --- 3. header --------------------------------------------------------------------------------
 
 
-def find_header(path: str, raw: bytes) -> Preamble:
-    """Skip a UTF-8 byte-order mark, blank lines and ``#`` comment lines; the next line
-    is the header.
+def _text_lines(path: str, raw: bytes) -> Iterator[tuple[int, int, str]]:
+    """(1-based line number, byte offset after the line, text) of each line, a UTF-8
+    byte-order mark skipped.
 
     Raises
     ------
     InputError
-        If a line before the header is longer than :data:`MAX_HEADER_LINE_BYTES`, or the
-        file holds no header line.
+        For a line longer than :data:`MAX_HEADER_LINE_BYTES`.
     """
     pos = 3 if raw.startswith(b"\xef\xbb\xbf") else 0
     line_no = 0
-    comments: list[str] = []
     while pos < len(raw):
         line_no += 1
         nl = raw.find(b"\n", pos, pos + MAX_HEADER_LINE_BYTES + 1)
@@ -165,17 +207,115 @@ def find_header(path: str, raw: bytes) -> Preamble:
             raise InputError(f"line is longer than {MAX_HEADER_LINE_BYTES >> 20} MiB without "
                              f"a line break: not a CSV log", path=path, where=f"line {line_no}")
         end = len(raw) if nl < 0 else nl + 1
-        text = raw[pos:end].decode("utf-8").rstrip("\r\n")
+        yield line_no, end, raw[pos:end].decode("utf-8").rstrip("\r\n")
         pos = end
+
+
+def find_header(path: str, raw: bytes, *, header_line: int | None = None) -> Preamble:
+    """Skip a UTF-8 byte-order mark, blank lines, ``#`` comment lines and a metadata
+    block; the next line is the header.
+
+    A metadata block (``Anlage:<TAB>KUKA KR500``, ``Datum:<TAB>12.03.2024``, as PLC and
+    DAQ exports write before the table) is detected as the lines before the first line
+    that has as many fields as the data lines and is not all numbers
+    (:func:`table_start`). *header_line* (1-based, ``[csv] header_line``) sets the header
+    line instead; the lines before it are then the block.
+
+    Raises
+    ------
+    InputError
+        If a line before the header is longer than :data:`MAX_HEADER_LINE_BYTES`, the
+        file holds no header line, or *header_line* is past the end or blank.
+    """
+    comments: list[str] = []
+    block: list[tuple[int, str]] = []
+    if header_line is not None:
+        for line_no, end, text in _text_lines(path, raw):
+            if line_no < header_line:
+                if text.strip():
+                    block.append((line_no, text))
+                continue
+            if not text.strip():
+                raise InputError("the header line ([csv] header_line) is blank", path=path,
+                                 where=f"line {line_no}")
+            return Preamble(header=text, header_line=line_no, body_start=end, comments=(),
+                            block=tuple(block))
+        raise InputError(f"the header line ([csv] header_line = {header_line}) is past the "
+                         f"end of the file", path=path)
+    candidates: list[tuple[int, int, str]] = []
+    size = 0
+    for line_no, end, text in _text_lines(path, raw):
         if not text.strip():
             continue
-        if text.lstrip().startswith("#"):
+        if not candidates and text.lstrip().startswith("#"):
             comments.append(text)
             continue
-        return Preamble(header=text, header_line=line_no, body_start=pos,
-                        comments=tuple(comments))
-    raise InputError("no header line: the file holds only comments or blank lines",
-                     path=path)
+        candidates.append((line_no, end, text))
+        size += len(text)
+        if len(candidates) >= SNIFF_LINES or size >= SNIFF_BYTES:
+            break
+    if not candidates:
+        raise InputError("no header line: the file holds only comments or blank lines",
+                         path=path)
+    k = table_start([c[2] for c in candidates])
+    block = [(n, t) for n, _, t in candidates[:k]]
+    line_no, end, text = candidates[k]
+    return Preamble(header=text, header_line=line_no, body_start=end,
+                    comments=tuple(comments), block=tuple(block))
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell.replace(",", "."))
+    except ValueError:
+        return False
+    return True
+
+
+def table_start(lines: Sequence[str]) -> int:
+    """Index of the header among the first non-blank lines of a file: 0, unless the
+    lines before the table have other numbers of fields than the data lines (the second
+    half of *lines*) under every delimiter that splits them alike — then the first line
+    with the data lines' number of fields and no number in it (and not a comment)."""
+    if len(lines) < 3:
+        return 0
+    tail = lines[len(lines) // 2:]
+    widths: list[tuple[int, str]] = []
+    for d in DELIMITERS:
+        counts = {len(split_line(t, d)) for t in tail}
+        if len(counts) == 1 and (n := counts.pop()) >= 2:
+            if len(split_line(lines[0], d)) == n:
+                return 0  # the first line fits the data lines: no block
+            widths.append((n, d))
+    if not widths:
+        return 0
+    n, d = max(widths, key=lambda w: w[0])
+    for i, line in enumerate(lines[: len(lines) // 2 + 1]):
+        fields = split_line(line, d)
+        if (i > 0 and len(fields) == n and not line.lstrip().startswith("#")
+                and not any(_is_number(f) for f in fields if f.strip())):
+            return i
+    return 0
+
+
+def block_metadata(block: Sequence[tuple[int, str]]) -> dict[str, str]:
+    """Key/value pairs of a metadata block: ``key:<TAB>value``, ``key;value``,
+    ``key: value`` (a trailing colon of the key dropped); a line of another shape is kept
+    under ``"line N"``."""
+    out: dict[str, str] = {}
+    for line_no, text in block:
+        t = text.strip().lstrip("#").strip()
+        m = re.match(r"^([^\t;,:=]+?)\s*(?::\s*[\t;,]?|[\t;,=])\s*(.*)$", t)
+        if m and m.group(1).strip():
+            key = m.group(1).strip()
+            value = re.sub(r"[\t;,]+$", "", m.group(2)).strip()
+            value = re.sub(r"\s*\t\s*", " ", value)
+        else:
+            key, value = f"line {line_no}", t
+        if key in out:
+            key = f"{key} (line {line_no})"
+        out[key] = value
+    return out
 
 
 def split_line(line: str, delimiter: str) -> list[str]:
@@ -401,8 +541,10 @@ def _parse_error(path: str, msg: str, lines: _Lines, ncols: int,
 
 
 def number_columns(path: str, table: pa.Table, res: Resolution, as_string: set[int],
-                   dialect: Dialect, lines: _Lines) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Canonical name -> (float64 values, present mask) of each resolved column.
+                   dialect: Dialect, lines: _Lines, skip: Sequence[str] = ()
+                   ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Canonical name -> (float64 values, present mask) of each resolved column (but the
+    signals in *skip*: a date-time clock).
 
     Raises
     ------
@@ -412,6 +554,8 @@ def number_columns(path: str, table: pa.Table, res: Resolution, as_string: set[i
     n_rows = table.num_rows
     data: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for name, r in res.signals.items():
+        if name in skip:
+            continue
         col = table.column(r.index)
         if r.index in as_string:
             try:
@@ -470,17 +614,26 @@ def read_csv(
     mapping: Mapping | None = None,
     delimiter: str | None = None,
     decimal: str | None = None,
+    encoding: str | None = None,
     required: Sequence[str] = TWIN_REQUIRED,
 ) -> RawTable:
     """Read a (possibly gzip-compressed) CSV weld log. See :func:`fswlog.io.read_table`,
-    which also validates *delimiter* and *decimal*."""
+    which also validates *delimiter*, *decimal* and *encoding*."""
     raw, notes = read_bytes(path)
-    check_text(path, raw)
+    if encoding is None and mapping is not None:
+        encoding = mapping.encoding
+    raw, _enc, enc_note = decode_text(path, raw, encoding)
+    if enc_note:
+        notes.append(enc_note)
     raw, crlf_note = normalize_line_ends(raw)
     if crlf_note:
         notes.append(crlf_note)
-    pre = find_header(path, raw)
+    pre = find_header(path, raw, header_line=mapping.header_line if mapping else None)
     notes += [f"comment: {c}" for c in pre.comments]
+    metadata = block_metadata(pre.block)
+    if pre.block:
+        notes.append(f"metadata block before the header (lines {pre.block[0][0]}-"
+                     f"{pre.block[-1][0]}): kept as provenance")
     dialect = sniff_dialect(path, pre.header, memoryview(raw)[pre.body_start:],
                             delimiter=delimiter, decimal=decimal, mapping=mapping)
     if (dialect.delimiter, dialect.decimal) != (",", "."):
@@ -493,6 +646,11 @@ def read_csv(
     lines = _Lines(raw, pre.body_start, pre.header_line + 1, dialect.delimiter, quoted)
     canon = {r.index for r in res.signals.values()}
     as_string = {i for i in range(ncols) if i not in canon}
+    time_format = mapping.time_format if mapping is not None else None
+    t_index = res.signals["time_s"].index if "time_s" in res.signals else None
+    if t_index is not None and (time_format is not None or _time_is_text(
+            memoryview(raw)[pre.body_start:], dialect.delimiter, t_index)):
+        as_string.add(t_index)
     table = parse_body(path, raw, pre, dialect, ncols, as_string, lines)
 
     # the raw bytes are no longer needed unless error messages must count lines the hard
@@ -503,19 +661,42 @@ def read_csv(
     n_rows = table.num_rows
     if n_rows == 0:
         raise InputError(f"no data rows after the header (line {pre.header_line})", path=path)
-    data = number_columns(path, table, res, as_string, dialect, lines)
+    clock = None
+    if t_index is not None and t_index in as_string and (
+            time_format is not None or _first_is_datetime(table.column(t_index))):
+        clock = parse_text_clock(table.column(t_index), path=path, fmt=time_format,
+                                 locate=lines.where)
+    data = number_columns(path, table, res, as_string, dialect, lines,
+                          skip=("time_s",) if clock is not None else ())
     extra = {h: extra_column(table.column(i), dialect.decimal) for i, h in res.extras}
     notes += check_unnamed(path, table, res, dialect.decimal, lines)
     del table
     pa.default_memory_pool().release_unused()  # Arrow's allocator keeps freed pages
     return assemble(path=path, source_format="csv", n_rows=n_rows, resolution=res, data=data,
-                    extra=extra, notes=notes, locate=lines.where)
+                    extra=extra, notes=notes, locate=lines.where, metadata=metadata,
+                    clock=clock)
+
+
+def _time_is_text(body: memoryview, delimiter: str, index: int) -> bool:
+    """True if the first data line's time cell is date-time text or an epoch integer
+    (:func:`~fswlog.io.timestamps.looks_like_datetime`)."""
+    for line in _sample_lines(body)[:1]:
+        fields = split_line(line, delimiter)
+        return index < len(fields) and looks_like_datetime(fields[index])
+    return False
+
+
+def _first_is_datetime(col: pa.ChunkedArray) -> bool:
+    valid = col.drop_null()
+    return len(valid) > 0 and looks_like_datetime(str(valid[0].as_py()))
 
 
 __all__ = [
     "read_csv",
     "read_bytes",
-    "check_text",
+    "decode_text",
+    "table_start",
+    "block_metadata",
     "normalize_line_ends",
     "find_header",
     "header_fields",

@@ -105,22 +105,32 @@ def resolve_columns(
 
     assigned: dict[str, tuple[int, str]] = {}
     used: set[int] = set()
+    absent: list[str] = []  # mapped, optional, not in this file
     if mapping is not None:
         map_path = mapping.path or path
-        for name, source in mapping.columns.items():
-            idx = by_header.get(source)
+        for name in mapping.columns:
+            idx = None
+            for source in mapping.sources(name):
+                idx = by_header.get(source)
+                if idx is None:
+                    cands = [i for i, (n, _) in enumerate(parsed) if n == source and cleaned[i]]
+                    if len(cands) > 1:
+                        raise InputError(
+                            f"source header {source!r} matches several columns of {path}: "
+                            f"{', '.join(repr(cleaned[i]) for i in cands)}; write the whole "
+                            f"header", path=map_path, where=f"[columns] {name}")
+                    idx = cands[0] if cands else None
+                if idx is not None:
+                    break
             if idx is None:
-                cands = [i for i, (n, _) in enumerate(parsed) if n == source and cleaned[i]]
-                if len(cands) > 1:
-                    raise InputError(
-                        f"source header {source!r} matches several columns of {path}: "
-                        f"{', '.join(repr(cleaned[i]) for i in cands)}; write the whole "
-                        f"header", path=map_path, where=f"[columns] {name}")
-                idx = cands[0] if cands else None
-            if idx is None:
-                raise InputError(f"source header {source!r} is not a column of {path}; "
-                                 f"columns found: {found}", path=map_path,
-                                 where=f"[columns] {name}")
+                if name not in required:
+                    absent.append(name)
+                    continue
+                alts = mapping.sources(name)
+                what = (f"source header {alts[0]!r} is not" if len(alts) == 1 else
+                        f"none of the source headers {', '.join(map(repr, alts))} is")
+                raise InputError(f"{what} a column of {path}; columns found: {found}",
+                                 path=map_path, where=f"[columns] {name}")
             if idx in used:
                 other = next(n for n, (j, _) in assigned.items() if j == idx)
                 raise InputError(f"column {cleaned[idx]!r} is already mapped to {other}",
@@ -151,7 +161,8 @@ def resolve_columns(
         raise InputError(f"missing required signal{'s' if len(missing) > 1 else ''} "
                          f"{', '.join(missing)}; columns found: {found}; {hint}", path=path)
 
-    notes: list[str] = []
+    notes: list[str] = [f"{name}: mapped but not in this file" for name in absent
+                        if name not in assigned]
     signals: dict[str, Resolved] = {}
     for sig in LOG_SIGNALS:
         if sig.name not in assigned:

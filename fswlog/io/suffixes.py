@@ -16,6 +16,7 @@ RAW_SUFFIXES: dict[str, tuple[str, ...]] = {
     "parquet": (".parquet", ".pq"),
     "mat": (".mat",),
     "mf4": (".mf4", ".mdf"),
+    "tdms": (".tdms",),
 }
 #: MCAP endings, the replayed one first (it is the longer match).
 MCAP_SUFFIXES: tuple[str, ...] = (".replay.mcap", ".mcap")

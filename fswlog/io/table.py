@@ -11,13 +11,14 @@ about).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..signals import MAGNITUDE_SIGNALS
 from .checks import Locate, check_flag, check_time, warn_implausible
 from .resolve import Resolution
+from .timestamps import Clock
 
 
 @dataclass(slots=True)
@@ -48,7 +49,13 @@ class RawTable:
         One human-readable line per conversion applied, and the file's leading comment
         lines as ``"comment: ..."``.
     source_format
-        ``"csv"``, ``"parquet"``, ``"mat"`` or ``"mf4"``.
+        ``"csv"``, ``"parquet"``, ``"mat"``, ``"mf4"`` or ``"tdms"``.
+    metadata
+        Key/value provenance found in the file (a CSV's metadata block before the header,
+        TDMS file properties); a line without a key is kept under ``"line N"``.
+    clock
+        The absolute clock when ``time_s`` was written as date-times (``time_s`` is then
+        the seconds since its first sample), else None.
     """
 
     path: str
@@ -59,6 +66,13 @@ class RawTable:
     units: dict[str, str]
     notes: list[str]
     source_format: str
+    metadata: dict[str, str] = field(default_factory=dict)
+    clock: Clock | None = None
+
+    @property
+    def start_time(self) -> str | None:
+        """The first sample's date-time (ISO 8601), or None for a clock in seconds."""
+        return self.clock.start_iso() if self.clock is not None else None
 
 
 def assemble(
@@ -71,6 +85,8 @@ def assemble(
     extra: dict[str, np.ndarray],
     notes: Sequence[str],
     locate: Locate,
+    metadata: dict[str, str] | None = None,
+    clock: Clock | None = None,
 ) -> RawTable:
     """Turn parsed source columns into a :class:`RawTable`.
 
@@ -84,6 +100,11 @@ def assemble(
         Notes gathered by the reader (comments, dialect); conversion notes are appended.
     locate
         Row index -> place in the file (``"line 12"``, ``"row index 11"``).
+    metadata
+        Key/value provenance found in the file.
+    clock
+        The absolute clock of a date-time ``time_s`` column; ``time_s`` becomes the
+        seconds since its first sample (``data["time_s"]`` is then not used).
 
     Raises
     ------
@@ -96,14 +117,21 @@ def assemble(
     columns: dict[str, np.ndarray] = {}
     present: dict[str, np.ndarray] = {}
     units: dict[str, str] = {}
+    if clock is not None:
+        seconds = clock.seconds_since(clock.start_ns) if clock.present[0] else np.full(
+            n_rows, np.nan)
+        data = {**data, "time_s": (seconds, clock.present)}
+        all_notes.append(f"time_s: {clock.format} date-times from {clock.start_iso()}, as "
+                         f"seconds since the first sample")
     for name, res in resolution.signals.items():
         raw, pres = data[name]
         raw = np.asarray(raw, dtype=np.float64)
         pres = np.asarray(pres, dtype=bool)
         if name == "controller_active":
             check_flag(path, name, raw, pres, locate, f"column {res.header!r}")
-        y = res.conversion.apply(raw)
-        if not res.conversion.is_identity:
+        conv_ok = not (name == "time_s" and clock is not None)
+        y = res.conversion.apply(raw) if conv_ok else raw
+        if conv_ok and not res.conversion.is_identity:
             all_notes.append(f"{name}: {res.conversion.describe()}")
         finite = np.isfinite(y)
         if not finite.all():
@@ -120,13 +148,14 @@ def assemble(
             pres = pres.copy()
         columns[name] = y
         present[name] = pres
-        units[name] = res.unit
+        units[name] = clock.format if name == "time_s" and clock is not None else res.unit
 
     check_time(path, columns["time_s"], present["time_s"], data["time_s"][0], locate,
                resolution.where("time_s"))
     warn_implausible(path, columns, resolution)
     return RawTable(path=path, n_rows=n_rows, columns=columns, present=present, extra=extra,
-                    units=units, notes=all_notes, source_format=source_format)
+                    units=units, notes=all_notes, source_format=source_format,
+                    metadata=dict(metadata or {}), clock=clock)
 
 
 __all__ = ["RawTable", "assemble"]

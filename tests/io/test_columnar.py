@@ -95,11 +95,14 @@ def test_parquet_string_column_parsed_and_bad_text(tmp_path):
 
 
 def test_parquet_wrong_type(tmp_path):
+    # a timestamp column is a clock (issue #12), but not a value of another signal
     p = tmp_path / "ts.parquet"
     stamps = pa.array(np.arange(10).astype("datetime64[ms]"))
-    pq.write_table(twin_table(10).set_column(0, "time_s", stamps), p)
-    with pytest.raises(InputError, match=r"column 'time_s': column has type timestamp\[ms\]; a "
-                                         r"number column is expected"):
+    tab = twin_table(10)
+    name = tab.column_names[1]
+    pq.write_table(tab.set_column(1, name, stamps), p)
+    with pytest.raises(InputError, match=rf"column '{name}': column has type timestamp\[ms\]; "
+                                         r"a number column is expected"):
         read_table(p)
 
 

@@ -266,13 +266,44 @@ def test_nul_bytes(tmp_path):
            r"log\.csv: line 5: binary data, not a text CSV: NUL byte at byte offset")
 
 
-def test_invalid_utf8(tmp_path):
-    text = "time_s,T [°C]\n0,1\n".encode("latin-1")
-    raises(write(tmp_path, text), r"line 1: not UTF-8 text: invalid byte 0xb0 at byte offset 10")
+def test_invalid_utf8_is_read_as_cp1252_with_a_note(tmp_path):
+    # issue #12: a German Windows tool's export (cp1252) is read, not refused
+    text = (TWIN + ",T [°C]\n" + "0.0,20,1000,8300,25.5\n").encode("cp1252")
+    t = read_table(write(tmp_path, text))
+    assert t.extra["T [°C]"][0] == 25.5
+    assert any("read as cp1252" in n and "line 1" in n for n in t.notes)
+
+
+def test_neither_utf8_nor_cp1252(tmp_path):
+    text = "time_s,T [°C]\n0,1\n".encode("latin-1") + b"\x81\n"
+    raises(write(tmp_path, text),
+           r"line 3: neither UTF-8 nor cp1252 text \(binary data\?\): invalid byte 0x81 at "
+           r"byte offset 18")
+
+
+def test_forced_encoding(tmp_path):
+    text = (TWIN + ",T [°C]\n" + "0.0,20,1000,8300,25.5\n").encode("latin-1")
+    t = read_table(write(tmp_path, text), encoding="latin-1")
+    assert "T [°C]" in t.extra
+    assert "text encoding latin-1" in t.notes
+    raises(write(tmp_path, text), r"unknown text encoding 'nope'", encoding="nope")
+    raises(write(tmp_path, text), r"line 1: not utf-8 text: invalid byte 0xb0",
+           encoding="utf-8")
 
 
 def test_utf16(tmp_path):
-    raises(write(tmp_path, (TWIN + "\n" + rows()).encode("utf-16")), r"is UTF-16 text; save it")
+    # Excel's "Unicode text": UTF-16 LE with a byte-order mark and TABs
+    text = (TWIN + "\n" + rows()).replace(",", "\t")
+    t = read_table(write(tmp_path, text.encode("utf-16")))
+    clean = read_table(write(tmp_path, TWIN + "\n" + rows(), "clean.csv"))
+    for name, col in clean.columns.items():
+        assert np.array_equal(t.columns[name], col)
+    assert "text encoding utf-16 (byte-order mark)" in t.notes
+
+
+def test_broken_utf16(tmp_path):
+    raises(write(tmp_path, (TWIN + "\n").encode("utf-16") + b"\x00\xd8\n\x00"),
+           r"log\.csv: broken UTF-16 text: ")
 
 
 def test_huge_single_line(tmp_path):
