@@ -84,6 +84,55 @@ def meta_option(func: F) -> F:
              "in the MCAP file, or EXP.toml next to a raw log (same stem).")(func)
 
 
+def map_option(func: F) -> F:
+    return click.option(
+        "--map", "mapping", type=click.Path(dir_okay=False), metavar="MAP.toml",
+        help="Column mapping for a raw log (see docs/mapping.md): [columns] canonical_name = "
+             "\"source header\", [units], [csv], [files]. Default: <stem>.map.toml next to "
+             "the log, else fswlog.map.toml in its folder.")(func)
+
+
+def encoding_option(func: F) -> F:
+    return click.option(
+        "--encoding", metavar="CODEC",
+        help="Text encoding of a CSV log, e.g. utf-8, cp1252, utf-16 (default: a byte-order "
+             "mark, else UTF-8, else cp1252).")(func)
+
+
+def add_option(func: F) -> F:
+    return click.option(
+        "--add", multiple=True, type=click.Path(dir_okay=False), metavar="FILE",
+        help="Another file of the same weld (e.g. the thermocouple logger's), merged at its "
+             "native times (repeatable).")(func)
+
+
+def offset_option(func: F) -> F:
+    return click.option(
+        "--offset", "offsets", multiple=True, metavar="FILE=SECONDS",
+        help="Shift an --add file's clock, e.g. --offset TC.csv=+0.42 (repeatable).")(func)
+
+
+def parse_offsets(values: tuple[str, ...] | list[str]) -> dict[str, float]:
+    """``--offset NAME=SECONDS`` values as file name -> offset [s].
+
+    Raises
+    ------
+    click.BadParameter
+        For a value without ``=`` or with a number that is not one.
+    """
+    out: dict[str, float] = {}
+    for v in values:
+        name, sep, num = v.rpartition("=")
+        try:
+            if not sep or not name:
+                raise ValueError
+            out[os.path.basename(name)] = float(num)
+        except ValueError:
+            raise click.BadParameter(f"{v!r}: expected FILE=SECONDS, e.g. TC.csv=+0.42",
+                                     param_hint="--offset") from None
+    return out
+
+
 def force_option(func: F) -> F:
     return click.option("--force", is_flag=True,
                         help="Overwrite the output file if it exists.")(func)

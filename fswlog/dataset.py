@@ -23,6 +23,7 @@ TOML literals; ``provenance`` the source file; ``replay`` the replay's settings.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -35,9 +36,9 @@ import numpy as np
 from . import mcapio, schema
 from . import params as params_mod
 from .errors import InputError, McapError, warn
-from .io import RawTable, load_mapping, read_table
-from .io.suffixes import is_mcap, is_raw_log, log_stem
-from .signals import LOG_BY_NAME, LOG_SIGNALS, REPLAY_BY_NAME, REPLAY_SIGNALS
+from .io import Mapping, RawTable, load_mapping, read_table
+from .io.suffixes import FOLDER_MAP, MAP_SUFFIX, is_mcap, is_raw_log, log_stem
+from .signals import LOG_BY_NAME, LOG_SIGNALS, REPLAY_BY_NAME, REPLAY_SIGNALS, TWIN_REQUIRED
 from .version import __version__
 
 if TYPE_CHECKING:
@@ -196,6 +197,14 @@ class Provenance:
         Canonical name -> the unit as found in the source.
     mapping_file, experiment_file
         File names of the MAP file and the experiment file used, if any.
+    source_metadata
+        Key/value provenance found in the source (a CSV's metadata block, TDMS
+        properties).
+    start_time
+        The first sample's date-time (ISO 8601) when the source's clock is absolute.
+    added_files
+        One record per file merged onto this one (``--add``): name, size, SHA-256,
+        format, offset [s].
     """
 
     source_file: str
@@ -207,6 +216,9 @@ class Provenance:
     source_units: dict[str, str] = field(default_factory=dict)
     mapping_file: str | None = None
     experiment_file: str | None = None
+    source_metadata: dict[str, str] = field(default_factory=dict)
+    start_time: str | None = None
+    added_files: tuple[dict[str, str], ...] = ()
 
     def to_metadata(self) -> dict[str, str]:
         """The metadata record (str -> str; empty fields left out)."""
@@ -226,6 +238,12 @@ class Provenance:
             rec["mapping_file"] = self.mapping_file
         if self.experiment_file:
             rec["experiment_file"] = self.experiment_file
+        if self.source_metadata:
+            rec["source_metadata"] = json.dumps(self.source_metadata, ensure_ascii=False)
+        if self.start_time:
+            rec["start_time"] = self.start_time
+        if self.added_files:
+            rec["added_files"] = json.dumps(list(self.added_files), ensure_ascii=False)
         return rec
 
 
@@ -244,14 +262,127 @@ def file_provenance(path: str, *, fmt: str, notes: Sequence[str] = (),
         experiment_file=os.path.basename(experiment_file) if experiment_file else None)
 
 
+@dataclass(frozen=True, slots=True)
+class AddedFile:
+    """A second file of one weld (``fswlog ingest MAIN --add TC.csv``), read.
+
+    Attributes
+    ----------
+    table
+        The file, read.
+    offset_s
+        Offset [s] added to its clock after alignment (``--offset``,
+        ``[files."NAME"] offset_s``).
+    """
+
+    table: RawTable
+    offset_s: float = 0.0
+
+
+def find_mapping(path: str | os.PathLike[str]) -> str | None:
+    """The MAP file that applies to raw log *path* when none is given: ``<stem>.map.toml``
+    next to it (``exp01.csv.gz`` -> ``exp01.map.toml``), else ``fswlog.map.toml`` in its
+    folder, else None."""
+    p = os.fspath(path)
+    d, name = os.path.split(p)
+    stem = log_stem(name) if is_raw_log(name) else name
+    for cand in (os.path.join(d, stem + MAP_SUFFIX), os.path.join(d, FOLDER_MAP)):
+        if os.path.isfile(cand):
+            return cand
+    return None
+
+
+def read_raw(path: str | os.PathLike[str], *, mapping: Mapping | None = None,
+             add: Sequence[str | os.PathLike[str]] = (),
+             offsets_s: dict[str, float] | None = None, delimiter: str | None = None,
+             decimal: str | None = None, encoding: str | None = None,
+             required: tuple[str, ...] = TWIN_REQUIRED) -> tuple[RawTable, list[AddedFile]]:
+    """Read a raw log and the other files of the same weld (*add*, one per sensor).
+
+    One *mapping* serves every file: a mapped column missing from a file is simply not in
+    it, and a *required* signal must be in at least one file. The offset of an added file
+    is *offsets_s* [file name], else its ``[files."NAME"] offset_s``, else 0.
+
+    Raises
+    ------
+    InputError
+        If a file cannot be read, or a required signal is in none of them.
+    """
+    p = os.fspath(path)
+    if not add:
+        return read_table(p, mapping=mapping, delimiter=delimiter, decimal=decimal,
+                          encoding=encoding, required=required), []
+    main = read_table(p, mapping=mapping, delimiter=delimiter, decimal=decimal,
+                      encoding=encoding, required=("time_s",))
+    offsets = dict(mapping.offsets_s) if mapping is not None else {}
+    offsets.update(offsets_s or {})
+    added = []
+    for a in add:
+        q = os.fspath(a)
+        table = read_table(q, mapping=mapping, encoding=encoding, required=("time_s",))
+        added.append(AddedFile(table, float(offsets.get(os.path.basename(q), 0.0))))
+    have = set(main.columns).union(*(f.table.columns for f in added))
+    missing = [r for r in required if r not in have]
+    if missing:
+        names = ", ".join([p, *map(os.fspath, add)])
+        raise InputError(f"missing required signal{'s' if len(missing) > 1 else ''} "
+                         f"{', '.join(missing)} in every file ({names}); map "
+                         f"{'them' if len(missing) > 1 else 'it'} in [columns] of a MAP file",
+                         path=p)
+    return main, added
+
+
+def _merge_added(log: WeldLog, main: RawTable, f: AddedFile) -> dict[str, str]:
+    """Put the signals of added file *f* onto *log* as multi-rate signals at their native
+    times (no resampling): aligned by absolute date-time when both files have one, else
+    by seconds, then shifted by the file's offset. Returns its provenance record.
+
+    Raises
+    ------
+    InputError
+        If a signal is in both files.
+    """
+    t_add = f.table
+    if main.clock is not None and t_add.clock is not None:
+        t = t_add.clock.seconds_since(main.clock.start_ns)
+        how = "absolute date-times"
+    else:
+        t = np.asarray(t_add.columns["time_s"], dtype=np.float64)
+        how = "seconds"
+    if f.offset_s:
+        t = t + f.offset_s
+    for s in LOG_SIGNALS[1:]:
+        if s.name not in t_add.columns:
+            continue
+        if log.has(s.name):
+            raise InputError(f"{s.name} is in both {main.path} and {t_add.path}; map it in "
+                             f"one of them only", path=t_add.path)
+        present = np.asarray(t_add.present[s.name], dtype=bool)
+        v = np.asarray(t_add.columns[s.name], dtype=np.float64)
+        log.sparse[s.name] = (t[present], v[present])
+    sha, size = file_digest(t_add.path)
+    rec = {"source_file": os.path.basename(t_add.path), "source_size_bytes": str(size),
+           "source_sha256": sha, "source_format": t_add.source_format,
+           "aligned_by": how, "offset_s": repr(f.offset_s),
+           "signals": ", ".join(n for n in t_add.columns if n != "time_s")}
+    if t_add.extra:
+        rec["not_kept"] = ", ".join(t_add.extra)
+    if t_add.start_time:
+        rec["start_time"] = t_add.start_time
+    return rec
+
+
 def from_raw(raw: RawTable, experiment: params_mod.Experiment | None = None, *,
              digest: tuple[str, int] | None = None, mapping_file: str | None = None,
-             experiment_file: str | None = None) -> WeldLog:
-    """Build a :class:`WeldLog` from a :class:`fswlog.io.RawTable`.
+             experiment_file: str | None = None,
+             added: Sequence[AddedFile] = ()) -> WeldLog:
+    """Build a :class:`WeldLog` from a :class:`fswlog.io.RawTable` (and the other files
+    of the weld, *added*, from :func:`read_raw`).
 
-    A canonical signal with a value on every row is dense; one with empty cells is
-    multi-rate and keeps only its native samples. The ``provenance`` record names the
-    source (hashed unless *digest* is given) and the MAP and experiment files.
+    A canonical signal with a value on every row is dense; one with empty cells, or from
+    an added file, is multi-rate and keeps only its native samples. The ``provenance``
+    record names the source (hashed unless *digest* is given), the added files, and the
+    MAP and experiment files.
     """
     t = np.asarray(raw.columns["time_s"], dtype=np.float64)
     log = WeldLog(time_s=t, experiment=experiment, path=raw.path)
@@ -269,10 +400,16 @@ def from_raw(raw: RawTable, experiment: params_mod.Experiment | None = None, *,
             log.extra_text[name] = [str(x) for x in col]
         else:
             log.extra[name] = np.asarray(col, dtype=np.float64)
-    log.metadata["provenance"] = file_provenance(
-        raw.path, fmt=raw.source_format, notes=raw.notes, units=raw.units,
-        mapping_file=mapping_file, experiment_file=experiment_file,
-        digest=digest).to_metadata()
+    records = tuple(_merge_added(log, raw, f) for f in added)
+    notes = list(raw.notes)
+    for f in added:
+        notes += [f"{os.path.basename(f.table.path)}: {n}" for n in f.table.notes]
+    prov = file_provenance(
+        raw.path, fmt=raw.source_format, notes=notes, units=raw.units,
+        mapping_file=mapping_file, experiment_file=experiment_file, digest=digest)
+    prov = dataclasses.replace(prov, source_metadata=dict(raw.metadata),
+                               start_time=raw.start_time, added_files=records)
+    log.metadata["provenance"] = prov.to_metadata()
     return log
 
 
@@ -659,14 +796,20 @@ def _truncate(log: WeldLog, n: int) -> None:
         log.replay = {k: v[:n] for k, v in log.replay.items()}
 
 
-def load(path: str | os.PathLike[str], *, meta: str | None = None, mapping: str | None = None,
+def load(path: str | os.PathLike[str], *, meta: str | None = None,
+         mapping: str | os.PathLike[str] | None = None,
          overrides: list[str] | tuple[str, ...] = (),
-         drop: dict[str, set[str]] | None = None) -> WeldLog:
-    """Load a weld log from MCAP or a raw file (CSV, Parquet, MAT, MF4).
+         drop: dict[str, set[str]] | None = None,
+         add: Sequence[str | os.PathLike[str]] = (),
+         offsets_s: dict[str, float] | None = None) -> WeldLog:
+    """Load a weld log from MCAP or a raw file (CSV, Parquet, MAT, MF4, TDMS).
 
     For a raw file, the experiment file is *meta*, else a ``.toml`` next to it with the
-    same stem (``exp01.csv.gz`` → ``exp01.toml``), else the defaults. For MCAP, *meta*
-    replaces the stored parameters. *overrides* (``section.key=value``) apply last.
+    same stem (``exp01.csv.gz`` → ``exp01.toml``), else the defaults; the MAP file is
+    *mapping*, else :func:`find_mapping` (``exp01.map.toml``, else ``fswlog.map.toml`` in
+    the folder), else none; *add* are other files of the same weld (:func:`read_raw`).
+    For MCAP, *meta* replaces the stored parameters. *overrides* (``section.key=value``)
+    apply last.
     """
     p = os.fspath(path)
     exp = params_mod.load(meta) if meta else None
@@ -679,8 +822,10 @@ def load(path: str | os.PathLike[str], *, meta: str | None = None, mapping: str 
             side = sidecar_toml(p)
             if side:
                 exp = params_mod.load(side)
-        mp = load_mapping(mapping) if mapping else None
-        log = from_raw(read_table(p, mapping=mp), exp, mapping_file=mapping)
+        map_file = os.fspath(mapping) if mapping else find_mapping(p)
+        mp = load_mapping(map_file) if map_file else None
+        raw, added = read_raw(p, mapping=mp, add=add, offsets_s=offsets_s)
+        log = from_raw(raw, exp, mapping_file=map_file, added=added)
     if log.experiment is None:
         log.experiment = params_mod.Experiment()
     if overrides:

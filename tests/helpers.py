@@ -116,3 +116,105 @@ def write_canonical_csv(path, n=500, seed=0, *, all_signals=True) -> dict[str, n
         for i in range(n):
             f.write(",".join(repr(float(c[i])) for c in cols.values()) + "\n")
     return cols
+
+
+# --- real lab exports of one weld (issue #12) ---------------------------------------------------
+
+#: The weld's start, as a robot cell's PLC stamps it.
+REAL_START = "2024-03-12T08:15:03.250"
+#: Canonical name -> the German header of the cell's export.
+REAL_HEADERS = {"time_s": "Zeit", "spindle_torque_nm": "Drehmoment [Nm]",
+                "spindle_speed_rpm": "Drehzahl [1/min]", "axial_force_n": "Kraft [kN]",
+                "temperature_c": "Temperatur [°C]"}
+#: The MAP file every messy variant is read with (one for all files of the weld).
+REAL_MAP = """[columns]
+time_s = ["Zeit", "Zeitstempel"]
+spindle_torque_nm = "Drehmoment"
+spindle_speed_rpm = "Drehzahl"
+axial_force_n = "Kraft"
+temperature_c = ["Temperatur", "TC1"]
+"""
+
+
+class RealWeld:
+    """One weld at 1 kHz (times k ms after :data:`REAL_START`) with a thermocouple at
+    10 Hz with dropouts, as decimal text: the clean log and the ways a lab exports it."""
+
+    def __init__(self, n: int = 1200, seed: int = 3) -> None:
+        rng = np.random.default_rng(seed)
+        self.n = n
+        self.ms = np.arange(n, dtype=np.int64)
+        self.torque = [f"{v:.2f}" for v in rng.normal(110, 2, n)]
+        self.speed = [f"{v:.1f}" for v in rng.normal(1000, 3, n)]
+        self.force_kn = [f"{v:.3f}" for v in rng.normal(8.3, 0.02, n)]
+        tc = [k for k in range(0, n, 100) if k not in (300, 400, 900)]  # dropouts
+        self.tc_rows = tc
+        self.temp = {k: f"{v:.1f}" for k, v in zip(tc, rng.normal(420, 5, len(tc)), strict=True)}
+        self.start_ns = int(np.datetime64(REAL_START, "ns").astype(np.int64))
+
+    def clean_csv(self, path: Path) -> Path:
+        """The clean log: canonical headers, seconds as ``k/1000`` text, force in N."""
+        lines = ["time_s,spindle_torque_nm,spindle_speed_rpm,axial_force_n [kN],"
+                 "temperature_c"]
+        for k in range(self.n):
+            lines.append(f"{k / 1000:.3f},{self.torque[k]},{self.speed[k]},{self.force_kn[k]},"
+                         f"{self.temp.get(k, '')}")
+        path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+        return path
+
+    def stamp(self, k: int, form: str) -> str:
+        """Row *k*'s time written in *form*."""
+        ns = self.start_ns + int(self.ms[k]) * 10**6
+        iso = str(np.datetime64(ns, "ns"))[:23]  # YYYY-MM-DDTHH:MM:SS.fff
+        if form == "iso":
+            return iso
+        if form == "space_comma":
+            return iso.replace("T", " ").replace(".", ",")
+        if form == "german":
+            d, t = iso.split("T")
+            y, m, day = d.split("-")
+            return f"{day}.{m}.{y} {t}"
+        if form == "epoch_s":
+            return f"{ns // 10**9}.{(ns // 10**6) % 1000:03d}"
+        if form == "epoch_ms":
+            return str(ns // 10**6)
+        if form == "epoch_ns":
+            return str(ns)
+        if form == "seconds":
+            return f"{k / 1000:.3f}"
+        raise ValueError(form)
+
+    def messy_csv(self, path: Path, *, form: str = "iso", delimiter: str = "\t",
+                  decimal: str = ",", block: bool = True, with_tc: bool = True,
+                  encoding: str = "utf-8") -> Path:
+        """The cell's export: a metadata block, German headers, *delimiter*, *decimal*,
+        the clock in *form*, written in *encoding*."""
+        def num(text: str) -> str:
+            return text.replace(".", decimal)
+
+        names = ["time_s", "spindle_torque_nm", "spindle_speed_rpm", "axial_force_n"]
+        if with_tc:
+            names.append("temperature_c")
+        lines = []
+        if block:
+            lines += [f"Anlage:{delimiter}KUKA KR500 FSW-Zelle 2", f"Datum:{delimiter}12.03.2024",
+                      f"Bediener:{delimiter}Müller", ""]
+        lines.append(delimiter.join(REAL_HEADERS[c] for c in names))
+        for k in range(self.n):
+            t = self.stamp(k, form)
+            row = [num(t) if form in ("seconds", "epoch_s") else t, num(self.torque[k]), num(self.speed[k]),
+                   num(self.force_kn[k])]
+            if with_tc:
+                row.append(num(self.temp.get(k, "")))
+            lines.append(delimiter.join(row))
+        path.write_bytes(("\r\n".join(lines) + "\r\n").encode(encoding))
+        return path
+
+    def tc_csv(self, path: Path, *, form: str = "iso", encoding: str = "cp1252") -> Path:
+        """The thermocouple logger's own file: 10 Hz with dropouts, its own time header,
+        ``;`` and a decimal comma."""
+        lines = ["Logger:;TC-08 °C", "Zeitstempel;TC1 [°C]"]
+        lines += [f"{self.stamp(k, form).replace('.', ',') if form == 'seconds' else self.stamp(k, form)};"
+                  f"{self.temp[k].replace('.', ',')}" for k in self.tc_rows]
+        path.write_bytes(("\n".join(lines) + "\n").encode(encoding))
+        return path

@@ -40,7 +40,8 @@ import pyarrow.compute as pc
 import pyarrow.csv as pacsv
 
 from ..errors import InputError
-from ..signals import TWIN_REQUIRED
+from ..signals import LOG_BY_NAME, TWIN_REQUIRED
+from ..units import parse_header
 from .cells import BadCell, cell_text, extra_column, strings_to_float
 from .mapping import DELIMITERS, Mapping
 from .resolve import Resolution, resolve_columns
@@ -211,15 +212,16 @@ def _text_lines(path: str, raw: bytes) -> Iterator[tuple[int, int, str]]:
         pos = end
 
 
-def find_header(path: str, raw: bytes, *, header_line: int | None = None) -> Preamble:
+def find_header(path: str, raw: bytes, *, header_line: int | None = None,
+                known: frozenset[str] = frozenset()) -> Preamble:
     """Skip a UTF-8 byte-order mark, blank lines, ``#`` comment lines and a metadata
     block; the next line is the header.
 
     A metadata block (``Anlage:<TAB>KUKA KR500``, ``Datum:<TAB>12.03.2024``, as PLC and
-    DAQ exports write before the table) is detected as the lines before the first line
-    that has as many fields as the data lines and is not all numbers
-    (:func:`table_start`). *header_line* (1-based, ``[csv] header_line``) sets the header
-    line instead; the lines before it are then the block.
+    DAQ exports write before the table) is detected as the lines before the header that
+    :func:`table_start` finds (it prefers the line naming the *known* headers).
+    *header_line* (1-based, ``[csv] header_line``) sets the header line instead; the
+    lines before it are then the block.
 
     Raises
     ------
@@ -257,7 +259,7 @@ def find_header(path: str, raw: bytes, *, header_line: int | None = None) -> Pre
     if not candidates:
         raise InputError("no header line: the file holds only comments or blank lines",
                          path=path)
-    k = table_start([c[2] for c in candidates])
+    k = table_start([c[2] for c in candidates], known)
     block = [(n, t) for n, _, t in candidates[:k]]
     line_no, end, text = candidates[k]
     return Preamble(header=text, header_line=line_no, body_start=end,
@@ -272,29 +274,57 @@ def _is_number(cell: str) -> bool:
     return True
 
 
-def table_start(lines: Sequence[str]) -> int:
-    """Index of the header among the first non-blank lines of a file: 0, unless the
-    lines before the table have other numbers of fields than the data lines (the second
-    half of *lines*) under every delimiter that splits them alike — then the first line
-    with the data lines' number of fields and no number in it (and not a comment)."""
+def _is_data(fields: Sequence[str]) -> bool:
+    """True for the fields of a data line: every non-empty one a number or a date-time."""
+    cells = [f for f in fields if f.strip()]
+    return bool(cells) and all(_is_number(f) or looks_like_datetime(f) for f in cells)
+
+
+def _known_count(fields: Sequence[str], known: frozenset[str]) -> int:
+    n = 0
+    for f in fields:
+        h = f.replace("\ufeff", "").strip().strip('"').strip()
+        if h in known or parse_header(h)[0] in known:
+            n += 1
+    return n
+
+
+def table_start(lines: Sequence[str], known: frozenset[str] = frozenset()) -> int:
+    """Index of the header among the first non-blank lines of a file.
+
+    The data lines (the second half of *lines*) give the delimiter and the number of
+    fields. The header is the line before the first data line (fields all numbers or
+    date-times) that names the most *known* headers (canonical names, mapped source
+    headers); when none names one, the first line if it has the data lines' number of
+    fields, else the line just before the first data line. 0 when the lines do not
+    look like a table."""
     if len(lines) < 3:
         return 0
     tail = lines[len(lines) // 2:]
-    widths: list[tuple[int, str]] = []
+    best: tuple[bool, int, str] | None = None
     for d in DELIMITERS:
         counts = {len(split_line(t, d)) for t in tail}
         if len(counts) == 1 and (n := counts.pop()) >= 2:
-            if len(split_line(lines[0], d)) == n:
-                return 0  # the first line fits the data lines: no block
-            widths.append((n, d))
-    if not widths:
+            score = (all(_is_data(split_line(t, d)) for t in tail), n, d)
+            if best is None or score[:2] > best[:2]:
+                best = score
+    if best is None:
         return 0
-    n, d = max(widths, key=lambda w: w[0])
-    for i, line in enumerate(lines[: len(lines) // 2 + 1]):
-        fields = split_line(line, d)
-        if (i > 0 and len(fields) == n and not line.lstrip().startswith("#")
-                and not any(_is_number(f) for f in fields if f.strip())):
-            return i
+    _, n, d = best
+    fields = [split_line(t, d) for t in lines]
+    first_data = next((i for i, f in enumerate(fields) if len(f) == n and _is_data(f)), 0)
+    if first_data == 0:
+        return 0
+    if known:
+        scores = [_known_count(f, known) for f in fields[:first_data]]
+        top = max(scores)
+        if top > 0:
+            return scores.index(top)
+    if len(fields[0]) == n:
+        return 0
+    before = fields[first_data - 1]
+    if len(before) == n and not lines[first_data - 1].lstrip().startswith("#"):
+        return first_data - 1
     return 0
 
 
@@ -628,7 +658,8 @@ def read_csv(
     raw, crlf_note = normalize_line_ends(raw)
     if crlf_note:
         notes.append(crlf_note)
-    pre = find_header(path, raw, header_line=mapping.header_line if mapping else None)
+    pre = find_header(path, raw, header_line=mapping.header_line if mapping else None,
+                      known=known_headers(mapping))
     notes += [f"comment: {c}" for c in pre.comments]
     metadata = block_metadata(pre.block)
     if pre.block:
@@ -675,6 +706,15 @@ def read_csv(
     return assemble(path=path, source_format="csv", n_rows=n_rows, resolution=res, data=data,
                     extra=extra, notes=notes, locate=lines.where, metadata=metadata,
                     clock=clock)
+
+
+def known_headers(mapping: Mapping | None) -> frozenset[str]:
+    """The headers a header line is recognised by: canonical names and mapped sources."""
+    names = set(LOG_BY_NAME)
+    if mapping is not None:
+        for name in mapping.columns:
+            names.update(mapping.sources(name))
+    return frozenset(names)
 
 
 def _time_is_text(body: memoryview, delimiter: str, index: int) -> bool:

@@ -18,6 +18,10 @@ RAW_SUFFIXES: dict[str, tuple[str, ...]] = {
     "mf4": (".mf4", ".mdf"),
     "tdms": (".tdms",),
 }
+#: Ending of the MAP file that belongs to one raw log (``exp01.csv`` -> ``exp01.map.toml``).
+MAP_SUFFIX = ".map.toml"
+#: The MAP file that serves every raw log of its folder.
+FOLDER_MAP = "fswlog.map.toml"
 #: MCAP endings, the replayed one first (it is the longer match).
 MCAP_SUFFIXES: tuple[str, ...] = (".replay.mcap", ".mcap")
 

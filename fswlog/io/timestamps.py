@@ -53,7 +53,8 @@ _DATE_FORMS: tuple[tuple[str, str, str], ...] = (
      r"\3-\2-\1T\4:\5:\6"),
 )
 _EPOCH_INT = re.compile(r"^\s*\d{10,19}\s*$")
-_DATE_START = re.compile(r"^\s*(\d{4}-\d{2}-\d{2}|\d{2}\.\d{2}\.\d{4})[T ]\d{2}:")
+_DATE_START = re.compile(r"^\s*(\d{4}-\d{2}-\d{2}|\d{2}\.\d{2}\.\d{4})[T ]\d{2}:\d{2}:\d{2}"
+                         r"(?:[.,]\d{1,9})?\s*$")
 
 
 @dataclass(frozen=True, slots=True)

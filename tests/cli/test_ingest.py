@@ -84,3 +84,165 @@ def test_replay_output_passes_rerun_check(tmp_path):
     chk = rerun_check(tmp_path / "r.mcap")
     assert chk.returncode == 0, chk.stdout + chk.stderr
     assert "/replay" in chk.stdout
+
+
+# --- real lab exports (issue #12): each ingests unedited and equals the clean log ----------------
+
+def _ingested(src, out, *args):
+    from fswlog.dataset import read_mcap
+
+    r = run("ingest", src, "-o", out, *args)
+    assert r.exit_code == 0, r.output
+    return read_mcap(out)
+
+
+def _assert_same_weld(got, want):
+    """The MCAP-read columns of two ingests are the same bits."""
+    import numpy as np
+
+    assert got.time_s.dtype == want.time_s.dtype
+    assert np.array_equal(got.time_s.view(np.int64), want.time_s.view(np.int64))
+    assert set(got.signals) == set(want.signals)
+    for k, v in want.signals.items():
+        assert np.array_equal(got.signals[k].view(np.int64), v.view(np.int64)), k
+    assert set(got.sparse) == set(want.sparse)
+    for k, (t, v) in want.sparse.items():
+        gt, gv = got.sparse[k]
+        assert np.array_equal(gt.view(np.int64), t.view(np.int64)), k
+        assert np.array_equal(gv.view(np.int64), v.view(np.int64)), k
+
+
+@pytest.fixture
+def weld(tmp_path):
+    from tests.helpers import REAL_MAP, RealWeld
+
+    w = RealWeld()
+    clean_dir = tmp_path / "clean"
+    clean_dir.mkdir()
+    src = clean_dir / "weld.csv"
+    lines = ["Zeit,Drehmoment [Nm],Drehzahl [1/min],Kraft [kN],Temperatur [°C]"]
+    lines += [f"{k / 1000:.3f},{w.torque[k]},{w.speed[k]},{w.force_kn[k]},{w.temp.get(k, '')}"
+              for k in range(w.n)]
+    src.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    (clean_dir / "fswlog.map.toml").write_text(REAL_MAP, encoding="utf-8")
+    w.clean = _ingested(src, tmp_path / "clean.mcap")
+    w.dir = tmp_path / "messy"
+    w.dir.mkdir()
+    (w.dir / "fswlog.map.toml").write_text(REAL_MAP, encoding="utf-8")
+    return w
+
+
+@pytest.mark.parametrize("form", ["iso", "space_comma", "german", "epoch_s", "epoch_ms",
+                                  "epoch_ns", "seconds"])
+def test_real_export_clock_forms(weld, tmp_path, form):
+    from tests.helpers import REAL_MAP
+
+    src = weld.messy_csv(weld.dir / f"weld_{form}.csv", form=form)
+    if form == "epoch_s":  # decimal epoch seconds are not detected: the map says so
+        (weld.dir / f"weld_{form}.map.toml").write_text(
+            REAL_MAP + '[units]\ntime_s = "epoch_s"\n', encoding="utf-8")
+    got = _ingested(src, tmp_path / "m.mcap")
+    _assert_same_weld(got, weld.clean)
+    prov = got.metadata["provenance"]
+    assert json.loads(prov["source_metadata"]) == {
+        "Anlage": "KUKA KR500 FSW-Zelle 2", "Datum": "12.03.2024", "Bediener": "Müller"}
+    if form != "seconds":
+        assert prov["start_time"] == "2024-03-12T08:15:03.25"
+
+
+@pytest.mark.parametrize("encoding", ["cp1252", "utf-16", "utf-8-sig"])
+def test_real_export_encodings(weld, tmp_path, encoding):
+    src = weld.messy_csv(weld.dir / "weld.txt", encoding=encoding)
+    r = run("ingest", src, "-o", tmp_path / "m.mcap")
+    assert r.exit_code == 0, r.output
+    if encoding == "cp1252":
+        assert "read as cp1252" in r.output
+    from fswlog.dataset import read_mcap
+
+    _assert_same_weld(read_mcap(tmp_path / "m.mcap"), weld.clean)
+
+
+def test_forced_encoding_option(weld, tmp_path):
+    src = weld.messy_csv(weld.dir / "weld.txt", encoding="latin-1")
+    _assert_same_weld(_ingested(src, tmp_path / "m.mcap", "--encoding", "latin-1"),
+                      weld.clean)
+
+
+def test_real_export_thermocouple_in_its_own_file(weld, tmp_path):
+    main = weld.messy_csv(weld.dir / "weld.csv", with_tc=False)
+    tc = weld.tc_csv(weld.dir / "TC.csv")
+    got = _ingested(main, tmp_path / "m.mcap", "--add", tc)
+    _assert_same_weld(got, weld.clean)
+    added = json.loads(got.metadata["provenance"]["added_files"])
+    assert added[0]["source_file"] == "TC.csv"
+    assert added[0]["aligned_by"] == "absolute date-times"
+
+
+def test_added_file_in_seconds_with_offset(weld, tmp_path):
+    import numpy as np
+
+    main = weld.messy_csv(weld.dir / "weld.csv", form="seconds", with_tc=False)
+    tc = weld.tc_csv(weld.dir / "TC.csv", form="seconds")
+    got = _ingested(main, tmp_path / "m.mcap", "--add", tc)
+    _assert_same_weld(got, weld.clean)
+    shifted = _ingested(main, tmp_path / "s.mcap", "--add", tc, "--offset", "TC.csv=+0.42")
+    t, _ = weld.clean.sparse["temperature_c"]
+    assert np.array_equal(shifted.sparse["temperature_c"][0], t + 0.42)
+    (weld.dir / "fswlog.map.toml").write_text(
+        (weld.dir / "fswlog.map.toml").read_text() + '\n[files."TC.csv"]\noffset_s = 0.42\n')
+    by_map = _ingested(main, tmp_path / "f.mcap", "--add", tc)
+    assert np.array_equal(by_map.sparse["temperature_c"][0], t + 0.42)
+
+
+def test_required_signal_missing_from_every_file(weld, tmp_path):
+    main = weld.messy_csv(weld.dir / "weld.csv", with_tc=False)
+    tc = weld.tc_csv(weld.dir / "TC.csv")
+    text = main.read_text(encoding="utf-8").replace("Drehzahl", "Rpm")
+    main.write_text(text, encoding="utf-8")
+    line = one_error_line(run("ingest", main, "-o", tmp_path / "m.mcap", "--add", tc))
+    assert "missing required signal spindle_speed_rpm in every file" in line
+    assert not (tmp_path / "m.mcap").exists()
+
+
+def test_bad_offset_is_a_usage_error(weld, tmp_path):
+    main = weld.messy_csv(weld.dir / "weld.csv")
+    r = run("ingest", main, "-o", tmp_path / "m.mcap", "--offset", "TC.csv")
+    assert r.exit_code == 2 and "expected FILE=SECONDS" in r.output
+
+
+def test_real_export_parquet_timestamps(weld, tmp_path):
+    import numpy as np
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    ns = weld.start_ns + weld.ms * 10**6
+    temp = [float(weld.temp[k]) if k in weld.temp else None for k in range(weld.n)]
+    table = pa.table({
+        "Zeit": pa.array((ns // 1000).astype("datetime64[us]")),
+        "Drehmoment [Nm]": np.array(weld.torque, dtype=float),
+        "Drehzahl [1/min]": np.array(weld.speed, dtype=float),
+        "Kraft [kN]": np.array(weld.force_kn, dtype=float),
+        "Temperatur [°C]": pa.array(temp, type=pa.float64())})
+    pq.write_table(table, weld.dir / "weld.parquet")
+    got = _ingested(weld.dir / "weld.parquet", tmp_path / "m.mcap")
+    _assert_same_weld(got, weld.clean)
+    assert got.metadata["provenance"]["start_time"] == "2024-03-12T08:15:03.25"
+
+
+def test_real_export_matlab_datenum(weld, tmp_path):
+    import numpy as np
+    import scipy.io
+
+    days = 719529.0 + (weld.start_ns + weld.ms * 10**6) / 1e9 / 86400.0
+    tc = [k for k in weld.temp]
+    scipy.io.savemat(weld.dir / "weld.mat", {
+        "Zeit": days, "Drehmoment": np.array(weld.torque, dtype=float),
+        "Drehzahl": np.array(weld.speed, dtype=float),
+        "Kraft": np.array(weld.force_kn, dtype=float)})
+    (weld.dir / "weld.map.toml").write_text(
+        (weld.dir / "fswlog.map.toml").read_text() + '\n[units]\naxial_force_n = "kN"\n')
+    got = _ingested(weld.dir / "weld.mat", tmp_path / "m.mcap")
+    assert np.array_equal(got.time_s, weld.clean.time_s)
+    for k in ("spindle_torque_nm", "spindle_speed_rpm", "axial_force_n"):
+        assert np.array_equal(got.signals[k], weld.clean.signals[k]), k
+    assert len(tc) == len(weld.clean.sparse["temperature_c"][0])
