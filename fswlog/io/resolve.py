@@ -123,7 +123,7 @@ def resolve_columns(
                 if idx is not None:
                     break
             if idx is None:
-                if name not in required:
+                if name not in required or (name == "time_s" and time_index is not None):
                     absent.append(name)
                     continue
                 alts = mapping.sources(name)

@@ -246,3 +246,51 @@ def test_real_export_matlab_datenum(weld, tmp_path):
     for k in ("spindle_torque_nm", "spindle_speed_rpm", "axial_force_n"):
         assert np.array_equal(got.signals[k], weld.clean.signals[k]), k
     assert len(tc) == len(weld.clean.sparse["temperature_c"][0])
+
+
+def _write_tdms(path, weld, *, waveform):
+    import numpy as np
+    from nptdms import ChannelObject, GroupObject, RootObject, TdmsWriter
+
+    props = {"unit_string": ""}
+    wf = {}
+    if waveform:
+        wf = {"wf_start_time": np.datetime64(weld.start_ns, "ns").astype("datetime64[us]"),
+              "wf_increment": 0.001}
+    chans = []
+    if not waveform:
+        ns = weld.start_ns + weld.ms * 10**6
+        chans.append(ChannelObject("Messung", "Zeit", ns.astype("datetime64[ns]")
+                                   .astype("datetime64[us]")))
+    for name, vals, unit in (("Drehmoment", weld.torque, "Nm"), ("Drehzahl", weld.speed, "1/min"),
+                             ("Kraft", weld.force_kn, "kN")):
+        chans.append(ChannelObject("Messung", name, np.array(vals, dtype=float),
+                                   properties={**props, "unit_string": unit, **wf}))
+    with TdmsWriter(str(path)) as w:
+        w.write_segment([RootObject(properties={"Anlage": "KUKA KR500 FSW-Zelle 2"}),
+                         GroupObject("Messung"), *chans])
+    return path
+
+
+#: One MAP file for the TDMS file and the thermocouple's CSV.
+TDMS_MAP = """[columns]
+time_s = ["Messung/Zeit", "Zeitstempel"]
+spindle_torque_nm = "Messung/Drehmoment"
+spindle_speed_rpm = "Messung/Drehzahl"
+axial_force_n = "Messung/Kraft"
+temperature_c = "TC1"
+"""
+
+
+@pytest.mark.parametrize("waveform", [True, False], ids=["waveform", "time-channel"])
+def test_real_export_tdms(weld, tmp_path, waveform):
+    pytest.importorskip("nptdms")
+    src = _write_tdms(tmp_path / "weld.tdms", weld, waveform=waveform)
+    (tmp_path / "fswlog.map.toml").write_text(TDMS_MAP, encoding="utf-8")
+    tc = weld.tc_csv(tmp_path / "TC.csv")
+    got = _ingested(src, tmp_path / "m.mcap", "--add", tc)
+    _assert_same_weld(got, weld.clean)
+    prov = got.metadata["provenance"]
+    assert prov["source_format"] == "tdms"
+    assert json.loads(prov["source_metadata"])["Anlage"] == "KUKA KR500 FSW-Zelle 2"
+    assert prov["start_time"] == "2024-03-12T08:15:03.25"

@@ -360,16 +360,21 @@ def _(tmp, big):
     return _ingest(src, tmp), [f"{src}: line 10: 3 fields but the header (line 1) has 5"]
 
 
-@bad("csv: Latin-1 text")
+@bad("csv: neither UTF-8 nor cp1252")
 def _(tmp, big):
-    src = _csv_with(tmp, "w.csv", (TWIN_HEADER + ",T [°C]\n0,1,1,1,1\n").encode("latin-1"))
-    return _ingest(src, tmp), [f"{src}: line 1: not UTF-8 text: invalid byte 0xb0"]
+    # Latin-1/cp1252 text is read since issue #12; a byte cp1252 does not define is not
+    src = _csv_with(tmp, "w.csv", (TWIN_HEADER + ",T [°C]\n0,1,1,1,1\n").encode("latin-1")
+                    + b"\x81\n")
+    return _ingest(src, tmp), [f"{src}: line 3: neither UTF-8 nor cp1252 text (binary data?): "
+                               f"invalid byte 0x81"]
 
 
-@bad("csv: UTF-16 text")
+@bad("csv: broken UTF-16 text")
 def _(tmp, big):
-    src = _csv_with(tmp, "w.csv", (TWIN_HEADER + "\n0,1,1,1\n").encode("utf-16"))
-    return _ingest(src, tmp), [f"{src}: is UTF-16 text; save it as UTF-8"]
+    # UTF-16 with a byte-order mark is read since issue #12; a lone surrogate is refused
+    src = _csv_with(tmp, "w.csv", (TWIN_HEADER + "\n0,1,1,1\n").encode("utf-16")
+                    + b"\x00\xd8\n\x00")
+    return _ingest(src, tmp), [f"{src}: broken UTF-16 text: "]
 
 
 @bad("csv.gz: not gzip data")
