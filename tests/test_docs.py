@@ -52,3 +52,29 @@ def test_readme_lists_every_command():
     readme = (REPO / "README.md").read_text(encoding="utf-8")
     for name in _cli_names():
         assert re.search(rf"`fswlog {name}\b", readme), name
+
+
+def _doc_keys(page: str, section: str) -> set[str]:
+    """The keys in the table under ``## `[section]` `` of docs/mapping.md."""
+    part = page.split(f"## `[{section}]`", 1)[1].split("\n## ", 1)[0]
+    return set(re.findall(r"^\| `([^`]+)` \|", part, flags=re.M))
+
+
+def test_mapping_page_documents_every_key_the_parser_accepts():
+    from fswlog.io import mapping
+    from fswlog.io.timestamps import TIME_FORMATS
+
+    page = (REPO / "docs" / "mapping.md").read_text(encoding="utf-8")
+    headings = set(re.findall(r"^## `\[([^\]]+)\]`", page, flags=re.M))
+    assert headings == {"columns", "units", "csv", 'files."NAME"'}
+    assert {h.split(".")[0] for h in headings} == set(mapping.SECTIONS)
+    assert _doc_keys(page, "csv") == set(mapping.CSV_KEYS)
+    assert _doc_keys(page, 'files."NAME"') == set(mapping.FILE_KEYS)
+    formats = _doc_keys(page, "units")
+    assert formats == set(TIME_FORMATS)
+    # the example at the top loads
+    example = page.split("```toml", 1)[1].split("```", 1)[0]
+    import tomllib
+
+    m = mapping.mapping_from_dict(tomllib.loads(example))
+    assert m.time_format == "epoch_ms" and m.offsets_s == {"TC.csv": 0.42}
