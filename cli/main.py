@@ -11,8 +11,9 @@ from fswlog import __version__
 
 # name -> (module, function, one-line help)
 COMMANDS: dict[str, tuple[str, str, str]] = {
-    "ingest": ("ingest", "ingest", "Convert a raw weld log (CSV, Parquet, MAT, MF4) to MCAP."),
+    "ingest": ("ingest", "ingest", "Convert a raw weld log (CSV, Parquet, MAT, MF4, TDMS) to MCAP."),
     "info": ("info", "info", "Show channels, sample counts, rates, gaps and metadata."),
+    "inspect": ("inspect", "inspect", "Preview what fswlog detects in a raw log (for a MAP file)."),
     "export": ("export", "export", "Export every channel on the base clock to CSV/Parquet."),
     "repair": ("repair", "repair", "Write a valid copy of a truncated or damaged MCAP file."),
     "replay": ("replay", "replay", "Replay the twin and the controller step-exact over a log."),

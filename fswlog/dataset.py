@@ -37,7 +37,8 @@ from . import mcapio, schema
 from . import params as params_mod
 from .errors import InputError, McapError, warn
 from .io import Mapping, RawTable, load_mapping, read_table
-from .io.suffixes import FOLDER_MAP, MAP_SUFFIX, is_mcap, is_raw_log, log_stem
+from .io.mapping import find_mapping
+from .io.suffixes import is_mcap, is_raw_log, log_stem
 from .signals import LOG_BY_NAME, LOG_SIGNALS, REPLAY_BY_NAME, REPLAY_SIGNALS, TWIN_REQUIRED
 from .version import __version__
 
@@ -277,19 +278,6 @@ class AddedFile:
 
     table: RawTable
     offset_s: float = 0.0
-
-
-def find_mapping(path: str | os.PathLike[str]) -> str | None:
-    """The MAP file that applies to raw log *path* when none is given: ``<stem>.map.toml``
-    next to it (``exp01.csv.gz`` -> ``exp01.map.toml``), else ``fswlog.map.toml`` in its
-    folder, else None."""
-    p = os.fspath(path)
-    d, name = os.path.split(p)
-    stem = log_stem(name) if is_raw_log(name) else name
-    for cand in (os.path.join(d, stem + MAP_SUFFIX), os.path.join(d, FOLDER_MAP)):
-        if os.path.isfile(cand):
-            return cand
-    return None
 
 
 def read_raw(path: str | os.PathLike[str], *, mapping: Mapping | None = None,
@@ -806,7 +794,7 @@ def load(path: str | os.PathLike[str], *, meta: str | None = None,
 
     For a raw file, the experiment file is *meta*, else a ``.toml`` next to it with the
     same stem (``exp01.csv.gz`` → ``exp01.toml``), else the defaults; the MAP file is
-    *mapping*, else :func:`find_mapping` (``exp01.map.toml``, else ``fswlog.map.toml`` in
+    *mapping*, else :func:`~fswlog.io.mapping.find_mapping` (``exp01.map.toml``, else ``fswlog.map.toml`` in
     the folder), else none; *add* are other files of the same weld (:func:`read_raw`).
     For MCAP, *meta* replaces the stored parameters. *overrides* (``section.key=value``)
     apply last.

@@ -12,13 +12,13 @@ from .dataset import (
     WeldLog,
     check_not_input,
     file_digest,
-    find_mapping,
     from_raw,
     read_raw,
     sidecar_toml,
     write_mcap,
 )
 from .io import load_mapping
+from .io.mapping import find_mapping
 from .mcapio import atomic_output
 
 
@@ -70,7 +70,7 @@ def ingest(raw_path: str, output: str, *, meta: str | None = None, mapping: str 
     it to *output* as MCAP.
 
     The experiment file is *meta*, else ``<stem>.toml`` next to the raw file, else the
-    defaults; the MAP file is *mapping*, else :func:`~fswlog.dataset.find_mapping`.
+    defaults; the MAP file is *mapping*, else :func:`~fswlog.io.mapping.find_mapping`.
     Added files are merged as multi-rate signals (:func:`~fswlog.dataset.read_raw`,
     *offsets_s* by file name). Parameters and provenance (source name, size, SHA-256,
     fswlog version) travel as metadata records; *attach_source* stores the raw file as an

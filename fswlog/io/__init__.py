@@ -98,6 +98,7 @@ def read_table(
     decimal: str | None = None,
     encoding: str | None = None,
     required: tuple[str, ...] = TWIN_REQUIRED,
+    guess_time: bool = False,
 ) -> RawTable:
     """Read a raw weld log (CSV, Parquet, MATLAB .mat, MF4 or TDMS) into a
     :class:`RawTable`.
@@ -119,6 +120,9 @@ def read_table(
         detection (:func:`~fswlog.io.delimited.decode_text`).
     required
         Canonical signals that must be present; ``time_s`` is always required.
+    guess_time
+        Take the first column as ``time_s`` when no column is ``time_s`` (CSV, Parquet;
+        for previews: :func:`~fswlog.io.preview.inspect_raw`).
 
     Raises
     ------
@@ -151,7 +155,12 @@ def read_table(
     req = tuple(dict.fromkeys(("time_s", *required)))
     if fmt == "csv":
         return read_csv(p, mapping=mapping, delimiter=delimiter, decimal=decimal,
-                        encoding=encoding, required=req)
+                        encoding=encoding, required=req, guess_time=guess_time)
+    if fmt == "parquet":
+        table = read_parquet(p, mapping=mapping, required=req, guess_time=guess_time)
+        if delimiter is not None or decimal is not None or encoding is not None:
+            table.notes.insert(0, f"delimiter/decimal/encoding options ignored for {fmt}")
+        return table
     reader = {"parquet": read_parquet, "mat": read_mat, "mf4": read_mf4,
               "tdms": read_tdms}[fmt]
     table = reader(p, mapping=mapping, required=req)

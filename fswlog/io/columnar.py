@@ -105,7 +105,7 @@ def _arrow_extra(col: pa.ChunkedArray) -> np.ndarray:
 
 
 def read_parquet(path: str, *, mapping: Mapping | None = None,
-                 required: Sequence[str] = ("time_s",)) -> RawTable:
+                 required: Sequence[str] = ("time_s",), guess_time: bool = False) -> RawTable:
     """Read a Parquet weld log. See :func:`fswlog.io.read_table`."""
     try:
         table = pq.read_table(path)
@@ -118,7 +118,7 @@ def read_parquet(path: str, *, mapping: Mapping | None = None,
         unit = meta.get(b"unit")
         units.append(unit.decode("utf-8", errors="replace") if unit is not None else None)
     res = resolve_columns(headers, path=path, mapping=mapping, required=required,
-                          header_units=units)
+                          header_units=units, time_index=0 if guess_time else None)
     clock = _arrow_clock(table.column(res.signals["time_s"].index), path,
                          mapping.time_format if mapping is not None else None)
     data = {name: _arrow_numbers(table.column(r.index), r.header, path)

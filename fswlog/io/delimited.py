@@ -646,13 +646,14 @@ def read_csv(
     decimal: str | None = None,
     encoding: str | None = None,
     required: Sequence[str] = TWIN_REQUIRED,
+    guess_time: bool = False,
 ) -> RawTable:
     """Read a (possibly gzip-compressed) CSV weld log. See :func:`fswlog.io.read_table`,
     which also validates *delimiter*, *decimal* and *encoding*."""
     raw, notes = read_bytes(path)
     if encoding is None and mapping is not None:
         encoding = mapping.encoding
-    raw, _enc, enc_note = decode_text(path, raw, encoding)
+    raw, enc, enc_note = decode_text(path, raw, encoding)
     if enc_note:
         notes.append(enc_note)
     raw, crlf_note = normalize_line_ends(raw)
@@ -671,7 +672,8 @@ def read_csv(
         notes.append(f"delimiter {dialect.delimiter!r}, decimal {dialect.decimal!r}")
 
     headers = header_fields(pre.header, dialect.delimiter)
-    res = resolve_columns(headers, path=path, mapping=mapping, required=required)
+    res = resolve_columns(headers, path=path, mapping=mapping, required=required,
+                          time_index=0 if guess_time else None)
     ncols = len(headers)
     quoted = raw.find(b'"', pre.body_start) >= 0  # a quoted value may hold a line break
     lines = _Lines(raw, pre.body_start, pre.header_line + 1, dialect.delimiter, quoted)
@@ -703,9 +705,12 @@ def read_csv(
     notes += check_unnamed(path, table, res, dialect.decimal, lines)
     del table
     pa.default_memory_pool().release_unused()  # Arrow's allocator keeps freed pages
-    return assemble(path=path, source_format="csv", n_rows=n_rows, resolution=res, data=data,
-                    extra=extra, notes=notes, locate=lines.where, metadata=metadata,
-                    clock=clock)
+    table_out = assemble(path=path, source_format="csv", n_rows=n_rows, resolution=res,
+                         data=data, extra=extra, notes=notes, locate=lines.where,
+                         metadata=metadata, clock=clock)
+    table_out.detected.update(encoding=enc, delimiter=dialect.delimiter,
+                              decimal=dialect.decimal, header_line=str(pre.header_line))
+    return table_out
 
 
 def known_headers(mapping: Mapping | None) -> frozenset[str]:

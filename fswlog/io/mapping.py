@@ -46,6 +46,7 @@ from ..errors import InputError, ParameterError
 from ..params import read_toml_file
 from ..signals import LOG_BY_NAME
 from ..units import conversion
+from .suffixes import FOLDER_MAP, MAP_SUFFIX, is_raw_log, log_stem
 from .timestamps import TIME_FORMATS, is_time_format
 
 #: Sections a MAP file may have.
@@ -245,6 +246,19 @@ def _positive_int(csv: dict[str, Any], key: str, least: int,
     return value
 
 
+def find_mapping(path: str | os.PathLike[str]) -> str | None:
+    """The MAP file that applies to raw log *path* when none is given: ``<stem>.map.toml``
+    next to it (``exp01.csv.gz`` -> ``exp01.map.toml``), else ``fswlog.map.toml`` in its
+    folder, else None."""
+    p = os.fspath(path)
+    d, name = os.path.split(p)
+    stem = log_stem(name) if is_raw_log(name) else name
+    for cand in (os.path.join(d, stem + MAP_SUFFIX), os.path.join(d, FOLDER_MAP)):
+        if os.path.isfile(cand):
+            return cand
+    return None
+
+
 def load_mapping(path: str | os.PathLike[str]) -> Mapping:
     """Read and validate a MAP.toml file.
 
@@ -259,5 +273,6 @@ def load_mapping(path: str | os.PathLike[str]) -> Mapping:
     return mapping_from_dict(data, path=p)
 
 
-__all__ = ["Mapping", "load_mapping", "mapping_from_dict", "normalize_delimiter", "is_codec",
+__all__ = ["Mapping", "load_mapping", "find_mapping", "mapping_from_dict", "normalize_delimiter",
+           "is_codec",
            "SECTIONS", "CSV_KEYS", "FILE_KEYS", "TIME_FORMATS", "DELIMITERS", "DECIMALS"]

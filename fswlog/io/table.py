@@ -56,6 +56,11 @@ class RawTable:
     clock
         The absolute clock when ``time_s`` was written as date-times (``time_s`` is then
         the seconds since its first sample), else None.
+    sources
+        Canonical name -> the source header it was read from.
+    detected
+        What the reader found out about the file (CSV: ``encoding``, ``delimiter``,
+        ``decimal``, ``header_line``), for ``fswlog inspect``.
     """
 
     path: str
@@ -68,6 +73,8 @@ class RawTable:
     source_format: str
     metadata: dict[str, str] = field(default_factory=dict)
     clock: Clock | None = None
+    sources: dict[str, str] = field(default_factory=dict)
+    detected: dict[str, str] = field(default_factory=dict)
 
     @property
     def start_time(self) -> str | None:
@@ -155,7 +162,8 @@ def assemble(
     warn_implausible(path, columns, resolution)
     return RawTable(path=path, n_rows=n_rows, columns=columns, present=present, extra=extra,
                     units=units, notes=all_notes, source_format=source_format,
-                    metadata=dict(metadata or {}), clock=clock)
+                    metadata=dict(metadata or {}), clock=clock,
+                    sources={n: r.header for n, r in resolution.signals.items()})
 
 
 __all__ = ["RawTable", "assemble"]
