@@ -76,3 +76,39 @@ def test_provenance_record_keeps_its_key_order():
                               source_format="csv").to_metadata()
     assert list(bare) == ["source_file", "source_size_bytes", "source_sha256", "source_format",
                           "fswlog_version"]
+
+
+# --- issue #12: automatic mapping files, files of other sensors ---------------------------------
+
+def test_load_picks_up_the_mapping_next_to_the_log(tmp_path):
+    src = tmp_path / "w.csv"
+    src.write_text("Zeit,M,n,F\n0.0,20,1000,8300\n0.01,21,1000,8300\n", encoding="utf-8")
+    (tmp_path / "fswlog.map.toml").write_text(
+        '[columns]\ntime_s = "Zeit"\nspindle_torque_nm = "M"\nspindle_speed_rpm = "n"\n'
+        'axial_force_n = "F"\n', encoding="utf-8")
+    log = dataset.load(src)
+    assert log.metadata["provenance"]["mapping_file"] == "fswlog.map.toml"
+    assert log.signals["spindle_torque_nm"].tolist() == [20.0, 21.0]
+    # <stem>.map.toml wins over the folder's; an explicit mapping over both
+    (tmp_path / "w.map.toml").write_text(
+        '[columns]\ntime_s = "Zeit"\nspindle_torque_nm = "n"\nspindle_speed_rpm = "M"\n'
+        'axial_force_n = "F"\n', encoding="utf-8")
+    assert dataset.load(src).signals["spindle_torque_nm"].tolist() == [1000.0, 1000.0]
+    log = dataset.load(src, mapping=tmp_path / "fswlog.map.toml")
+    assert log.signals["spindle_torque_nm"].tolist() == [20.0, 21.0]
+
+
+def test_read_raw_merges_added_files_at_native_times(tmp_path):
+    main = tmp_path / "w.csv"
+    write_canonical_csv(main, n=50, all_signals=False)
+    tc = tmp_path / "tc.csv"
+    tc.write_text("time_s,temperature_c\n0.005,400\n0.025,401\n", encoding="utf-8")
+    raw, added = dataset.read_raw(main, add=[tc], offsets_s={"tc.csv": 0.001})
+    log = dataset.from_raw(raw, added=added)
+    t, v = log.sparse["temperature_c"]
+    assert t.tolist() == [0.005 + 0.001, 0.025 + 0.001] and v.tolist() == [400.0, 401.0]
+    # a signal in two files is refused
+    tc.write_text("time_s,axial_force_n\n0.005,400\n", encoding="utf-8")
+    raw, added = dataset.read_raw(main, add=[tc])
+    with pytest.raises(Exception, match=r"axial_force_n is in both"):
+        dataset.from_raw(raw, added=added)

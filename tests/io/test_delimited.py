@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from fswlog.errors import FswlogWarning, InputError
 from fswlog.io import RawTable, read_table
 from fswlog.io.delimited import sniff_decimal, sniff_delimiter
-from fswlog.io.mapping import Mapping, load_mapping
+from fswlog.io.mapping import Mapping, load_mapping, mapping_from_dict
 from tests.helpers import DATA, strict_warnings
 from tests.helpers import TWIN_HEADER as TWIN
 from tests.helpers import read_raises as raises
@@ -388,3 +388,34 @@ def test_garbage_gives_input_error_or_table(tmp_path, blob):
         except InputError:
             return
     assert t.n_rows >= 1 and "time_s" in t.columns
+
+
+# --- issue #12: metadata block before the header -----------------------------------------------
+
+def test_metadata_block_is_detected_and_kept(tmp_path):
+    text = ("Anlage:\tKUKA KR500 FSW-Zelle 2\nDatum:\t12.03.2024\nBediener:\tMüller\n\n"
+            + (TWIN + "\n" + rows(5)).replace(",", "\t"))
+    t = read_table(write(tmp_path, text))
+    assert t.n_rows == 5 and t.detected["header_line"] == "5"
+    assert t.metadata == {"Anlage": "KUKA KR500 FSW-Zelle 2", "Datum": "12.03.2024",
+                          "Bediener": "Müller"}
+
+
+def test_header_line_and_skip_rows_override(tmp_path):
+    text = "Messung 7\n2 Kanaele\nx\n" + TWIN + "\n" + rows(3)
+    for key, value in (("header_line", 4), ("skip_rows", 3)):
+        m = mapping_from_dict({"csv": {key: value}})
+        t = read_table(write(tmp_path, text), mapping=m)
+        assert t.n_rows == 3 and t.metadata["line 3"] == "x"
+    m = mapping_from_dict({"csv": {"header_line": 40}})
+    raises(write(tmp_path, text), r"header_line = 40\) is past the end", mapping=m)
+
+
+def test_table_start_keeps_the_first_line_of_a_plain_table():
+    from fswlog.io.delimited import table_start
+
+    assert table_start(["a,b", "1,2", "3,4", "5,6"]) == 0
+    assert table_start(["time_s,x", "0,abc", "1,2", "2,3"], frozenset({"time_s"})) == 0
+    assert table_start(["Logger:;TC-08", "Zeit;TC1", "0;1", "1;2", "2;3"],
+                       frozenset({"Zeit"})) == 1
+    assert table_start(["Anlage:\tK", "Zeit\tM\tn", "0\t1\t2", "1\t2\t3", "2\t3\t4"]) == 1

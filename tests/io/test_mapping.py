@@ -178,3 +178,65 @@ def test_unknown_unit_in_mapped_header_suggests_map_units(tmp_path):
     m2 = Mapping(columns=m.columns, units={"tool_position_mm": "mm"})
     t = read_table(data, mapping=m2, required=())
     assert np.array_equal(t.columns["tool_position_mm"], [1.0])
+
+
+# --- issue #12: lists of headers, time formats, [csv] encoding/header_line, [files] ----------
+
+def test_list_of_alternative_headers(tmp_path):
+    m = mapping_from_dict({"columns": {"time_s": ["Zeit", "Zeitstempel"], "axial_force_n": "F"}})
+    assert m.sources("time_s") == ("Zeit", "Zeitstempel") and m.sources("axial_force_n") == ("F",)
+    p = tmp_path / "w.csv"
+    p.write_text("Zeitstempel,F\n0.0,8300\n0.5,8300\n", encoding="utf-8")
+    t = read_table(p, mapping=m, required=("axial_force_n",))
+    assert t.sources["time_s"] == "Zeitstempel"
+
+
+def test_missing_optional_mapped_header_is_a_note_required_an_error(tmp_path):
+    p = tmp_path / "w.csv"
+    p.write_text("t,F\n0.0,8300\n0.5,8300\n", encoding="utf-8")
+    m = mapping_from_dict({"columns": {"time_s": "t", "temperature_c": ["T", "TC1"]}},
+                          path="M.toml")
+    t = read_table(p, mapping=m, required=())
+    assert "temperature_c" not in t.columns
+    assert "temperature_c: mapped but not in this file" in t.notes
+    with pytest.raises(InputError, match=r"M\.toml: \[columns\] temperature_c: none of the "
+                                         r"source headers 'T', 'TC1' is a column of"):
+        read_table(p, mapping=m, required=("temperature_c",))
+
+
+@pytest.mark.parametrize(("data", "where", "msg"), [
+    ({"columns": {"time_s": []}}, r"\[columns\] time_s", "or a list of them"),
+    ({"columns": {"time_s": ["a", 3]}}, r"\[columns\] time_s", "or a list of them"),
+    ({"csv": {"encoding": "nope"}}, r"\[csv\] encoding", "unknown text encoding 'nope'"),
+    ({"csv": {"header_line": 0}}, r"\[csv\] header_line", "whole number of at least 1"),
+    ({"csv": {"skip_rows": True}}, r"\[csv\] skip_rows", "whole number of at least 0"),
+    ({"csv": {"skip_rows": 2, "header_line": 3}}, r"\[csv\]", "not both"),
+    ({"files": {"TC.csv": {"offset": 1}}}, r"\[files\.'TC\.csv'\] offset", "unknown key"),
+    ({"files": {"TC.csv": {"offset_s": "1"}}}, r"\[files\.'TC\.csv'\] offset_s", "a number"),
+    ({"files": {"TC.csv": 1}}, r"\[files\.'TC\.csv'\]", "must be a table"),
+])
+def test_new_keys_are_checked(data, where, msg):
+    with pytest.raises(ParameterError, match=rf"M\.toml: {where}: .*{msg}"):
+        mapping_from_dict(data, path="M.toml")
+
+
+def test_time_format_and_csv_keys():
+    m = mapping_from_dict({"units": {"time_s": "epoch_ms", "axial_force_n": "kN"},
+                           "csv": {"encoding": "cp1252", "skip_rows": 4},
+                           "files": {"TC.csv": {"offset_s": 0.42}}})
+    assert m.time_format == "epoch_ms" and m.units == {"axial_force_n": "kN"}
+    assert m.encoding == "cp1252" and m.header_line == 5 and m.offsets_s == {"TC.csv": 0.42}
+    assert mapping_from_dict({"units": {"time_s": "%d.%m.%Y %H:%M"}}).time_format == "%d.%m.%Y %H:%M"
+    with pytest.raises(ParameterError, match=r"\[units\] time_s"):
+        mapping_from_dict({"units": {"time_s": "furlongs"}})
+
+
+def test_find_mapping_precedence(tmp_path):
+    from fswlog.io.mapping import find_mapping
+
+    log = tmp_path / "exp01.csv.gz"
+    assert find_mapping(log) is None
+    (tmp_path / "fswlog.map.toml").write_text("")
+    assert find_mapping(log) == str(tmp_path / "fswlog.map.toml")
+    (tmp_path / "exp01.map.toml").write_text("")
+    assert find_mapping(log) == str(tmp_path / "exp01.map.toml")
