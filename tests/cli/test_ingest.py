@@ -294,3 +294,57 @@ def test_real_export_tdms(weld, tmp_path, waveform):
     assert prov["source_format"] == "tdms"
     assert json.loads(prov["source_metadata"])["Anlage"] == "KUKA KR500 FSW-Zelle 2"
     assert prov["start_time"] == "2024-03-12T08:15:03.25"
+
+
+def _messy_sample(src, main, tc):
+    """The sample log as a robot cell and a thermocouple logger would export it: a
+    metadata block, date-time clock, TABs and decimal commas in cp1252, and the
+    thermocouple in its own file."""
+    import gzip
+
+    import numpy as np
+
+    start = int(np.datetime64("2024-03-12T08:15:03.250", "ns").astype(np.int64))
+    lines = [ln for ln in gzip.open(src, "rt", encoding="utf-8").read().splitlines()
+             if not ln.startswith("#")]
+    header = lines[0].split(",")
+    ti = header.index("temperature_c")
+    out = ["Anlage:\tKUKA KR500 FSW-Zelle 2", "Bediener:\tMüller", "",
+           "\t".join(["Zeit"] + [h for i, h in enumerate(header) if i not in (0, ti)])]
+    tc_out = ["Logger:;TC-08 °C", "Zeitstempel;TC1 [°C]"]
+    for ln in lines[1:]:
+        cells = ln.split(",")
+        sec, _, frac = cells[0].partition(".")
+        ns = start + int(sec) * 10**9 + int(frac.ljust(9, "0") or 0)
+        stamp = str(np.datetime64(ns, "ns"))[:23]
+        out.append("\t".join([stamp] + [c.replace(".", ",") for i, c in enumerate(cells)
+                                        if i not in (0, ti)]))
+        if cells[ti]:
+            tc_out.append(f"{stamp};{cells[ti].replace('.', ',')}")
+    main.write_bytes(("\r\n".join(out) + "\r\n").encode("cp1252"))
+    tc.write_bytes(("\n".join(tc_out) + "\n").encode("cp1252"))
+
+
+def test_messy_sample_log_gives_the_same_rmspe(tmp_path):
+    from tests.helpers import REPO
+
+    src = REPO / "sample_logs" / "exp01_simulated.csv.gz"
+    exp = REPO / "sample_logs" / "exp01_simulated.toml"
+    main, tc = tmp_path / "weld.txt", tmp_path / "TC.csv"
+    _messy_sample(src, main, tc)
+    (tmp_path / "fswlog.map.toml").write_text(
+        '[columns]\ntime_s = ["Zeit", "Zeitstempel"]\ntemperature_c = "TC1"\n',
+        encoding="utf-8")
+    clean = _ingested(src, tmp_path / "clean.mcap")
+    messy = _ingested(main, tmp_path / "messy.mcap", "--add", tc, "--meta", exp)
+    _assert_same_weld(messy, clean)
+    reports = []
+    for name in ("clean.mcap", "messy.mcap"):
+        r = run("report", "rmspe", tmp_path / name, "--format", "json")
+        assert r.exit_code == 0, r.output
+        d = json.loads(r.stdout)
+        for e in d["experiments"]:
+            e.pop("path")
+        reports.append(d)
+    assert '"rmspe_percent"' in json.dumps(reports[0])
+    assert reports[0] == reports[1]
