@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import gc
 import sys
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -310,7 +311,8 @@ def _open_mdf(MDF: Any, path: str) -> Any:
 
     When asammdf fails half way (a truncated file from a logger that crashed), the
     half-built object's ``__del__`` raises too, and Python would print that traceback
-    on stderr; it is dropped here, while the object is freed."""
+    on stderr; it is dropped here, while the object is freed (with the ResourceWarning
+    for the temporary file asammdf opened and can no longer close)."""
     message = None
     previous = sys.unraisablehook
 
@@ -324,7 +326,9 @@ def _open_mdf(MDF: Any, path: str) -> Any:
             return MDF(path)
         except Exception as err:  # asammdf raises many types on corrupt files
             message = f"not a readable MF4/MDF file: {err}"
-        gc.collect()  # the traceback is gone: free the half-built object now
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ResourceWarning)
+            gc.collect()  # the traceback is gone: free the half-built object now
     finally:
         sys.unraisablehook = previous
     raise InputError(message, path=path)
