@@ -294,14 +294,22 @@ def read_raw(path: str | os.PathLike[str], *, mapping: Mapping | None = None,
     Raises
     ------
     InputError
-        If a file cannot be read, or a required signal is in none of them.
+        If a file cannot be read, a required signal is in none of them, or *offsets_s*
+        names a file that is not added.
     """
     p = os.fspath(path)
+    if offsets_s and not add:
+        raise InputError("an offset needs a file to shift: give it with --add", path=p)
     if not add:
         return read_table(p, mapping=mapping, delimiter=delimiter, decimal=decimal,
                           encoding=encoding, required=required), []
     main = read_table(p, mapping=mapping, delimiter=delimiter, decimal=decimal,
                       encoding=encoding, required=("time_s",))
+    names = {os.path.basename(os.fspath(a)) for a in add}
+    unknown = sorted(set(offsets_s or {}) - names)
+    if unknown:
+        raise InputError(f"offset given for {', '.join(unknown)}, which is not an added file "
+                         f"({', '.join(sorted(names))})", path=p)
     offsets = dict(mapping.offsets_s) if mapping is not None else {}
     offsets.update(offsets_s or {})
     added = []

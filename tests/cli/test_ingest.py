@@ -208,6 +208,14 @@ def test_bad_offset_is_a_usage_error(weld, tmp_path):
     main = weld.messy_csv(weld.dir / "weld.csv")
     r = run("ingest", main, "-o", tmp_path / "m.mcap", "--offset", "TC.csv")
     assert r.exit_code == 2 and "expected FILE=SECONDS" in r.output
+    line = one_error_line(run("ingest", main, "-o", tmp_path / "m.mcap", "--offset",
+                              "TC.csv=1"))
+    assert "an offset needs a file to shift" in line
+    tc = weld.tc_csv(weld.dir / "TC.csv")
+    line = one_error_line(run("ingest", main, "-o", tmp_path / "m.mcap", "--add", tc,
+                              "--offset", "tc2.csv=1"))
+    assert "offset given for tc2.csv, which is not an added file (TC.csv)" in line
+    assert not (tmp_path / "m.mcap").exists()
 
 
 def test_real_export_parquet_timestamps(weld, tmp_path):
