@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from fswlog.errors import FswlogWarning, InputError
 from fswlog.io import RawTable, read_table
 from fswlog.io.delimited import sniff_decimal, sniff_delimiter
-from fswlog.io.mapping import Mapping, load_mapping
+from fswlog.io.mapping import Mapping, load_mapping, mapping_from_dict
 from tests.helpers import DATA, strict_warnings
 from tests.helpers import TWIN_HEADER as TWIN
 from tests.helpers import read_raises as raises
@@ -266,13 +266,44 @@ def test_nul_bytes(tmp_path):
            r"log\.csv: line 5: binary data, not a text CSV: NUL byte at byte offset")
 
 
-def test_invalid_utf8(tmp_path):
-    text = "time_s,T [°C]\n0,1\n".encode("latin-1")
-    raises(write(tmp_path, text), r"line 1: not UTF-8 text: invalid byte 0xb0 at byte offset 10")
+def test_invalid_utf8_is_read_as_cp1252_with_a_note(tmp_path):
+    # issue #12: a German Windows tool's export (cp1252) is read, not refused
+    text = (TWIN + ",T [°C]\n" + "0.0,20,1000,8300,25.5\n").encode("cp1252")
+    t = read_table(write(tmp_path, text))
+    assert t.extra["T [°C]"][0] == 25.5
+    assert any("read as cp1252" in n and "line 1" in n for n in t.notes)
+
+
+def test_neither_utf8_nor_cp1252(tmp_path):
+    text = "time_s,T [°C]\n0,1\n".encode("latin-1") + b"\x81\n"
+    raises(write(tmp_path, text),
+           r"line 3: neither UTF-8 nor cp1252 text \(binary data\?\): invalid byte 0x81 at "
+           r"byte offset 18")
+
+
+def test_forced_encoding(tmp_path):
+    text = (TWIN + ",T [°C]\n" + "0.0,20,1000,8300,25.5\n").encode("latin-1")
+    t = read_table(write(tmp_path, text), encoding="latin-1")
+    assert "T [°C]" in t.extra
+    assert "text encoding latin-1" in t.notes
+    raises(write(tmp_path, text), r"unknown text encoding 'nope'", encoding="nope")
+    raises(write(tmp_path, text), r"line 1: not utf-8 text: invalid byte 0xb0",
+           encoding="utf-8")
 
 
 def test_utf16(tmp_path):
-    raises(write(tmp_path, (TWIN + "\n" + rows()).encode("utf-16")), r"is UTF-16 text; save it")
+    # Excel's "Unicode text": UTF-16 LE with a byte-order mark and TABs
+    text = (TWIN + "\n" + rows()).replace(",", "\t")
+    t = read_table(write(tmp_path, text.encode("utf-16")))
+    clean = read_table(write(tmp_path, TWIN + "\n" + rows(), "clean.csv"))
+    for name, col in clean.columns.items():
+        assert np.array_equal(t.columns[name], col)
+    assert "text encoding utf-16 (byte-order mark)" in t.notes
+
+
+def test_broken_utf16(tmp_path):
+    raises(write(tmp_path, (TWIN + "\n").encode("utf-16") + b"\x00\xd8\n\x00"),
+           r"log\.csv: broken UTF-16 text: ")
 
 
 def test_huge_single_line(tmp_path):
@@ -357,3 +388,34 @@ def test_garbage_gives_input_error_or_table(tmp_path, blob):
         except InputError:
             return
     assert t.n_rows >= 1 and "time_s" in t.columns
+
+
+# --- issue #12: metadata block before the header -----------------------------------------------
+
+def test_metadata_block_is_detected_and_kept(tmp_path):
+    text = ("Anlage:\tKUKA KR500 FSW-Zelle 2\nDatum:\t12.03.2024\nBediener:\tMüller\n\n"
+            + (TWIN + "\n" + rows(5)).replace(",", "\t"))
+    t = read_table(write(tmp_path, text))
+    assert t.n_rows == 5 and t.detected["header_line"] == "5"
+    assert t.metadata == {"Anlage": "KUKA KR500 FSW-Zelle 2", "Datum": "12.03.2024",
+                          "Bediener": "Müller"}
+
+
+def test_header_line_and_skip_rows_override(tmp_path):
+    text = "Messung 7\n2 Kanaele\nx\n" + TWIN + "\n" + rows(3)
+    for key, value in (("header_line", 4), ("skip_rows", 3)):
+        m = mapping_from_dict({"csv": {key: value}})
+        t = read_table(write(tmp_path, text), mapping=m)
+        assert t.n_rows == 3 and t.metadata["line 3"] == "x"
+    m = mapping_from_dict({"csv": {"header_line": 40}})
+    raises(write(tmp_path, text), r"header_line = 40\) is past the end", mapping=m)
+
+
+def test_table_start_keeps_the_first_line_of_a_plain_table():
+    from fswlog.io.delimited import table_start
+
+    assert table_start(["a,b", "1,2", "3,4", "5,6"]) == 0
+    assert table_start(["time_s,x", "0,abc", "1,2", "2,3"], frozenset({"time_s"})) == 0
+    assert table_start(["Logger:;TC-08", "Zeit;TC1", "0;1", "1;2", "2;3"],
+                       frozenset({"Zeit"})) == 1
+    assert table_start(["Anlage:\tK", "Zeit\tM\tn", "0\t1\t2", "1\t2\t3", "2\t3\t4"]) == 1
