@@ -1,0 +1,283 @@
+"""Data preparation: a weld log (and its replays) as a :class:`~fswlog.view.records.PreparedLog`.
+
+Every canonical signal of the log and every replay output becomes a
+:class:`~fswlog.view.records.Series`; a multi-rate signal (the 10 Hz thermocouple) keeps
+its native samples, each with the base-clock row it falls in (the last row at or before
+its time). Two entities are derived here: ``temperature/error`` (T̂ − T at the
+thermocouple samples) and, for a controller replay whose log has no set-point signal,
+``temperature/set`` from ``[controller] T_set_c``. The weld phases and controller
+switches become :class:`~fswlog.view.records.Event` items.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import warnings
+from collections.abc import Sequence
+
+import numpy as np
+
+from .. import params as params_mod
+from ..arrays import runs
+from ..dataset import WeldLog, load
+from ..errors import FswlogError, FswlogWarning, InputError, warn
+from ..phases import Phases, detect_phases
+from ..replay import replay_log
+from ..signals import LOG_SIGNALS, REPLAY_SIGNALS, Signal
+from .compare import CompareSpec, Variant, variants
+from .documents import info_markdown, parameters_markdown
+from .paths import TEMPERATURE_ERROR, TEMPERATURE_SET_PARAM, entity_leaf, experiment_root
+from .records import Event, PreparedLog, ReplaySource, Series
+from .styles import PANEL_BY_KEY, VARIANT_COLOURS, style_of
+
+
+def _rows_of(base_t: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The base-clock row each sample time falls in (last row at or before it; -1 before
+    the first row)."""
+    return (np.searchsorted(base_t, t, side="right") - 1).astype(np.int64)
+
+
+def _series_of(signal: Signal, t: np.ndarray, rows: np.ndarray, values: np.ndarray,
+               variant: Variant | None = None, variant_index: int = 0, *,
+               replayed: bool = False, name: str | None = None) -> Series:
+    """*signal*'s samples as a :class:`Series` in its style (:func:`style_of`); a
+    *variant*'s series gets its suffix, its assignment in the legend and its colour.
+    *name* replaces the legend name."""
+    style = style_of(signal)
+    legend, colour = name or style.name, style.colour
+    if variant is not None:
+        legend = f"{legend} [{variant.assignment}]"
+        colour = VARIANT_COLOURS[variant_index % len(VARIANT_COLOURS)]
+    return Series(leaf=entity_leaf(signal, variant.suffix if variant else None),
+                  signal=signal.name, time_s=np.asarray(t, dtype=np.float64),
+                  rows=np.asarray(rows, dtype=np.int64),
+                  values=np.asarray(values, dtype=np.float64), panel=style.panel,
+                  name=legend, colour=colour, kind=style.kind, step=style.step,
+                  visible=style.visible, replayed=replayed)
+
+
+def _thermocouple(log: WeldLog) -> tuple[np.ndarray, np.ndarray] | None:
+    """(times [s], T [°C]) of the thermocouple: its native samples, else the base-clock
+    column; None when the log has none."""
+    if "temperature_c" in log.sparse:
+        t, v = log.sparse["temperature_c"]
+    elif "temperature_c" in log.signals:
+        t, v = log.time_s, log.signals["temperature_c"]
+    else:
+        return None
+    return np.asarray(t, dtype=np.float64), np.asarray(v, dtype=np.float64)
+
+
+def _replay_series(log: WeldLog, replay: dict[str, np.ndarray], variant: Variant | None,
+                   variant_index: int) -> list[Series]:
+    """The replay outputs of *replay* on the base clock, and T̂ − T at the thermocouple
+    samples inside the log."""
+    rows = np.arange(log.n_rows, dtype=np.int64)
+    out = []
+    for s in REPLAY_SIGNALS[1:]:
+        if s.name in replay:
+            v = np.asarray(replay[s.name], dtype=np.float64)
+            n = min(len(v), log.n_rows)
+            out.append(_series_of(s, log.time_s[:n], rows[:n], v[:n], variant, variant_index,
+                                  replayed=True))
+    tc = _thermocouple(log)
+    if tc is not None and "temperature_hat_replay_c" in replay:
+        t, v = tc
+        r = _rows_of(log.time_s, t)
+        keep = r >= 0
+        t_hat = np.asarray(replay["temperature_hat_replay_c"], dtype=np.float64)
+        r, t, v = r[keep], t[keep], v[keep]
+        keep = r < len(t_hat)
+        r, t, v = r[keep], t[keep], v[keep]
+        out.append(_series_of(TEMPERATURE_ERROR, t, r, t_hat[r] - v, variant, variant_index,
+                              replayed=True))
+    return out
+
+
+def _obtain_replay(log: WeldLog, *, recompute: bool, mode: str | None, engine: str,
+                   explicit: bool) -> tuple[dict[str, np.ndarray] | None, ReplaySource,
+                                             str | None, list[str]]:
+    """(replay outputs, source, mode, notes). Uses the stored replay unless *recompute*
+    (overrides given), a *mode* is asked for, or the log has none."""
+    stored = log.replay or None
+    rec = log.metadata.get("replay", {}) if isinstance(log.metadata, dict) else {}
+    if stored and not recompute and mode is None:
+        return stored, "stored", rec.get("mode"), []
+    source: ReplaySource = "recomputed" if stored else "replayed"
+    work = dataclasses.replace(log, replay=None)
+    notes: list[str] = []
+    try:
+        work, rep = replay_log(work, engine=engine, mode=mode)
+    except InputError as err:
+        if mode is not None:
+            raise
+        try:  # the controller needs what the log may lack: fall back to the twin alone
+            work, rep = replay_log(dataclasses.replace(log, replay=None), engine=engine,
+                                   mode="off")
+        except InputError:
+            if explicit:
+                raise err from None
+            notes.append(f"not replayed: {err.message}")
+            warn(f"not replayed, showing the logged signals only: {err.message}",
+                 path=log.path)
+            return stored, "stored" if stored else "none", rec.get("mode"), notes
+        notes.append(f"controller not replayed ({err.message}); twin only")
+        warn(f"controller not replayed, showing the twin only: {err.message}", path=log.path)
+    return work.replay, source, rep.mode, notes
+
+
+def _detect_phases(log: WeldLog) -> Phases | None:
+    """The weld phases of *log*, its warnings repeated with the file named; None (and a
+    warning) when they are not found."""
+
+    def sig(name: str) -> np.ndarray | None:
+        return log.signal(name)[0] if log.has(name) else None
+
+    info = log.experiment.experiment if log.experiment is not None else None
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FswlogWarning)
+        try:
+            phases = detect_phases(
+                log.time_s, welding_speed_mm_min=sig("welding_speed_mm_min"),
+                tool_position_mm=sig("tool_position_mm"), axial_force_n=sig("axial_force_n"),
+                spindle_speed_rpm=sig("spindle_speed_rpm"),
+                weld_start_s=None if info is None else info.weld_start_s,
+                weld_end_s=None if info is None else info.weld_end_s)
+        except FswlogError as err:
+            phases = None
+            failure = err.message
+    for w in caught:  # again, with the file named
+        msg = w.message.message if isinstance(w.message, FswlogWarning) else str(w.message)
+        warn(msg, path=log.path)
+    if phases is None:
+        warn(f"weld phases not found: {failure}", path=log.path)
+    return phases
+
+
+def _switches(flag: np.ndarray) -> list[tuple[int, bool]]:
+    """Rows where a 0/1 flag switches on (True) or off (False); a flag still on at the
+    end has no off row."""
+    a = np.asarray(flag, dtype=float)
+    out: list[tuple[int, bool]] = []
+    for start, stop in runs(np.isfinite(a) & (a != 0)):
+        out.append((start, True))
+        if stop < len(a):
+            out.append((stop, False))
+    return out
+
+
+_PHASE_METHOD = {"welding_speed": "by welding speed", "tool_position": "by tool position",
+                 "force_speed": "by axial force and spindle speed",
+                 "experiment": "from the experiment file", "whole_log": "whole log"}
+
+
+def _events(log: WeldLog, phases: Phases | None, replay: dict[str, np.ndarray] | None,
+            mode: str | None) -> list[Event]:
+    """The phase boundaries and the controller's on/off switches (the logged flag, else
+    the replay's), by time."""
+    t = log.time_s
+    ev: list[Event] = []
+
+    def row_at(x: float) -> int:
+        return max(0, min(log.n_rows - 1, int(np.searchsorted(t, x, side="left"))))
+
+    if phases is not None:
+        how = _PHASE_METHOD.get(phases.method, phases.method)
+        for name in ("plunge", "dwell", "weld", "retract"):
+            iv = getattr(phases, name)
+            if iv is None:
+                continue
+            suffix = f" ({how})" if name == "weld" else ""
+            ev.append(Event(float(iv[0]), row_at(iv[0]), f"{name} begins{suffix}", "PHASE"))
+            ev.append(Event(float(iv[1]), row_at(iv[1]), f"{name} ends", "PHASE"))
+    flag: np.ndarray | None = None
+    if log.has("controller_active"):
+        flag, who = log.signal("controller_active")[0], "logged"
+    elif replay and "controller_active_replay" in replay:
+        flag = replay["controller_active_replay"]
+        who = "replay, shadow: not applied" if mode == "shadow" else "replay"
+    if flag is not None and log.n_rows:
+        for i, on in _switches(flag[: log.n_rows]):
+            ev.append(Event(float(t[i]), i, f"controller {'on' if on else 'off'} ({who})",
+                            "CONTROL"))
+    ev.sort(key=lambda e: (e.time_s, e.row))
+    return ev
+
+
+def prepare(log: WeldLog, *, overrides: Sequence[str] = (), compare: CompareSpec = None,
+            mode: str | None = None, engine: str = "compiled") -> PreparedLog:
+    """Everything to show of one weld log, as a :class:`PreparedLog`.
+
+    The stored replay is used as it is unless *overrides* (``section.key=value``) or a
+    *mode* is given: then, or when the log has no replay, the log is replayed with
+    :func:`fswlog.replay.replay_log`. If the automatic replay cannot run the controller
+    (no set point), the twin is replayed alone; if the twin cannot run either, the logged
+    signals are shown alone (both with a warning). Each *compare* variant is a further
+    replay with its parameter set, logged with the variant's suffix.
+
+    *log* itself is not modified.
+
+    Raises
+    ------
+    ParameterError
+        A bad override or compare text.
+    InputError
+        A replay that was asked for (overrides, mode, compare) cannot run.
+    """
+    compared = variants(compare)
+    if mode is not None and mode == "auto":
+        mode = None
+    exp = log.experiment or params_mod.Experiment()
+    if overrides:
+        exp = params_mod.with_overrides(exp, list(overrides))
+    log = dataclasses.replace(log, experiment=exp)
+    root = experiment_root(log)
+    title = str(exp.experiment.id or root)
+    explicit = bool(overrides or compared or mode)
+    replay, source, rmode, notes = _obtain_replay(log, recompute=bool(overrides), mode=mode,
+                                                  engine=engine, explicit=explicit)
+    series: list[Series] = []
+    rows = np.arange(log.n_rows, dtype=np.int64)
+    for s in LOG_SIGNALS[1:]:
+        if s.name in log.signals:
+            series.append(_series_of(s, log.time_s, rows, log.signals[s.name]))
+        elif s.name in log.sparse:
+            t, v = log.sparse[s.name]
+            series.append(_series_of(s, t, _rows_of(log.time_s, np.asarray(t, float)), v))
+    if (replay and rmode in ("closed_loop", "shadow") and not log.has("temperature_set_c")
+            and exp.controller.T_set_c is not None):
+        series.append(_series_of(TEMPERATURE_SET_PARAM, log.time_s, rows,
+                                 np.full(log.n_rows, float(exp.controller.T_set_c)),
+                                 name="T_set ([controller] T_set_c)"))
+    if replay:
+        series += _replay_series(log, replay, None, 0)
+    for i, var in enumerate(compared):
+        vexp = params_mod.with_overrides(exp, [var.assignment])
+        vlog = dataclasses.replace(log, experiment=vexp, replay=None)
+        vrep, _src, _m, vnotes = _obtain_replay(vlog, recompute=True, mode=mode or rmode,
+                                                engine=engine, explicit=True)
+        notes += [f"{var.assignment}: {n}" for n in vnotes]
+        series += [s for s in _replay_series(log, vrep or {}, var, i)
+                   if PANEL_BY_KEY[s.panel].place == "main"]
+    phases = _detect_phases(log) if log.n_rows >= 2 else None
+    return PreparedLog(
+        root=root, title=title, path=log.path, n_rows=log.n_rows, series=tuple(series),
+        events=tuple(_events(log, phases, replay, rmode)),
+        info_md=info_markdown(log, root, source=source, mode=rmode, notes=notes,
+                              phases=phases, variants=compared, overrides=overrides),
+        parameters_md=parameters_markdown(exp, title),
+        replay_source=source, replay_mode=rmode, variants=compared,
+        weld_window=None if phases is None else (float(phases.weld[0]),
+                                                 float(phases.weld[1])),
+        notes=tuple(notes))
+
+
+def prepare_file(path: str | os.PathLike[str], *, meta: str | None = None,
+                 overrides: Sequence[str] = (), compare: CompareSpec = None,
+                 mode: str | None = None, engine: str = "compiled") -> PreparedLog:
+    """Load *path* (MCAP or a raw log, :func:`fswlog.dataset.load`) and :func:`prepare`
+    it. A plain top-level function with picklable arguments and result, for a process
+    pool."""
+    log = load(path, meta=meta)
+    return prepare(log, overrides=overrides, compare=compare, mode=mode, engine=engine)

@@ -1,0 +1,140 @@
+"""Prepared logs into one Rerun recording stream, with the default blueprint, no sink yet.
+
+Every series goes to Rerun with ``send_columns`` (one call per entity, never a
+per-sample ``log``) on two timelines, ``weld_time`` (a duration, ``round(time_s · 1e9)``
+nanoseconds) and ``sample`` (the base-clock row); its style, the experiment's ``info``
+and ``parameters`` documents are static; ``events`` is a text log on both timelines.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..dataset import WeldLog
+from ..errors import InputError
+from .layout import blueprint
+from .compare import CompareSpec
+from .paths import APPLICATION_ID, SAMPLE_TIMELINE, TIME_TIMELINE
+from .preparation import prepare
+from .records import PreparedLog, Series
+
+if TYPE_CHECKING:  # pragma: no cover
+    import rerun as rr
+
+
+def _unique_roots(prepared: Sequence[PreparedLog]) -> list[PreparedLog]:
+    """*prepared* with ``_2``, ``_3`` ... appended to a root already used."""
+    used: set[str] = set()
+    out = []
+    for p in prepared:
+        root, k = p.root, 2
+        while root in used:
+            root, k = f"{p.root}_{k}", k + 1
+        used.add(root)
+        out.append(p if root == p.root else dataclasses.replace(p, root=root))
+    return out
+
+
+def _send_series(rec: rr.RecordingStream, root: str, s: Series) -> None:
+    """Send *s* under */root* in one ``send_columns`` call (two when some samples lie
+    before the log's first row: those go on ``weld_time`` only), and its style."""
+    import rerun as rr
+
+    path = f"/{root}/{s.leaf}"
+    if not len(s.values):
+        return
+    ns = np.round(s.time_s * 1e9).astype(np.int64).astype("timedelta64[ns]")
+    inside = s.rows >= 0
+    if inside.all():
+        rec.send_columns(path, indexes=[rr.TimeColumn(TIME_TIMELINE, duration=ns),
+                                        rr.TimeColumn(SAMPLE_TIMELINE, sequence=s.rows)],
+                         columns=rr.Scalars.columns(scalars=s.values))
+    else:  # samples before the log's first row have no row: weld_time only
+        if inside.any():
+            rec.send_columns(path, indexes=[
+                rr.TimeColumn(TIME_TIMELINE, duration=ns[inside]),
+                rr.TimeColumn(SAMPLE_TIMELINE, sequence=s.rows[inside])],
+                columns=rr.Scalars.columns(scalars=s.values[inside]))
+        rec.send_columns(path, indexes=[rr.TimeColumn(TIME_TIMELINE, duration=ns[~inside])],
+                         columns=rr.Scalars.columns(scalars=s.values[~inside]))
+    style: rr.SeriesPoints | rr.SeriesLines
+    if s.kind == "points":
+        style = rr.SeriesPoints(names=[s.name], colors=[s.colour], markers=["circle"],
+                                marker_sizes=[2.5], visible_series=[s.visible])
+    else:
+        style = rr.SeriesLines(
+            names=[s.name], colors=[s.colour], widths=[1.5], visible_series=[s.visible],
+            interpolation_mode="StepAfter" if s.step else "Linear")
+    rec.log(path, style, static=True)
+
+
+def log_prepared(rec: rr.RecordingStream, p: PreparedLog) -> None:
+    """Send one prepared weld to *rec*: series, styles, events, documents."""
+    import rerun as rr
+
+    for s in p.series:
+        _send_series(rec, p.root, s)
+    if p.events:
+        ns = np.round(np.array([e.time_s for e in p.events]) * 1e9).astype(np.int64)
+        rec.send_columns(f"/{p.root}/events", indexes=[
+            rr.TimeColumn(TIME_TIMELINE, duration=ns.astype("timedelta64[ns]")),
+            rr.TimeColumn(SAMPLE_TIMELINE, sequence=[e.row for e in p.events])],
+            columns=rr.TextLog.columns(text=[e.text for e in p.events],
+                                       level=[e.level for e in p.events]))
+    rec.log(f"/{p.root}/info", rr.TextDocument(p.info_md, media_type=rr.MediaType.MARKDOWN),
+            static=True)
+    rec.log(f"/{p.root}/parameters",
+            rr.TextDocument(p.parameters_md, media_type=rr.MediaType.MARKDOWN), static=True)
+
+
+def record(logs: Iterable[WeldLog | PreparedLog], *, compare: CompareSpec = None,
+           overrides: Sequence[str] = (), mode: str | None = None, engine: str = "compiled",
+           recording_id: str | None = None,
+           send_blueprint: bool = True) -> tuple[rr.RecordingStream, list[PreparedLog]]:
+    """:func:`build_recording`, also returning the prepared logs with the roots they
+    were logged under.
+
+    Raises
+    ------
+    InputError
+        No log given, or as :func:`fswlog.view.preparation.prepare`.
+    """
+    import rerun as rr
+
+    prepared = [x if isinstance(x, PreparedLog) else
+                prepare(x, overrides=overrides, compare=compare, mode=mode, engine=engine)
+                for x in logs]
+    if not prepared:
+        raise InputError("no weld log to show")
+    prepared = _unique_roots(prepared)
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
+    rec.set_log_time_enabled(False)
+    rec.send_recording_name("fswlog view: " + ", ".join(p.title for p in prepared))
+    for p in prepared:
+        log_prepared(rec, p)
+    if send_blueprint:
+        rec.send_blueprint(blueprint(prepared), make_active=True, make_default=True)
+    return rec, prepared
+
+
+def build_recording(logs: Iterable[WeldLog | PreparedLog], *, compare: CompareSpec = None,
+                    overrides: Sequence[str] = (), mode: str | None = None,
+                    engine: str = "compiled", recording_id: str | None = None,
+                    send_blueprint: bool = True) -> rr.RecordingStream:
+    """One Rerun recording of *logs*, with the default blueprint, and no sink yet.
+
+    A :class:`WeldLog` is prepared here (:func:`~fswlog.view.preparation.prepare` with
+    *compare*, *overrides*, *mode*); a :class:`PreparedLog` is logged as it is. The
+    stream buffers everything in memory until a sink is attached
+    (:func:`~fswlog.view.sinks.write_rrd`, ``rec.spawn()``, ``rec.serve_grpc()``), which
+    receives the buffer; nothing is shown or written before. Experiments with the same
+    root get ``_2``, ``_3`` ... appended.
+    """
+    rec, _prepared = record(logs, compare=compare, overrides=overrides, mode=mode,
+                            engine=engine, recording_id=recording_id,
+                            send_blueprint=send_blueprint)
+    return rec
