@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import click
 
 from ._common import (
@@ -41,8 +43,9 @@ from ._common import (
 @jobs_option
 @force_option
 @handle_errors
-def view(paths, save_path, spawn, serve, web, port, web_port, meta, overrides, compare, mode,
-         jobs, force):
+def view(paths: tuple[str, ...], save_path: str | None, spawn: bool, serve: bool, web: bool,
+         port: int | None, web_port: int | None, meta: str | None, overrides: tuple[str, ...],
+         compare: tuple[str, ...], mode: str, jobs: int, force: bool) -> None:
     """Show weld logs and their replays on Rerun timelines with a ready layout.
 
     FILE... are MCAP weld logs (replayed or not) or raw logs. A log without replay
@@ -63,24 +66,24 @@ def view(paths, save_path, spawn, serve, web, port, web_port, meta, overrides, c
 
     from fswlog import view as lib
 
-    kwargs = {"meta": meta, "overrides": overrides, "compare": compare or None,
-              "mode": None if mode == "auto" else mode}
+    replay_mode = None if mode == "auto" else mode
     if save_path:
-        prepared = lib.save(paths, save_path, force=force, jobs=jobs, progress=ProgressBar(),
-                            **kwargs)
+        prepared = lib.save(paths, save_path, meta=meta, overrides=overrides,
+                            compare=compare or None, mode=replay_mode, force=force, jobs=jobs,
+                            progress=ProgressBar())
         for p in prepared:
             echo(p.describe())
         echo(f"wrote {save_path}")
     elif spawn:
-        prepared = lib.spawn(paths, port=port or 9876, **kwargs)
+        prepared = lib.spawn(paths, meta=meta, overrides=overrides, compare=compare or None,
+                             mode=replay_mode, port=port or 9876)
         for p in prepared:
             echo(p.describe())
         echo("sent to the viewer")
     else:
-        import time
-
-        rec, uri, prepared = lib.serve(paths, grpc_port=port, web=web, web_port=web_port,
-                                       **kwargs)
+        rec, uri, prepared = lib.serve(paths, meta=meta, overrides=overrides,
+                                       compare=compare or None, mode=replay_mode,
+                                       grpc_port=port, web=web, web_port=web_port)
         for p in prepared:
             echo(p.describe())
         echo(f"serving on {uri}; connect a viewer with: rerun {uri}")

@@ -41,8 +41,8 @@ from .paths import (
     sanitise,
 )
 from .preparation import prepare, prepare_file
-from .records import Event, PreparedLog, Series
 from .recording import build_recording, log_prepared
+from .records import Event, PreparedLog, Series
 from .sinks import save, serve, spawn, write_rrd
 from .styles import PANEL_BY_KEY, PANELS, VARIANT_COLOURS, Panel
 

@@ -16,8 +16,8 @@ import numpy as np
 
 from ..dataset import WeldLog
 from ..errors import InputError
-from .layout import blueprint
 from .compare import CompareSpec
+from .layout import blueprint
 from .paths import APPLICATION_ID, SAMPLE_TIMELINE, TIME_TIMELINE
 from .preparation import prepare
 from .records import PreparedLog, Series

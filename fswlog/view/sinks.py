@@ -21,8 +21,8 @@ from ..mcapio import atomic_path, check_output
 from ..parallel import map_ordered
 from .compare import variants
 from .preparation import prepare_file
-from .records import PreparedLog
 from .recording import record
+from .records import PreparedLog
 
 if TYPE_CHECKING:  # pragma: no cover
     import rerun as rr

@@ -2,21 +2,18 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
-from tests.helpers import cli, one_error_line
 from rerun.chunk import RrdReader
 
 from fswlog import view as lib
+from tests.helpers import DATA, cli, one_error_line
 
-DATA = Path(__file__).resolve().parent.parent / "data"
 CANONICAL = DATA / "raw" / "canonical.csv"
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*the force plateau")
 
 
-run = cli  # the shared helpers of tests/conftest.py
+run = cli  # tests/helpers.py
 
 
 def entities(path) -> set[str]:
