@@ -48,20 +48,17 @@ def main() -> int:
     engine.run(inputs, exp, 0.001, controller=True)
     third = time.perf_counter() - t
 
-    from numba.core.dispatcher import Dispatcher
-
-    from fswlog.model import kernel
+    from fswlog.model import jit
 
     dispatchers = {}
-    for name, obj in vars(kernel).items():
-        if isinstance(obj, Dispatcher):
-            st = obj.stats
-            dispatchers[name] = {
-                "cache_path": st.cache_path,
-                "cache_hits": int(sum(st.cache_hits.values())),
-                "cache_misses": int(sum(st.cache_misses.values())),
-                "signatures": len(obj.signatures),
-            }
+    for name, obj in jit.dispatchers().items():
+        st = obj.stats
+        dispatchers[name] = {
+            "cache_path": st.cache_path,
+            "cache_hits": int(sum(st.cache_hits.values())),
+            "cache_misses": int(sum(st.cache_misses.values())),
+            "signatures": len(obj.signatures),
+        }
     doc = {
         "import_s": t_import,
         "numba_import_s": t_numba,

@@ -835,7 +835,7 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
                 f"bit-identical to the compiled kernel: {ref.get('bit_identical_to_compiled')}")
     m = results.get("mcap") or {}
     for kind, tkey, label in (("write", "mcap_write", "MCAP write (dataset.write_mcap)"),
-                              ("read", "mcap_read", "MCAP read (mcapio.read → numpy)")):
+                              ("read", "mcap_read", "MCAP read (fswlog.mcap.read → numpy)")):
         for n, doc in (m.get("fswlog") or {}).items():
             d = doc[kind]
             met, note = _at_least(d["rate_best"], TARGETS[tkey])
@@ -1088,7 +1088,7 @@ def write_markdown(results: dict[str, Any], out: Path) -> None:
                      f"{d['bytes_per_sample']:.1f}", str(d["roundtrip_exact"]),
                      "pass" if (d.get("rerun_check") or {}).get("ok") else "FAIL"])
     if rows:
-        L += _md_table(["samples", "write", "read (mcapio.read)", "read (dataset.read_mcap)",
+        L += _md_table(["samples", "write", "read (fswlog.mcap.read)", "read (dataset.read_mcap)",
                         "vs plain loop (w / r)", "bytes/sample", "exact round trip",
                         "rerun check"], rows)
         p = m.get("plain", {})
