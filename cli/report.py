@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import sys
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
@@ -27,11 +28,38 @@ def _window(ctx: click.Context, param: click.Parameter,
         raise click.BadParameter(err.message) from err
 
 
+def _formats(ctx: click.Context, param: click.Parameter, value: str) -> tuple[str, ...]:
+    from fswlog.errors import ParameterError
+    from fswlog.style import parse_formats
+
+    try:
+        return parse_formats(value)
+    except ParameterError as err:
+        raise click.BadParameter(err.message) from err
+
+
 def _common_options(func: Callable[..., Any]) -> Callable[..., Any]:
     func = click.option(
+        "--columns", type=click.Choice(["compact", "all"]), default="compact",
+        show_default=True,
+        help="Table columns: the essential ones and as many more as fit the terminal "
+             "width (COLUMNS), or all of them, wrapped into blocks that fit.")(func)
+    func = click.option(
+        "--precision", type=click.Choice(["rounded", "full"]), default="rounded",
+        show_default=True,
+        help="Numbers rounded to what they mean (times to the sample period, "
+             "temperatures to 0.1 K, RMSPE to 0.01 %) in every format, or every digit.")(func)
+    func = click.option(
+        "--plot-format", "plot_formats", default="png", show_default=True,
+        callback=_formats, metavar="png,svg,pdf",
+        help="Figure formats, comma-separated: PNG at 300 dpi, SVG and PDF as vector "
+             "graphics with embedded fonts.")(func)
+    func = click.option(
         "--plot", "plot_dir", type=click.Path(file_okay=False), metavar="DIR",
-        help="Write a PNG per experiment (<id>.png: T, T̂, error, n_set, phases) into DIR "
-             "(created if needed; files of the same name are overwritten).")(func)
+        help="Write a figure per experiment (<id>.png: T, T̂, T̂ − T, n_set and n, phases; "
+             "steps: steady windows and settling times; control: evaluation window, "
+             "deviation band, saturation) and, for rmspe, campaign.png into DIR (created "
+             "if needed; files of the same name are overwritten).")(func)
     func = set_option(func)
     func = jobs_option(func)
     func = click.option(
@@ -65,13 +93,15 @@ def _on_result(fmt: str) -> OnResult:
     return show
 
 
-def _finish(rep: CampaignReport, fmt: str, plot_dir: str | None) -> None:
+def _finish(rep: CampaignReport, fmt: str, plot_dir: str | None, text: dict[str, Any]
+            ) -> None:
     from fswlog import report as lib
 
     if plot_dir:
-        for p in lib.write_figures(rep, plot_dir):
+        for p in lib.write_figures(rep, plot_dir, text["plot_formats"]):
             note(f"wrote {p}")
-    echo(lib.format_rows(rep, fmt))
+    echo(lib.format_rows(rep, fmt, precision=text["precision"], columns=text["columns"],
+                         width=shutil.get_terminal_size().columns))
     if rep.errors:
         note(f"{len(rep.errors)} file(s) failed (see the error lines above); "
              f"{len(rep.files)} reported")
@@ -94,7 +124,7 @@ def report() -> None:
 @click.option("--kelvin", is_flag=True,
               help="RMSPE relative to T + 273.15 K instead of T in °C (eq. A1, the paper).")
 @handle_errors
-def rmspe_cmd(paths, fmt, window, jobs, overrides, plot_dir, kelvin):
+def rmspe_cmd(paths, fmt, window, jobs, overrides, plot_dir, kelvin, **text):
     """RMSPE (eq. A1) and the error statistics of T̂ − T per experiment, over the weld
     phase at the thermocouple's native samples, with a campaign summary."""
     from fswlog import report as lib
@@ -102,13 +132,13 @@ def rmspe_cmd(paths, fmt, window, jobs, overrides, plot_dir, kelvin):
     rep = lib.rmspe(paths, window=window, overrides=overrides, kelvin=kelvin,
                     plot=bool(plot_dir), progress=ProgressBar(),
                     on_result=_on_result(fmt), jobs=jobs)
-    _finish(rep, fmt, plot_dir)
+    _finish(rep, fmt, plot_dir, text)
 
 
 @report.command("steps")
 @_common_options
 @handle_errors
-def steps_cmd(paths, fmt, window, jobs, overrides, plot_dir):
+def steps_cmd(paths, fmt, window, jobs, overrides, plot_dir, **text):
     """Step responses of the step-response welds: per n_set step the steady states of T
     and T̂, the steady-state error, settling times and delays. In a folder,
     closed-loop welds are skipped."""
@@ -117,7 +147,7 @@ def steps_cmd(paths, fmt, window, jobs, overrides, plot_dir):
     rep = lib.steps(paths, window=window, overrides=overrides, plot=bool(plot_dir),
                     progress=ProgressBar(),
                     on_result=_on_result(fmt), jobs=jobs)
-    _finish(rep, fmt, plot_dir)
+    _finish(rep, fmt, plot_dir, text)
 
 
 @report.command("control")
@@ -126,7 +156,7 @@ def steps_cmd(paths, fmt, window, jobs, overrides, plot_dir):
               show_default=True, metavar="SECONDS",
               help="Time after the controller switches on that the deviations leave out.")
 @handle_errors
-def control_cmd(paths, fmt, window, jobs, overrides, plot_dir, settle_s):
+def control_cmd(paths, fmt, window, jobs, overrides, plot_dir, settle_s, **text):
     """Control performance of the closed-loop welds: T − T_set and T̂ − T_set after
     activation and settling, n_set undershoot, saturation, oscillation, T_corr. Uses the
     logged n_set and T̂ where logged, else the replay's; an open-loop log with a set
@@ -137,4 +167,4 @@ def control_cmd(paths, fmt, window, jobs, overrides, plot_dir, settle_s):
     rep = lib.control(paths, window=window, overrides=overrides, settle_s=settle_s,
                       plot=bool(plot_dir), progress=ProgressBar(),
                       on_result=_on_result(fmt), jobs=jobs)
-    _finish(rep, fmt, plot_dir)
+    _finish(rep, fmt, plot_dir, text)

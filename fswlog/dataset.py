@@ -698,12 +698,36 @@ def sidecar_toml(path: str) -> str | None:
     return cand if os.path.isfile(cand) else None
 
 
+#: Signals that are 0/1 flags: exported and read as 8-bit integer columns.
+FLAG_SIGNALS: frozenset[str] = frozenset(
+    s.name for s in (*LOG_SIGNALS, *REPLAY_SIGNALS) if s.quantity == "flag")
+
+
+def flag_column(values: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """A flag's values as int8 and the mask of its missing (non-finite) rows; None if a
+    finite value is not 0 or 1 (the column then stays float64, nothing is lost)."""
+    v = np.asarray(values, dtype=float)
+    missing = ~np.isfinite(v)
+    ok = v[~missing]
+    if not np.all((ok == 0.0) | (ok == 1.0)):
+        return None
+    return np.where(missing, 0, v).astype(np.int8), missing
+
+
 def to_dataframe(log: WeldLog) -> pd.DataFrame:
-    """The log on its base clock as a pandas DataFrame (canonical column names)."""
+    """The log on its base clock as a pandas DataFrame (canonical column names).
+
+    Column dtypes are those of ``fswlog export``'s Parquet: float64 for signals, the
+    flags of :data:`FLAG_SIGNALS` as nullable ``Int8`` (0/1, missing rows NA), text
+    columns as object."""
     import pandas as pd  # heavy, and only for this
 
     cols, _held = log.on_base_clock()
-    return pd.DataFrame(cols)
+    data: dict[str, Any] = {}
+    for name, v in cols.items():
+        flag = flag_column(v) if name in FLAG_SIGNALS else None
+        data[name] = v if flag is None else pd.arrays.IntegerArray(*flag)
+    return pd.DataFrame(data)
 
 
 def read(path: str | os.PathLike[str], **kwargs: Any) -> tuple[pd.DataFrame, dict[str, Any]]:

@@ -3,10 +3,16 @@ hold), canonical column names, replay outputs included.
 
 Floats are written in their shortest round-trip form, so a CSV that was ingested comes
 back bit for bit. A multi-rate signal's rows before its first sample are empty cells.
+Flags (:data:`fswlog.dataset.FLAG_SIGNALS`) are 8-bit integer columns (0/1) in both
+formats, the dtypes :func:`fswlog.read` returns. A Parquet file carries each column's
+unit in its field metadata (``unit``, which fswlog's Parquet reader reads back) and, in
+the schema metadata, the units, the experiment parameters and the log's provenance
+(:func:`schema_metadata`).
 """
 
 from __future__ import annotations
 
+import json
 import os
 
 import numpy as np
@@ -14,9 +20,15 @@ import pyarrow as pa
 import pyarrow.csv as pcsv
 import pyarrow.parquet as pq
 
-from .dataset import WeldLog, check_not_input
+from . import params as params_mod
+from .dataset import FLAG_SIGNALS, WeldLog, check_not_input, flag_column
 from .errors import InputError
 from .mcapio import atomic_output
+from .signals import LOG_BY_NAME, REPLAY_BY_NAME
+from .version import __version__
+
+#: Schema-metadata keys of an exported Parquet file (values are JSON).
+METADATA_KEYS = ("fswlog.version", "fswlog.units", "fswlog.parameters", "fswlog.provenance")
 
 #: Output file ending -> export format.
 FORMATS: dict[str, str] = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
@@ -41,27 +53,61 @@ def native_rows(log: WeldLog, name: str) -> np.ndarray:
     return hit
 
 
+def column_unit(name: str) -> str | None:
+    """The unit of canonical column *name* (``"1"`` for flags), None for an extra
+    column of the source log."""
+    sig = LOG_BY_NAME.get(name) or REPLAY_BY_NAME.get(name)
+    return None if sig is None else sig.unit
+
+
+def schema_metadata(log: WeldLog, names: list[str]) -> dict[str, str]:
+    """The Parquet schema metadata (JSON values): ``fswlog.version``, ``fswlog.units``
+    (column → unit, canonical columns), ``fswlog.parameters`` (the experiment file as
+    sections, or null) and ``fswlog.provenance`` (the log's metadata records, as
+    :func:`fswlog.read` returns them)."""
+    units = {n: u for n in names if (u := column_unit(n)) is not None}
+    params = None if log.experiment is None else params_mod.to_dict(log.experiment)
+    prov = {k: v for k, v in log.metadata.items() if not k.startswith("_")}
+    values: list[object] = [__version__, units, params, prov]
+    return {k: json.dumps(v, ensure_ascii=False) for k, v in zip(METADATA_KEYS, values,
+                                                                  strict=True)}
+
+
 def table(log: WeldLog, *, hold: bool = True) -> tuple[pa.Table, dict[str, int]]:
     """The base-clock table as a pyarrow Table and the held-sample counts. With
     *hold* false, multi-rate signals keep their native samples only (empty cells in
-    between, as in a source CSV) instead of the zero-order hold."""
+    between, as in a source CSV) instead of the zero-order hold. Flags are int8
+    columns (missing rows null); each canonical field carries its ``unit`` in its
+    metadata."""
     cols, held = log.on_base_clock()
-    arrays: dict[str, pa.Array] = {}
+    fields: list[pa.Field] = []
+    arrays: list[pa.Array] = []
     for name, v in cols.items():
         if v.dtype == object:
-            arrays[name] = pa.array(list(v), type=pa.string())
-        elif name in log.sparse:
-            if hold:
-                # rows before the signal's first sample: empty, not NaN
-                first = log.sparse[name][0]
-                mask = log.time_s < first[0] if len(first) else np.ones(len(v), dtype=bool)
-            else:
-                mask = ~native_rows(log, name)
-                held.pop(name, None)
-            arrays[name] = pa.array(v, mask=mask, type=pa.float64())
+            arr = pa.array(list(v), type=pa.string())
         else:
-            arrays[name] = pa.array(v, type=pa.float64())
-    return pa.table(arrays), held
+            mask: np.ndarray | None = None
+            if name in log.sparse:
+                if hold:
+                    # rows before the signal's first sample: empty, not NaN
+                    first = log.sparse[name][0]
+                    mask = log.time_s < first[0] if len(first) else np.ones(len(v), dtype=bool)
+                else:
+                    mask = ~native_rows(log, name)
+                    held.pop(name, None)
+            flag = flag_column(v) if name in FLAG_SIGNALS else None
+            if flag is not None:
+                ints, missing = flag
+                arr = pa.array(ints, mask=missing if mask is None else missing | mask,
+                               type=pa.int8())
+            else:
+                arr = pa.array(v, mask=mask, type=pa.float64())
+        unit = column_unit(name)
+        fields.append(pa.field(name, arr.type,
+                               metadata=None if unit is None else {"unit": unit}))
+        arrays.append(arr)
+    schema = pa.schema(fields, metadata=schema_metadata(log, list(cols)))
+    return pa.Table.from_arrays(arrays, schema=schema), held
 
 
 def _csv_field(name: str) -> str:

@@ -209,7 +209,9 @@ def rc_context() -> Iterator[None]:
     settings are restored afterwards)."""
     import matplotlib
 
-    with matplotlib.rc_context(RC):
+    with matplotlib.rc_context():
+        params: Any = matplotlib.rcParams  # typed by key; RC's keys are checked at runtime
+        params.update(RC)
         yield
 
 

@@ -281,6 +281,7 @@ class _Base:
     info: Description
     parameters: dict[str, Any]
     notes: list[str]
+    sample_period_s: float
 
 
 def _base(log: WeldLog, path: str, options: ReportOptions) -> _Base:
@@ -293,7 +294,7 @@ def _base(log: WeldLog, path: str, options: ReportOptions) -> _Base:
     return _Base(id=_experiment_id(log, path), phases=found, window=window,
                  window_source=wsrc, info=_description(log, window),
                  parameters=params_mod.flat(log.experiment or params_mod.Experiment()),
-                 notes=[])
+                 notes=[], sample_period_s=log.sample_period_s())
 
 
 def _policy(options: ReportOptions, mode: str, need: Sequence[str]) -> ReplayPolicy:
@@ -313,7 +314,7 @@ def _file_report(kind: str, path: str, b: _Base, rinfo: ReplayInfo, thermo: Ther
                       parameters=b.parameters, replay=rinfo, thermocouple=thermo,
                       notes=b.notes, series=series, error_stats=error_stats,
                       steps=steps or [], control=control, control_T_hat=control_T_hat,
-                      control_info=control_info)
+                      control_info=control_info, sample_period_s=b.sample_period_s)
 
 
 def _file_rmspe(log: WeldLog, path: str, options: ReportOptions) -> FileReport:

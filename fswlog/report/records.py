@@ -4,6 +4,7 @@ result. Every record here is picklable (files are reported on a process pool).""
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -143,6 +144,8 @@ class FileReport:
     where the controller's signals came from. The statistics are the :mod:`fswlog.stats`
     results: ``error_stats`` (rmspe), ``steps`` (steps), ``control`` and
     ``control_T_hat`` (control; the latter with T_corr = 0, i.e. T̂ − T_set).
+    ``sample_period_s`` is the log's nominal sample period [s] (the text formats round
+    times to it).
     """
 
     kind: str
@@ -162,6 +165,7 @@ class FileReport:
     control_T_hat: stats.ControlStats | None = None
     control_info: ControlInfo | None = None
     series: PlotSeries | None = None
+    sample_period_s: float = math.nan
 
 
 @dataclass

@@ -69,11 +69,15 @@ def test_json_keeps_stdout_clean(folder):
 
 
 def test_csv_and_markdown(folder):
-    r = run("rmspe", folder, "--format", "csv", "--kelvin")
+    r = run("rmspe", folder, "--format", "csv", "--kelvin", "--precision", "full")
     rows = list(csv.DictReader(io.StringIO(r.stdout)))
     assert [x["id"] for x in rows] == ["exp-a", "exp-c", "POOLED", "MEAN"]
     assert float(rows[0]["rmspe_percent"]) == pytest.approx(5 / 773.15 * 100)
     assert rows[0]["rmspe_kelvin"] == "true"
+    # rounded by default: RMSPE to 0.01 %
+    rounded = list(csv.DictReader(io.StringIO(run("rmspe", folder, "--format", "csv",
+                                                  "--kelvin").stdout)))
+    assert rounded[0]["rmspe_percent"] == "0.65"
     md = run("rmspe", folder, "--format", "markdown").stdout.splitlines()
     head = next(i for i, ln in enumerate(md) if ln.startswith("| id |"))
     assert md[head + 1].startswith("|---|")

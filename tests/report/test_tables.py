@@ -14,7 +14,7 @@ from fswlog.errors import ParameterError
 
 def test_json_document(hand_path):
     rep = report.rmspe([hand_path])
-    doc = json.loads(report.format_rows(rep, "json"))
+    doc = json.loads(report.format_rows(rep, "json", precision="full"))
     assert doc["report"] == "rmspe" and doc["errors"] == [] and doc["skipped"] == []
     assert doc["rmspe_variant"].startswith("celsius")
     e = doc["experiments"][0]
@@ -37,7 +37,8 @@ def test_json_document(hand_path):
 
 def test_csv_parses_back(hand_path):
     rep = report.rmspe([hand_path])
-    rows = list(csv.DictReader(io.StringIO(report.format_rows(rep, "csv"))))
+    rows = list(csv.DictReader(io.StringIO(report.format_rows(rep, "csv",
+                                                              precision="full"))))
     assert [r["row_type"] for r in rows] == ["experiment", "pooled", "mean_of_experiments"]
     assert float(rows[0]["rmspe_percent"]) == pytest.approx(1.9639610121239315, rel=1e-15)
     assert rows[0]["lag_s"] == ""
@@ -54,11 +55,12 @@ def test_markdown_has_a_header_row(hand_path):
     assert any(ln.startswith("| **POOLED** |") for ln in lines)
 
 def test_table_has_units_and_values(hand_path):
-    text = report.format_rows(report.rmspe([hand_path]), "table")
+    text = report.format_rows(report.rmspe([hand_path]), "table", columns="all")
     assert "[mm/min]" in text and "[kN]" in text
     row = next(ln for ln in text.splitlines() if ln.startswith("hand-01"))
-    for cell in ("5083-H111", "200", "7.8", "800–900", "0.5–2.5", "14", "1.96", "2.1",
-                 "-15.0", "30.0", "-5.2", "20.2", "1/2", "2/0.5"):
+    # times to the sample period (0.01 s), temperatures to 0.1 K, RMSPE to 0.01 %
+    for cell in ("5083-H111", "200", "7.8", "800–900", "0.50–2.50", "14", "1.96", "2.1",
+                 "-15.0", "30.0", "-5.2", "20.2", "1/2", "2/0.50"):
         assert cell in row.split(), cell
 
 def test_unknown_format():
