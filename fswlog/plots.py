@@ -166,7 +166,8 @@ def saturation_spans(series: PlotSeries, n_min_rpm: float, n_max_rpm: float, *,
                      tol_rpm: float = SATURATION_TOL_RPM) -> tuple[tuple[float, float], ...]:
     """Time intervals [s] with the controller on and n_set at n_min or n_max (within
     *tol_rpm* [1/min]), the samples :func:`fswlog.stats.control_performance` counts as
-    saturated, on the figure's (decimated) clock."""
+    saturated, on the figure's (decimated) clock: from the first saturated sample to
+    the sample after the last (its period included)."""
     if series.n_set_rpm is None:
         return ()
     t = series.time_s
@@ -234,11 +235,9 @@ def _draw_control(ax_t: Any, ax_e: Any, ax_n: Any, series: PlotSeries,
             ax_n.axhline(v, color=lim.color, ls=lim.linestyle, lw=lim.linewidth, zorder=1)
 
 
-def plot_experiment(series: PlotSeries, base: str | os.PathLike[str],
-                    formats: Sequence[str] = ("png",), *,
-                    steps: Sequence[stats.StepStats] = (),
-                    control: ControlMarks | None = None) -> list[str]:
-    """One weld over time (like the paper's Figs. 4–6), written as ``<base>.<format>``.
+def experiment_figure(series: PlotSeries, *, steps: Sequence[stats.StepStats] = (),
+                      control: ControlMarks | None = None) -> Any:
+    """One weld over time (like the paper's Figs. 4–6) as a matplotlib ``Figure``.
 
     Panels: temperature [°C] (T at its native samples, T̂, T_set), error T̂ − T [K] at
     the evaluated samples, spindle speed [1/min] (n_set as steps over the measured n).
@@ -246,7 +245,7 @@ def plot_experiment(series: PlotSeries, base: str | os.PathLike[str],
     dashed, n_set steps as thin lines. *steps* (:func:`fswlog.stats.step_response`)
     adds the steady windows and settling marks; *control* the evaluation window,
     deviation band, T̂ + T_corr (if T_corr ≠ 0) and saturation intervals. The caption
-    line is ``series.id`` and ``series.subtitle``. Returns the written paths.
+    line is ``series.id`` and ``series.subtitle``.
     """
     with style.rc_context():
         fig = style.figure(style.FULL_WIDTH_IN, EXPERIMENT_HEIGHT_IN)
@@ -288,7 +287,16 @@ def plot_experiment(series: PlotSeries, base: str | os.PathLike[str],
         if ax_n.get_legend_handles_labels()[0]:
             ax_n.legend(loc="lower right", ncol=3, handlelength=2.6)
         fig.suptitle(series.id + (f" — {series.subtitle}" if series.subtitle else ""))
-        return style.save(fig, base, formats)
+    return fig
+
+
+def plot_experiment(series: PlotSeries, base: str | os.PathLike[str],
+                    formats: Sequence[str] = ("png",), *,
+                    steps: Sequence[stats.StepStats] = (),
+                    control: ControlMarks | None = None) -> list[str]:
+    """:func:`experiment_figure` written as ``<base>.<format>`` per format; returns the
+    written paths."""
+    return style.save(experiment_figure(series, steps=steps, control=control), base, formats)
 
 
 def _values(rows: Sequence[dict[str, Any]], key: str) -> np.ndarray:
@@ -320,17 +328,15 @@ def _tick(row: dict[str, Any], short: str) -> str:
     return f"{short}\n{vs}\n{fs}"
 
 
-def plot_campaign(rows: Sequence[dict[str, Any]], base: str | os.PathLike[str],
-                  formats: Sequence[str] = ("png",), *, kelvin: bool = False,
-                  window_text: str = "weld phase") -> list[str]:
+def campaign_figure(rows: Sequence[dict[str, Any]], *, kelvin: bool = False,
+                    window_text: str = "weld phase") -> Any:
     """RMSPE [%] and mean error T̂ − T [K] (± its standard deviation) per experiment as
     bars, each experiment labelled with its id, v [mm/min] and F_z [kN]; the mean of
-    the experiments as a dashed line and (T in °C) the paper's 8 % bound; written as
-    ``<base>.<format>``.
+    the experiments as a dashed line and (T in °C) the paper's 8 % bound; a matplotlib
+    ``Figure``.
 
     *rows* are :func:`fswlog.report.rows` of an ``rmspe`` report (the mean row is used
-    for the lines only); *window_text* names the window in the title. Returns the
-    written paths.
+    for the lines only); *window_text* names the window in the title.
     """
     exps = [r for r in rows if r.get("row_type") == "experiment"]
     mean = next((r for r in rows if r.get("row_type") == "mean_of_experiments"), None)
@@ -380,21 +386,31 @@ def plot_campaign(rows: Sequence[dict[str, Any]], base: str | os.PathLike[str],
                         f"{axis_label('axial force', 'kN', 'F_z')}")
         fig.suptitle(f"Soft sensor over the campaign ({window_text}): "
                      f"{SYMBOLS['T_hat']} against {SYMBOLS['T']}")
-        return style.save(fig, base, formats)
+    return fig
 
 
-def sweep_figure(base: str | os.PathLike[str], x_values: Sequence[float],
+def plot_campaign(rows: Sequence[dict[str, Any]], base: str | os.PathLike[str],
+                  formats: Sequence[str] = ("png",), *, kelvin: bool = False,
+                  window_text: str = "weld phase") -> list[str]:
+    """:func:`campaign_figure` written as ``<base>.<format>`` per format; returns the
+    written paths."""
+    return style.save(campaign_figure(rows, kelvin=kelvin, window_text=window_text), base,
+                      formats)
+
+
+def sweep_figure(base: str | os.PathLike[str] | None, x_values: Sequence[float],
                  values: Any, *, x_label: str, value_label: str,
                  y_values: Sequence[float] | None = None, y_label: str | None = None,
                  title: str = "", formats: Sequence[str] = ("png",),
                  best: tuple[float, float] | float | None = None,
-                 bound: float | None = None) -> list[str]:
+                 bound: float | None = None) -> Any:
     """A parameter sweep's result, in the style of the report figures.
 
     Parameters
     ----------
     base
         Output path without the ending; ``<base>.<format>`` is written per format.
+        None: nothing is written, the matplotlib ``Figure`` is returned.
     x_values
         The swept values of the first parameter (the x axis). [its unit]
     values
@@ -419,8 +435,8 @@ def sweep_figure(base: str | os.PathLike[str], x_values: Sequence[float],
 
     Returns
     -------
-    list of str
-        The written paths.
+    list of str or Figure
+        The written paths; the ``Figure`` if *base* is None.
 
     Raises
     ------
@@ -480,7 +496,7 @@ def sweep_figure(base: str | os.PathLike[str], x_values: Sequence[float],
             ax.set_ylabel(y_label or "")
         if title:
             fig.suptitle(title)
-        return style.save(fig, base, formats)
+    return fig if base is None else style.save(fig, base, formats)
 
 
 def _rectangle(x0: float, y0: float) -> Any:
@@ -491,5 +507,5 @@ def _rectangle(x0: float, y0: float) -> Any:
 
 
 __all__ = ["RMSPE_BOUND_PERCENT", "SATURATION_TOL_RPM", "PlotSeries", "ControlMarks",
-           "require_matplotlib", "saturation_spans", "short_ids", "plot_experiment",
-           "plot_campaign", "sweep_figure"]
+           "require_matplotlib", "saturation_spans", "short_ids", "experiment_figure",
+           "plot_experiment", "campaign_figure", "plot_campaign", "sweep_figure"]

@@ -217,7 +217,7 @@ def rc_context() -> Iterator[None]:
 
 def figure(width_in: float = FULL_WIDTH_IN, height_in: float = 5.0) -> Any:
     """A new matplotlib ``Figure`` of *width_in* × *height_in* [in] on the Agg canvas
-    (no pyplot, no global backend switch), constrained layout; call inside
+    (no pyplot, no global backend switch), constrained layout; draw it inside
     :func:`rc_context`."""
     Figure, Canvas = require_matplotlib()
     fig = Figure(figsize=(width_in, height_in), layout="constrained")
@@ -227,15 +227,23 @@ def figure(width_in: float = FULL_WIDTH_IN, height_in: float = 5.0) -> Any:
 
 def save(fig: Any, base: str | os.PathLike[str], formats: Sequence[str] = ("png",)
          ) -> list[str]:
-    """Write *fig* as ``<base>.<format>`` for each of *formats*, atomically (files of
-    the same name are overwritten); call inside :func:`rc_context`. PNGs at
-    :data:`PRINT_DPI`. Returns the written paths."""
+    """Write *fig* as ``<base>.<format>`` for each of *formats* with :data:`RC` in force,
+    atomically (files of the same name are overwritten); PNGs at :data:`PRINT_DPI`.
+    Returns the written paths.
+
+    Raises
+    ------
+    ParameterError
+        An unknown format.
+    """
     written = []
-    for fmt in parse_formats(formats):
-        path = f"{os.fspath(base)}.{fmt}"
-        with atomic_path(path, force=True, what=" the figure") as tmp, open(tmp, "xb") as f:
-            fig.savefig(f, format=fmt, dpi=PRINT_DPI, metadata=_METADATA[fmt])
-        written.append(path)
+    with rc_context():
+        for fmt in parse_formats(formats):
+            path = f"{os.fspath(base)}.{fmt}"
+            with atomic_path(path, force=True, what=" the figure") as tmp, \
+                    open(tmp, "xb") as f:
+                fig.savefig(f, format=fmt, dpi=PRINT_DPI, metadata=_METADATA[fmt])
+            written.append(path)
     return written
 
 
