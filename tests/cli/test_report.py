@@ -139,3 +139,77 @@ def test_plot_without_matplotlib(folder, tmp_path, monkeypatch):
     assert r.exit_code == 1
     assert "pip install 'fswlog[plot]'" in r.stderr
     assert r.stdout == ""
+
+
+def test_plot_formats(folder, tmp_path):
+    figs = tmp_path / "figs"
+    r = run("rmspe", folder, "--plot", figs, "--plot-format", "svg,pdf,png")
+    assert r.exit_code == 0, r.output
+    assert sorted(p.name for p in figs.iterdir()) == sorted(
+        f"{s}.{e}" for s in ("exp-a", "exp-c", "campaign") for e in ("png", "svg", "pdf"))
+    r = run("rmspe", folder, "--plot", tmp_path / "no", "--plot-format", "png,bmp")
+    assert r.exit_code == 2 and "unknown figure format bmp" in r.stderr
+    assert not (tmp_path / "no").exists()
+
+
+@pytest.fixture
+def long_ids(tmp_path):
+    """The folder of the table-width tests: ids as long as the sample campaign's, a step
+    weld and a closed-loop weld."""
+    from tests.report.builders import control_log, step_log
+
+    d = tmp_path / "long"
+    d.mkdir()
+    for i, offset in enumerate((5.0, -10.0, 2.5), 1):
+        with open(d / f"exp{i:02d}.mcap", "wb") as f:
+            write_mcap(small_log(f"paper-exp-{i:02d}-simulated", offset), f)
+    for name, log in (("step.mcap", step_log()), ("control.mcap", control_log())):
+        with open(tmp_path / name, "wb") as f:
+            write_mcap(log, f)
+    return tmp_path
+
+
+@pytest.mark.parametrize("width", [80, 120])
+@pytest.mark.parametrize("columns", ["compact", "all"])
+@pytest.mark.parametrize("kind, target", [("rmspe", "long"), ("steps", "step.mcap"),
+                                          ("control", "control.mcap")])
+def test_tables_fit_the_terminal(long_ids, width, columns, kind, target):
+    from fswlog.report.tables import text_width
+
+    r = CliRunner().invoke(main, ["report", kind, str(long_ids / target), "--columns",
+                                  columns], env={"COLUMNS": str(width)})
+    assert r.exit_code == 0, r.output
+    lines = r.stdout.splitlines()
+    assert max(text_width(ln) for ln in lines) <= width
+    assert any(ln.startswith("legend: ") for ln in lines)
+    if columns == "compact" and width == 80:
+        assert any("more column(s) with --columns all" in ln for ln in lines)
+    if columns == "all":
+        assert not any("more column(s)" in ln for ln in lines)
+
+
+def test_wider_terminal_more_columns_and_all_wraps(long_ids):
+    def table(width, *args):
+        r = CliRunner().invoke(main, ["report", "rmspe", str(long_ids / "long"), *args],
+                               env={"COLUMNS": str(width)})
+        return r.stdout
+
+    narrow, wide = table(80), table(120)
+    assert len(narrow.splitlines()[2].split()) < len(wide.splitlines()[2].split())
+    every = table(80, "--columns", "all")
+    # wrapped into blocks that each repeat the id; every header spelled out
+    assert sum(1 for ln in every.splitlines() if ln.startswith("id ")) >= 3
+    for header in ("dropouts", "[count/s]", "ill-conditioned", "excluded", "[missing/held]"):
+        assert header in every, header
+    assert "dropouts [count/s] = thermocouple gaps" in " ".join(every.split())
+    assert "ill-conditioned [%] = samples where T̂ cannot be resolved" in " ".join(
+        every.split())
+    assert "drop " not in every and "ill " not in every
+
+
+def test_precision_full_table(folder):
+    r = CliRunner().invoke(main, ["report", "rmspe", str(folder / "a.mcap"), "--precision",
+                                  "full"], env={"COLUMNS": "120"})
+    row = next(ln for ln in r.stdout.splitlines() if ln.startswith("exp-a"))
+    assert "1.0" in row.split() and "5.0" in row.split()
+    assert run("rmspe", folder, "--precision", "exact").exit_code == 2

@@ -9,6 +9,7 @@ import json
 import pytest
 
 from fswlog import report
+from fswlog.report import tables
 from fswlog.errors import ParameterError
 
 
@@ -66,3 +67,64 @@ def test_table_has_units_and_values(hand_path):
 def test_unknown_format():
     with pytest.raises(ParameterError, match="unknown format 'xml'"):
         report.format_rows(report.CampaignReport("rmspe", report.ReportOptions()), "xml")
+
+
+@pytest.mark.parametrize("period, digits", [(0.01, 2), (0.009999999999999787, 2),
+                                            (0.001, 3), (0.005, 3), (0.1, 1), (1.0, 0),
+                                            (float("nan"), 3), (0.0, 3)])
+def test_time_decimals(period, digits):
+    assert tables.time_decimals(period) == digits
+
+
+@pytest.mark.parametrize("key, value, rounded", [
+    ("rmspe_percent", 1.9639610121239315, 1.96), ("bias_k", 25.100000000000023, 25.1),
+    ("lag_s", -0.10000000000000142, -0.1), ("T_after_c", 499.96, 500.0),
+    ("ill_conditioned_share", 0.123456, 0.1235), ("axial_force_n", 8250.7, 8300.0),
+    ("welding_speed_mm_min", 99.6, 100.0), ("n_set_oscillation_rpm", 3.44, 3.4),
+    ("min_k", -0.04, 0.0), ("n_used", 14, 14), ("rmspe_kelvin", False, False),
+    ("id", "x", "x"),
+])
+def test_rounding_by_unit_suffix(key, value, rounded):
+    got = tables.round_value(value, tables.decimals(key, 2))
+    assert got == rounded and type(got) is type(rounded)
+    assert str(got) != "-0.0"
+
+
+def test_same_numbers_in_table_markdown_csv_and_json(hand_path):
+    rep = report.rmspe([hand_path])
+    doc = json.loads(report.format_rows(rep, "json"))
+    e = doc["experiments"][0]
+    row = next(csv.DictReader(io.StringIO(report.format_rows(rep, "csv"))))
+    table = next(ln for ln in report.format_rows(rep, "table", columns="all").splitlines()
+                 if ln.startswith("hand-01")).split()
+    md = next(ln for ln in report.format_rows(rep, "markdown", columns="all").splitlines()
+              if ln.startswith("| hand-01"))
+    md_cells = [c.strip() for c in md.strip("|").split("|")]
+    for key, text in (("rmspe_percent", "1.96"), ("bias_k", "2.1"), ("std_k", "9.6"),
+                      ("p05_k", "-5.2"), ("p95_k", "20.2"), ("rmse_k", "9.8")):
+        assert e[key] == float(text) == float(row[key]), key
+        assert text in table and text in md_cells, key
+    assert e["window_start_s"] == 0.5 and e["phases"]["weld_end_s"] == 2.5
+    assert e["thermocouple"]["thermocouple_dropout_s"] == 0.5
+    assert e["parameters"]["twin.K_p"] == 0.15  # inputs are never rounded
+    camp = doc["campaign"]["mean_of_experiments"]
+    assert camp["rmspe_percent"] == 1.96
+    assert doc["campaign"]["range_of_experiments"]["bias_k"]["min"] == 2.1
+    # full precision: every digit, in JSON and CSV alike
+    full = json.loads(report.format_rows(rep, "json", precision="full"))["experiments"][0]
+    assert full["bias_k"] == pytest.approx(30 / 14, rel=1e-15)
+
+
+def test_csv_has_no_float_noise(hand_path):
+    text = report.format_rows(report.rmspe([hand_path]), "csv")
+    for cell in text.replace("\n", ",").split(","):
+        if "." in cell and cell.replace(".", "").replace("-", "").isdigit():
+            assert len(cell.split(".")[1]) <= 4, cell
+
+
+def test_unknown_precision_and_columns(hand_path):
+    rep = report.rmspe([hand_path])
+    with pytest.raises(ParameterError, match="unknown precision 'exact'"):
+        report.format_rows(rep, "csv", precision="exact")
+    with pytest.raises(ParameterError, match="unknown column set 'some'"):
+        report.format_rows(rep, "table", columns="some")
