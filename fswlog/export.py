@@ -63,11 +63,13 @@ def column_unit(name: str) -> str | None:
 def schema_metadata(log: WeldLog, names: list[str]) -> dict[str, str]:
     """The Parquet schema metadata (JSON values): ``fswlog.version``, ``fswlog.units``
     (column → unit, canonical columns), ``fswlog.parameters`` (the experiment file as
-    sections, or null) and ``fswlog.provenance`` (the log's metadata records, as
-    :func:`fswlog.read` returns them)."""
+    sections, or null) and ``fswlog.provenance`` (the log's other metadata records —
+    source file, its hash, fswlog version, replay — as :func:`fswlog.read` returns
+    them)."""
     units = {n: u for n in names if (u := column_unit(n)) is not None}
     params = None if log.experiment is None else params_mod.to_dict(log.experiment)
-    prov = {k: v for k, v in log.metadata.items() if not k.startswith("_")}
+    prov = {k: v for k, v in log.metadata.items()
+            if not k.startswith("_") and k != "parameters"}
     values: list[object] = [__version__, units, params, prov]
     return {k: json.dumps(v, ensure_ascii=False) for k, v in zip(METADATA_KEYS, values,
                                                                   strict=True)}
