@@ -367,14 +367,15 @@ def campaign_figure(rows: Sequence[dict[str, Any]], *, kelvin: bool = False,
                  color=colours, edgecolor="k", linewidth=0.4, zorder=2,
                  error_kw={"elinewidth": 0.7, "capthick": 0.7})
         ax_b.axhline(0.0, color="k", lw=0.6)
-        ax_b.set_ylabel(axis_label("mean error", "K", "error"))
+        ax_b.set_ylabel(axis_label("mean error", "K", "error") + " ± std")
         if mean is not None:
             m = LINES["mean"]
-            for ax, key, unit in ((ax_r, "rmspe_percent", "%"), (ax_b, "bias_k", "K")):
+            for ax, key, unit, digits in ((ax_r, "rmspe_percent", "%", 2),
+                                          (ax_b, "bias_k", "K", 1)):
                 if mean.get(key) is not None:
                     ax.axhline(float(mean[key]), color=m.color, ls=m.linestyle, lw=m.linewidth,
                                zorder=m.zorder,
-                               label=f"mean of experiments {float(mean[key]):.2f} {unit}")
+                               label=f"mean of experiments {float(mean[key]):.{digits}f} {unit}")
         for ax in (ax_r, ax_b):
             ax.grid(True, axis="y", zorder=0)
             if ax.get_legend_handles_labels()[0]:
@@ -403,7 +404,7 @@ def sweep_figure(base: str | os.PathLike[str] | None, x_values: Sequence[float],
                  y_values: Sequence[float] | None = None, y_label: str | None = None,
                  title: str = "", formats: Sequence[str] = ("png",),
                  best: tuple[float, float] | float | None = None,
-                 bound: float | None = None) -> Any:
+                 bound: float | None = None, value_format: str = "{:.3g}") -> Any:
     """A parameter sweep's result, in the style of the report figures.
 
     Parameters
@@ -432,6 +433,8 @@ def sweep_figure(base: str | os.PathLike[str] | None, x_values: Sequence[float],
     bound
         A horizontal bound on the line (e.g. the 8 % RMSPE bound); not drawn on a heat
         map.
+    value_format
+        How a heat map's cells print their value (up to 144 cells), e.g. ``"{:.2f}"``.
 
     Returns
     -------
@@ -483,7 +486,7 @@ def sweep_figure(base: str | os.PathLike[str] | None, x_values: Sequence[float],
                 mid = float(np.mean([finite.min(), finite.max()])) if finite.size else 0.0
                 for (i, j), val in np.ndenumerate(v):
                     if math.isfinite(val):
-                        ax.text(j, i, f"{val:.3g}", ha="center", va="center",
+                        ax.text(j, i, value_format.format(val), ha="center", va="center",
                                 fontsize=style.FONT_SIZE_PT - 2,
                                 color="k" if val > mid else "w")
             ax.set_xticks(np.arange(x.size), [f"{xv:g}" for xv in x])
