@@ -40,10 +40,10 @@ def _formats(ctx: click.Context, param: click.Parameter, value: str) -> tuple[st
 
 def _common_options(func: Callable[..., Any]) -> Callable[..., Any]:
     func = click.option(
-        "--columns", type=click.Choice(["compact", "all"]), default="compact",
-        show_default=True,
-        help="Table columns: the essential ones and as many more as fit the terminal "
-             "width (COLUMNS), or all of them, wrapped into blocks that fit.")(func)
+        "--columns", type=click.Choice(["compact", "all"]), default=None,
+        help="Columns: the essential ones and as many more as fit the terminal width "
+             "(COLUMNS), or all of them, wrapped into blocks that fit. Default: compact "
+             "for the table, all for markdown.")(func)
     func = click.option(
         "--precision", type=click.Choice(["rounded", "full"]), default="rounded",
         show_default=True,

@@ -638,7 +638,7 @@ def _wrap(text: str, width: int | None) -> list[str]:
 
 
 def format_rows(report: CampaignReport, fmt: str = "table", *, precision: str = "rounded",
-                columns: str = "compact", width: int | None = None) -> str:
+                columns: str | None = None, width: int | None = None) -> str:
     """The report as text: ``table`` (aligned, two header lines: names and units, a
     legend line), ``csv`` (the :func:`rows`), ``json`` (:func:`to_dict`) or ``markdown``
     (a pipe table with a header row).
@@ -648,6 +648,7 @@ def format_rows(report: CampaignReport, fmt: str = "table", *, precision: str = 
     *columns* ``"compact"`` shows the essential columns and, in a table, as many more as
     fit *width* [characters] (None: the essential ones only); ``"all"`` shows every
     column, a table wrapped into blocks of at most *width* (each repeating the id).
+    None: ``"compact"`` for a table, ``"all"`` for markdown (a document, no width).
 
     Raises
     ------
@@ -656,6 +657,8 @@ def format_rows(report: CampaignReport, fmt: str = "table", *, precision: str = 
     """
     if fmt not in FORMATS:
         raise ParameterError(f"unknown format {fmt!r}; expected one of {', '.join(FORMATS)}")
+    if columns is None:
+        columns = "all" if fmt == "markdown" else "compact"
     if columns not in COLUMN_SETS:
         raise ParameterError(f"unknown column set {columns!r}; expected one of "
                              f"{', '.join(COLUMN_SETS)}")
