@@ -19,7 +19,9 @@ run = cli_ok  # tests/conftest.py
 
 @pytest.fixture(scope="module")
 def campaign_json():
-    return json.loads(run("report", "rmspe", SAMPLES, "--format", "json").stdout)
+    # every digit: the numbers are compared with a recomputation to 1e-12
+    return json.loads(run("report", "rmspe", SAMPLES, "--format", "json", "--precision",
+                          "full").stdout)
 
 
 def test_all_table_1_experiments_below_8_percent(campaign_json):

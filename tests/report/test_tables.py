@@ -9,8 +9,8 @@ import json
 import pytest
 
 from fswlog import report
-from fswlog.report import tables
 from fswlog.errors import ParameterError
+from fswlog.report import tables
 
 
 def test_json_document(hand_path):
