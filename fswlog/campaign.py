@@ -14,7 +14,7 @@ from . import view as view_mod
 from .errors import FswlogError, InputError, OutputExistsError
 from .ingest import ingest
 from .io.suffixes import is_mcap, log_stem
-from .mcapio import atomic_output
+from .outputs import atomic_output
 from .parallel import map_files
 from .replay import replay_file
 

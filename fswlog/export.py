@@ -23,7 +23,7 @@ import pyarrow.parquet as pq
 from . import params as params_mod
 from .dataset import FLAG_SIGNALS, WeldLog, check_not_input, flag_column
 from .errors import InputError
-from .mcapio import atomic_output
+from .outputs import atomic_output
 from .signals import LOG_BY_NAME, REPLAY_BY_NAME
 from .version import __version__
 

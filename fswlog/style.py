@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .errors import FswlogError, ParameterError
-from .mcapio import atomic_path
+from .outputs import atomic_path
 
 #: Full text width of a journal page. [in]
 FULL_WIDTH_IN = 7.0

@@ -16,11 +16,16 @@ RAW_SUFFIXES: dict[str, tuple[str, ...]] = {
     "parquet": (".parquet", ".pq"),
     "mat": (".mat",),
     "mf4": (".mf4", ".mdf"),
+    "tdms": (".tdms",),
 }
 #: Raw-log endings a folder of weld logs is searched for (``report``, ``campaign``): not
 #: the text endings ``.txt`` / ``.tsv``, which a folder's notes share, nor the rarer
 #: aliases ``.pq`` / ``.mdf``; a file named on the command line may have any raw ending.
-FOLDER_RAW_SUFFIXES: tuple[str, ...] = (".csv.gz", ".csv", ".parquet", ".mat", ".mf4")
+FOLDER_RAW_SUFFIXES: tuple[str, ...] = (".csv.gz", ".csv", ".parquet", ".mat", ".mf4", ".tdms")
+#: Ending of the MAP file that belongs to one raw log (``exp01.csv`` -> ``exp01.map.toml``).
+MAP_SUFFIX = ".map.toml"
+#: The MAP file that serves every raw log of its folder.
+FOLDER_MAP = "fswlog.map.toml"
 #: MCAP endings, the replayed one first (it is the longer match).
 MCAP_SUFFIXES: tuple[str, ...] = (".replay.mcap", ".mcap")
 

@@ -360,16 +360,21 @@ def _(tmp, big):
     return _ingest(src, tmp), [f"{src}: line 10: 3 fields but the header (line 1) has 5"]
 
 
-@bad("csv: Latin-1 text")
+@bad("csv: neither UTF-8 nor cp1252")
 def _(tmp, big):
-    src = _csv_with(tmp, "w.csv", (TWIN_HEADER + ",T [°C]\n0,1,1,1,1\n").encode("latin-1"))
-    return _ingest(src, tmp), [f"{src}: line 1: not UTF-8 text: invalid byte 0xb0"]
+    # Latin-1/cp1252 text is read since issue #12; a byte cp1252 does not define is not
+    src = _csv_with(tmp, "w.csv", (TWIN_HEADER + ",T [°C]\n0,1,1,1,1\n").encode("latin-1")
+                    + b"\x81\n")
+    return _ingest(src, tmp), [f"{src}: line 3: neither UTF-8 nor cp1252 text (binary data?): "
+                               f"invalid byte 0x81"]
 
 
-@bad("csv: UTF-16 text")
+@bad("csv: broken UTF-16 text")
 def _(tmp, big):
-    src = _csv_with(tmp, "w.csv", (TWIN_HEADER + "\n0,1,1,1\n").encode("utf-16"))
-    return _ingest(src, tmp), [f"{src}: is UTF-16 text; save it as UTF-8"]
+    # UTF-16 with a byte-order mark is read since issue #12; a lone surrogate is refused
+    src = _csv_with(tmp, "w.csv", (TWIN_HEADER + "\n0,1,1,1\n").encode("utf-16")
+                    + b"\x00\xd8\n\x00")
+    return _ingest(src, tmp), [f"{src}: broken UTF-16 text: "]
 
 
 @bad("csv.gz: not gzip data")
@@ -667,14 +672,14 @@ def test_mcapio_does_not_decode_a_packed_field_where_the_schema_has_a_double(tmp
     optional double in the schema comes back as a 2-D column (n × 2), where the protobuf
     library drops it. dataset.read_mcap now refuses such a /weld; mcapio.read itself
     should raise McapError (payload does not match the schema) or decode per schema."""
-    from fswlog import mcapio, schema
+    from fswlog import mcap, schema
     from fswlog.errors import McapError
 
     extra = schema.message_class(schema.EXTRA)
     p = foreign_mcap(tmp_path / "acme.mcap", payload=lambda i, d: extra(
         time_s=i * 0.01, values=[1.0, 2.0]).SerializeToString())
     try:
-        c = mcapio.read(p)
+        c = mcap.read(p)
     except McapError:
         return
     shapes = {k: v.shape for k, v in c.columns["/weld"].items()}
@@ -688,7 +693,7 @@ def test_mcapio_says_when_it_drops_a_field_of_the_wrong_wire_type(tmp_path):
     import struct
     import warnings
 
-    from fswlog import mcapio
+    from fswlog import mcap
     from fswlog.errors import McapError
 
     p = foreign_mcap(tmp_path / "acme.mcap", payload=lambda i, d: (
@@ -696,7 +701,7 @@ def test_mcapio_says_when_it_drops_a_field_of_the_wrong_wire_type(tmp_path):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            c = mcapio.read(p)
+            c = mcap.read(p)
         except McapError as err:
             assert "spindle_torque_nm" in str(err) or "field 2" in str(err)
             return
@@ -858,9 +863,9 @@ def test_epoch_milliseconds_labelled_seconds_keep_valid_log_times(tmp_path):
     src = write(tmp_path / "w.csv", csv_text(cols))
     r = cli("ingest", src, "-o", tmp_path / "w.mcap")
     assert r.exit_code == 0 and not r.stderr, r.output
-    from fswlog import mcapio
+    from fswlog import mcap
 
-    c = mcapio.read(tmp_path / "w.mcap")
+    c = mcap.read(tmp_path / "w.mcap")
     lt = c.columns["/weld"]["log_time_ns"]
     assert lt[0] == 0 and np.all(np.diff(lt.astype(np.int64)) > 0)
     assert c.channels[min(c.channels)].metadata["log_time_origin_s"] == repr(1.7e12)
@@ -1017,7 +1022,7 @@ FAILURES = [
     ("ingest", "fswlog.ingest", "write_mcap", OSError(28, "No space left on device"), 1,
      "No space left on device"),
     ("ingest", "fswlog.ingest", "write_mcap", KeyboardInterrupt(), 130, "interrupted"),
-    ("replay (streaming)", "fswlog.mcapio.Writer", "finish",
+    ("replay (streaming)", "fswlog.mcap.Writer", "finish",
      OSError(28, "No space left on device"), 1, "No space left on device"),
     ("replay (in memory)", "fswlog.replay", "write_mcap", RuntimeError("boom"), 70,
      "internal error: RuntimeError: boom"),
