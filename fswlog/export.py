@@ -17,12 +17,14 @@ import os
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.csv as pcsv
 import pyarrow.parquet as pq
 
 from . import params as params_mod
 from .dataset import FLAG_SIGNALS, WeldLog, check_not_input, flag_column
 from .errors import InputError
+from .io.timestamps import looks_like_datetime
 from .outputs import atomic_output
 from .signals import LOG_BY_NAME, REPLAY_BY_NAME
 from .version import __version__
@@ -112,6 +114,24 @@ def table(log: WeldLog, *, hold: bool = True) -> tuple[pa.Table, dict[str, int]]
     return pa.Table.from_arrays(arrays, schema=schema), held
 
 
+def _csv_times(tbl: pa.Table) -> pa.Table:
+    """The table for CSV with a time column that reads back as seconds: pyarrow writes
+    an integral double without a decimal point, and a first time cell of 10–19 digits
+    (Unix seconds, e.g. ``1700000000``) would be read as an epoch date-time clock; then
+    every time is written as its shortest round-trip text (``1700000000.0``, quoted)."""
+    if tbl.num_rows == 0 or "time_s" not in tbl.column_names:
+        return tbl
+    i = tbl.column_names.index("time_s")
+    col = tbl.column(i)
+    if not pa.types.is_floating(col.type):
+        return tbl
+    first = pc.cast(col.slice(0, 1), pa.string())[0].as_py()
+    if first is None or not looks_like_datetime(first):
+        return tbl
+    texts = pa.array([repr(float(x)) for x in col.to_numpy()], type=pa.string())
+    return tbl.set_column(i, tbl.schema.field(i).with_type(pa.string()), texts)
+
+
 def _csv_field(name: str) -> str:
     if any(c in name for c in ',"\n\r'):
         return '"' + name.replace('"', '""') + '"'
@@ -132,7 +152,7 @@ def export(log: WeldLog, path: str | os.PathLike[str], *, force: bool = False,
     with atomic_output(p, force=force) as f:
         if fmt == "csv":
             f.write((",".join(_csv_field(n) for n in tbl.column_names) + "\n").encode("utf-8"))
-            pcsv.write_csv(tbl, f, write_options=pcsv.WriteOptions(
+            pcsv.write_csv(_csv_times(tbl), f, write_options=pcsv.WriteOptions(
                 include_header=False, quoting_style="needed"))
         else:
             pq.write_table(tbl, f, compression="zstd")

@@ -138,3 +138,19 @@ def test_exported_parquet_ingests_back_with_its_units(tmp_path):
     back = read_table(str(tmp_path / "out.parquet"))
     for name in ("temperature_c", "controller_active", "spindle_torque_nm"):
         assert np.array_equal(back.columns[name], log.signal(name)[0], equal_nan=True), name
+
+
+def test_csv_unix_seconds_read_back_as_seconds_not_as_a_date_time_clock(tmp_path):
+    """An integral first time of 10–19 digits (Unix seconds) written as ``1700000000``
+    was read back as an epoch date-time clock (time_s from 0)."""
+    from fswlog.dataset import WeldLog
+    from fswlog.io import read_table
+
+    t = np.array([1.7e9, 1.7e9 + 0.5, 1.7e9 + 1.0])
+    export(WeldLog(time_s=t, signals={"spindle_torque_nm": np.ones(3)}), tmp_path / "u.csv")
+    back = read_table(str(tmp_path / "u.csv"), required=())
+    assert back.columns["time_s"].view(np.uint64).tolist() == t.view(np.uint64).tolist()
+    small = np.array([0.0, 0.5, 1.0])
+    export(WeldLog(time_s=small, signals={"spindle_torque_nm": np.ones(3)}),
+           tmp_path / "s.csv")
+    assert (tmp_path / "s.csv").read_text().splitlines()[1] == "0,1"  # unchanged
