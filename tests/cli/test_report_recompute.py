@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow.csv as pacsv
 import pytest
+
 from tests.helpers import cli_ok
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
