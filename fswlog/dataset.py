@@ -37,6 +37,7 @@ from . import params as params_mod
 from .errors import InputError, McapError, warn
 from .io import RawTable, load_mapping, read_table
 from .io.suffixes import is_mcap, is_raw_log, log_stem
+from .outputs import check_not_input  # noqa: F401 - re-exported: its former home
 from .signals import LOG_BY_NAME, LOG_SIGNALS, REPLAY_BY_NAME, REPLAY_SIGNALS
 from .version import __version__
 
@@ -132,31 +133,6 @@ def zero_order_hold(base_t: np.ndarray, t: np.ndarray, v: np.ndarray) -> tuple[n
     exact = (idx >= 0) & (t[np.clip(idx, 0, None)] == base_t)
     held = int(np.count_nonzero((idx >= 0) & ~exact))
     return out, held
-
-
-def check_not_input(output: str | os.PathLike[str] | None,
-                    inputs: list[str | os.PathLike[str] | None]) -> None:
-    """Refuse an output path that names one of the inputs (also through a symbolic or
-    hard link), so not even ``--force`` can overwrite a source log.
-
-    Raises
-    ------
-    InputError
-        If *output* is one of *inputs*.
-    """
-    if not output:
-        return
-    out = os.fspath(output)
-    for src in inputs:
-        if src is None:
-            continue
-        src = os.fspath(src)
-        try:
-            same = os.path.samefile(src, out)
-        except OSError:  # one of them does not exist
-            same = os.path.abspath(src) == os.path.abspath(out)
-        if same:
-            raise InputError(f"output would overwrite the input {src}", path=out)
 
 
 # --- from a raw table ---------------------------------------------------------------

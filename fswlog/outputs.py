@@ -1,25 +1,69 @@
 """Outputs written atomically: a temporary file beside the target, renamed over it on
 success and removed on any error, so a failed command leaves nothing behind. Every
-writer (MCAP, CSV, Parquet, PNG, .rrd) goes through :func:`atomic_path`."""
+writer (MCAP, CSV, Parquet, PNG, .rrd) goes through :func:`atomic_path`.
+
+Without ``--force`` the output is created exclusively (a hard link that fails when the
+name exists), so of two writers racing for one new name exactly one wins. No output
+ever replaces one of the command's inputs (:func:`check_not_input`, by
+``os.path.samefile``, so also through symbolic and hard links). Temporary files are
+named ``.fswlog-<pid>-<hex>.part``; one left behind by a process that was killed
+(SIGKILL, power loss) is removed by the next write into the same folder once it is
+older than the running process and its process is gone.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import os
+import re
+import time
 import uuid
+from collections.abc import Iterable
 from types import TracebackType
 from typing import IO
 
-from .errors import FswlogError, OutputExistsError
+from .errors import FswlogError, InputError, OutputExistsError
+
+_STARTED = time.time()  # this process's start, as far as stale temporary files go
+_PART = re.compile(r"^\.fswlog-(?:(\d+)-)?[0-9a-f]{32}\.part$")
+
+PathArg = str | os.PathLike[str]
 
 
-def check_output(path: str | os.PathLike[str], *, force: bool = False) -> str:
-    """The output path, if it may be written: not a directory, not an existing file
-    (unless *force*), in a folder that exists. Otherwise OutputExistsError."""
+def check_not_input(output: PathArg | None, inputs: Iterable[PathArg | None]) -> None:
+    """Refuse an output path that names one of the inputs (also through a symbolic or
+    hard link), so not even ``--force`` can overwrite a command's input.
+
+    Raises
+    ------
+    InputError
+        If *output* is one of *inputs*.
+    """
+    if not output:
+        return
+    out = os.fspath(output)
+    for src in inputs:
+        if src is None:
+            continue
+        src = os.fspath(src)
+        try:
+            same = os.path.samefile(src, out)
+        except OSError:  # one of them does not exist
+            same = os.path.abspath(src) == os.path.abspath(out)
+        if same:
+            raise InputError(f"output would overwrite the input {src}", path=out)
+
+
+def check_output(path: PathArg, *, force: bool = False,
+                 inputs: Iterable[PathArg | None] = ()) -> str:
+    """The output path, if it may be written: none of *inputs*, not a directory, not an
+    existing file or link, dangling or not (unless *force*), in a folder that exists.
+    Otherwise InputError or OutputExistsError."""
     p = os.fspath(path)
+    check_not_input(p, inputs)
     if os.path.isdir(p):
         raise OutputExistsError("is a directory", path=p)
-    if os.path.exists(p) and not force:
+    if os.path.lexists(p) and not force:
         raise OutputExistsError("exists; use --force to overwrite it", path=p)
     d = os.path.dirname(os.path.abspath(p))
     if not os.path.isdir(d):
@@ -36,18 +80,20 @@ class AtomicPath:
     gets the usual permissions of the umask."""
 
     def __init__(self, path: str | os.PathLike[str], *, force: bool = False,
-                 what: str = "") -> None:
+                 what: str = "", inputs: Iterable[PathArg | None] = ()) -> None:
         self._target = path
         self._force = force
+        self._inputs = list(inputs)
         self._what = what
         self._discarded = False
         self.path = ""
         self.tmp = ""
 
     def __enter__(self) -> str:
-        self.path = check_output(self._target, force=self._force)
-        self.tmp = os.path.join(os.path.dirname(os.path.abspath(self.path)),
-                                f".fswlog-{uuid.uuid4().hex}.part")
+        self.path = check_output(self._target, force=self._force, inputs=self._inputs)
+        folder = os.path.dirname(os.path.abspath(self.path))
+        remove_stale_parts(folder)
+        self.tmp = os.path.join(folder, f".fswlog-{os.getpid()}-{uuid.uuid4().hex}.part")
         return self.tmp
 
     def discard(self) -> None:
@@ -60,23 +106,49 @@ class AtomicPath:
             if not os.path.exists(self.tmp):
                 raise FswlogError(f"nothing was written{self._what}", path=self.path)
             try:
-                os.replace(self.tmp, self.path)
+                self._publish()
                 return
+            except FileExistsError:
+                typ, exc = OutputExistsError, OutputExistsError(
+                    "exists (another process created it meanwhile); use --force to "
+                    "overwrite it", path=self.path)
             except OSError as err:
                 typ, exc = type(err), err
         with contextlib.suppress(OSError):
             os.unlink(self.tmp)
+        if isinstance(exc, OutputExistsError):
+            raise exc
         if isinstance(exc, OSError):
             raise FswlogError(f"cannot write{self._what}: {exc.strerror or exc}",
                               path=self.path) from exc
+
+    def _publish(self) -> None:
+        """Rename the temporary file into place; without *force* exclusively (a hard
+        link fails if the name exists; FileExistsError), falling back to a checked
+        rename on file systems without hard links."""
+        if self._force:
+            check_not_input(self.path, self._inputs)  # a link made meanwhile
+            os.replace(self.tmp, self.path)
+            return
+        try:
+            os.link(self.tmp, self.path)
+        except FileExistsError:
+            raise
+        except OSError:
+            if os.path.lexists(self.path):
+                raise FileExistsError(self.path) from None
+            os.replace(self.tmp, self.path)
+            return
+        os.unlink(self.tmp)
 
 
 class AtomicOutput:
     """:class:`AtomicPath` with the temporary file opened for writing (binary) as the
     context's value."""
 
-    def __init__(self, path: str | os.PathLike[str], *, force: bool = False) -> None:
-        self._path = AtomicPath(path, force=force)
+    def __init__(self, path: str | os.PathLike[str], *, force: bool = False,
+                 inputs: Iterable[PathArg | None] = ()) -> None:
+        self._path = AtomicPath(path, force=force, inputs=inputs)
         self._file: IO[bytes] | None = None
 
     def __enter__(self) -> IO[bytes]:
@@ -104,17 +176,53 @@ class AtomicOutput:
 
 
 def atomic_path(path: str | os.PathLike[str], *, force: bool = False,
-                what: str = "") -> AtomicPath:
+                what: str = "", inputs: Iterable[PathArg | None] = ()) -> AtomicPath:
     """A context giving a temporary path that becomes *path* on success
-    (:class:`AtomicPath`)."""
-    return AtomicPath(path, force=force, what=what)
+    (:class:`AtomicPath`); *path* may not be one of *inputs*."""
+    return AtomicPath(path, force=force, what=what, inputs=inputs)
 
 
-def atomic_output(path: str | os.PathLike[str], *, force: bool = False) -> AtomicOutput:
+def atomic_output(path: str | os.PathLike[str], *, force: bool = False,
+                  inputs: Iterable[PathArg | None] = ()) -> AtomicOutput:
     """A context giving a temporary file open for writing that becomes *path* on
     success, and is deleted on any error (:class:`AtomicOutput`). Refuses an existing
-    *path* unless *force*."""
-    return AtomicOutput(path, force=force)
+    *path* unless *force*, and any of *inputs* always."""
+    return AtomicOutput(path, force=force, inputs=inputs)
 
 
-__all__ = ["check_output", "atomic_path", "atomic_output", "AtomicPath", "AtomicOutput"]
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # exists, owned by someone else
+        return True
+    return True
+
+
+def remove_stale_parts(folder: str) -> list[str]:
+    """Remove the temporary files fswlog left in *folder* when it was killed: named
+    ``.fswlog-<pid>-<hex>.part`` (or ``.fswlog-<hex>.part``, fswlog 0.1), last written
+    before this process started, by a process that no longer runs. Returns their paths."""
+    removed = []
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return removed
+    for name in names:
+        m = _PART.match(name)
+        if m is None or (m.group(1) is not None and int(m.group(1)) == os.getpid()):
+            continue
+        p = os.path.join(folder, name)
+        try:
+            if os.lstat(p).st_mtime >= _STARTED or (m.group(1) and _alive(int(m.group(1)))):
+                continue
+            os.unlink(p)
+            removed.append(p)
+        except OSError:
+            continue
+    return removed
+
+
+__all__ = ["check_not_input", "check_output", "atomic_path", "atomic_output", "AtomicPath",
+           "AtomicOutput", "remove_stale_parts"]

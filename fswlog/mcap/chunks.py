@@ -3,6 +3,7 @@ index of a decompressed chunk."""
 
 from __future__ import annotations
 
+import os
 import struct
 import zlib
 from dataclasses import dataclass
@@ -38,32 +39,65 @@ class ChunkHeader:
         return cls(t0, t1, usize, ucrc, comp, dlen, 40 + clen)
 
 
-def decompress(compression: str, raw: bytes, uncompressed_size: int, where: str) -> bytes:
-    """The records of a chunk compressed with *compression* (``""``, ``zstd``, ``lz4``).
+#: A chunk may declare at least this many uncompressed bytes, whatever the file size.
+MIN_CHUNK_LIMIT = 256 << 20
+#: ... and up to this many times the size of the file that holds it.
+CHUNK_LIMIT_PER_FILE_BYTE = 64
+
+
+def chunk_limit(file_size: int) -> int:
+    """The most uncompressed bytes one chunk of a *file_size*-byte file may declare [B]:
+    ``max(256 MiB, 64 × file_size)``, at most a quarter of the physical memory."""
+    try:
+        memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        memory = 1 << 34
+    return min(max(MIN_CHUNK_LIMIT, CHUNK_LIMIT_PER_FILE_BYTE * file_size), memory // 4)
+
+
+def decompress(compression: str, raw: bytes, uncompressed_size: int, where: str,
+               file_size: int) -> bytes:
+    """The records of a chunk compressed with *compression* (``""``, ``zstd``, ``lz4``),
+    decompressed as a bounded stream: never more than the declared *uncompressed_size*
+    (itself capped by :func:`chunk_limit` of *file_size*) plus one byte is produced.
 
     Raises
     ------
     McapError
-        Undecodable data, or an unsupported compression.
+        A declared size over the limit, undecodable data, a size other than declared,
+        or an unsupported compression.
     """
+    limit = chunk_limit(file_size)
+    if uncompressed_size > limit:
+        raise McapError(f"chunk declares {uncompressed_size} uncompressed bytes, more than "
+                        f"fswlog allocates for a {file_size}-byte file ({limit}): the file "
+                        "is corrupt or a decompression bomb", where=where)
+    if compression not in ("", "zstd", "lz4"):
+        raise McapError(f"unsupported chunk compression {compression!r}", where=where)
     try:
         if compression == "":
-            return raw
-        if compression == "zstd":
-            return zstandard.ZstdDecompressor().decompress(raw,
-                                                           max_output_size=uncompressed_size)
-        if compression == "lz4":
+            data = raw
+        elif compression == "zstd":
+            with zstandard.ZstdDecompressor().stream_reader(raw) as r:
+                data = r.read(uncompressed_size + 1)
+        else:
             import lz4.frame  # optional: only other tools' files use it
 
-            return lz4.frame.decompress(raw)
+            data = lz4.frame.LZ4FrameDecompressor().decompress(
+                raw, max_length=uncompressed_size + 1)
     except Exception as err:  # noqa: BLE001 - zstd/lz4 raise their own error types
         raise McapError(f"cannot decompress {compression} chunk ({err}): the file is corrupt",
                         where=where) from err
-    raise McapError(f"unsupported chunk compression {compression!r}", where=where)
+    if len(data) != uncompressed_size:
+        raise McapError(f"chunk holds {'more than' if len(data) > uncompressed_size else len(data)}"
+                        f" uncompressed bytes, not the {uncompressed_size} it declares: the "
+                        "file is corrupt", where=where)
+    return data
 
 
-def chunk_data(body: bytes, where: str) -> tuple[ChunkHeader, bytes]:
-    """The header and the decompressed, CRC-checked records of a Chunk record *body*.
+def chunk_data(body: bytes, where: str, file_size: int) -> tuple[ChunkHeader, bytes]:
+    """The header and the decompressed, CRC-checked records of a Chunk record *body*
+    from a *file_size*-byte file (:func:`decompress`).
 
     Raises
     ------
@@ -72,8 +106,11 @@ def chunk_data(body: bytes, where: str) -> tuple[ChunkHeader, bytes]:
         malformed header).
     """
     head = ChunkHeader.parse(body)
+    if head.records_offset + head.compressed_size > len(body):
+        raise McapError("chunk records run past the end of the chunk record: the file is "
+                        "corrupt", where=where)
     raw = body[head.records_offset: head.records_offset + head.compressed_size]
-    data = decompress(head.compression, raw, head.uncompressed_size, where)
+    data = decompress(head.compression, raw, head.uncompressed_size, where, file_size)
     if head.uncompressed_crc != 0 and zlib.crc32(data) != head.uncompressed_crc:
         raise McapError("chunk CRC mismatch: the file is corrupt", where=where)
     return head, data

@@ -33,7 +33,17 @@ from .decode import (
     decode_chunk_records,
 )
 from .layout import MESSAGE_HEADER_SIZE
-from .records import MAGIC, Opcode, RawRecord, iter_buffer_records, iter_records, parse
+from .records import (
+    MAGIC,
+    SUMMARY_OPCODES,
+    Footer,
+    Opcode,
+    RawRecord,
+    iter_buffer_records,
+    iter_records,
+    parse,
+    read_footer,
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -149,12 +159,12 @@ def _with_file(path: str | os.PathLike[str], fn: Callable[[IO[bytes], str], T]) 
 _ChunkResult = tuple[int, list[Item] | None, bytes]
 
 
-def _chunk_job(body: bytes, where: str, decoders: dict[int, ChannelDecoder],
+def _chunk_job(body: bytes, where: str, file_size: int, decoders: dict[int, ChannelDecoder],
                skipped: set[int]) -> _ChunkResult:
     """Decompress and decode one chunk on a worker thread: (end time, items or None
     when the chunk defines schemas or channels, data)."""
     try:
-        head, data = chunk_data(body, where)
+        head, data = chunk_data(body, where, file_size)
     except (struct.error, UnicodeDecodeError, IndexError) as err:
         raise McapError(f"malformed chunk record: {err}", where=where) from err
     return head.end_time_ns, decode_chunk_records(data, dict(decoders), skipped), data
@@ -180,6 +190,10 @@ class _Scan:
         self.crc = 0
         self.in_summary = False
         self.saw_footer = False
+        self.footer: Footer | None = None  # the Footer the file ends with, if any
+        self.summary_from: int | None = None  # where the summary section starts
+        self.summary_crc = 0
+        self.records = 0
         self.truncated_at: int | None = None
         self.nchunks = 0
         self.last_time: int | None = None
@@ -198,8 +212,9 @@ class _Scan:
             if self.size == 0:
                 raise McapError("is empty (0 bytes), not an MCAP file")
             raise McapError("is not an MCAP file (bad magic bytes at byte 0)")
+        self.footer = read_footer(self.f, self.size)
         if self.hooks is None:
-            self.counts = _summary_counts(self.f, self.size)
+            self.counts = _summary_counts(self.f, self.size, self.footer)
         self.f.seek(8)
         self.crc = zlib.crc32(head)
         if self.workers > 1 and self.size > (4 << 20):
@@ -216,6 +231,13 @@ class _Scan:
                     break
             else:
                 end = walker.pos
+                if self.footer is not None:
+                    raise McapError(
+                        "the records do not walk to the footer: "
+                        + ("a record length runs past the end of the file" if walker.cut
+                           else "the records stop") + " although the file ends with a "
+                        f"footer (byte {self.footer.offset}) and the closing magic: the "
+                        "file is corrupt, not truncated", where=f"record at byte {end}")
                 if walker.tail[:8] != MAGIC or len(walker.tail) < 9:
                     self.truncated_at = end  # the records end without a closing magic
             self.drain()
@@ -230,9 +252,18 @@ class _Scan:
 
     def record(self, rec: RawRecord) -> None:
         crc_before = self.crc
+        op, body, where = rec.opcode, rec.body, rec.where
         if not self.in_summary:
             self.crc = zlib.crc32(rec.body, zlib.crc32(rec.header, self.crc))
-        op, body, where = rec.opcode, rec.body, rec.where
+        elif op != Opcode.FOOTER:
+            self.summary_crc = zlib.crc32(rec.body, zlib.crc32(rec.header, self.summary_crc))
+        self.records += 1
+        if self.records == 1 and op != Opcode.HEADER:
+            raise McapError("the first record is not a Header record: the file is corrupt",
+                            where=where)
+        if self.in_summary and op not in SUMMARY_OPCODES:
+            raise McapError(f"a record with opcode 0x{op:02x} in the summary section: the "
+                            "file is corrupt", where=where)
         try:
             if op in (Opcode.SCHEMA, Opcode.CHANNEL):
                 self.definition(op, body)
@@ -256,16 +287,35 @@ class _Scan:
                     raise McapError("data section CRC mismatch: the file is corrupt",
                                     where=where)
                 self.in_summary = True
+                self.summary_from = rec.end
             elif op == Opcode.FOOTER:
+                self.footer_record(rec)
                 self.saw_footer = True
         except McapError:
             raise
         except (struct.error, UnicodeDecodeError, ValueError, IndexError, KeyError) as err:
             raise McapError(f"malformed record (opcode 0x{op:02x}): {err}", where=where) from err
 
+    def footer_record(self, rec: RawRecord) -> None:
+        """The Footer: a Data End before it, its summary offset and CRC."""
+        if self.summary_from is None:
+            raise McapError("footer without a Data End record before it: the file is corrupt",
+                            where=rec.where)
+        start, _offsets, crc = struct.unpack_from("<QQI", rec.body, 0)
+        if start not in (0, self.summary_from) or (start == 0) != (rec.offset
+                                                                 == self.summary_from):
+            raise McapError(f"the footer's summary_start {start} does not point at the "
+                            f"summary section (byte {self.summary_from}): the file is "
+                            "corrupt", where=rec.where)
+        if crc and zlib.crc32(rec.body[:16], zlib.crc32(rec.header, self.summary_crc)) != crc:
+            raise McapError("summary CRC mismatch: the file is corrupt", where=rec.where)
+
     def closing_magic(self, pos: int) -> None:
         """After the footer: the closing magic, or what is left of it."""
         tail = self.f.read(8)
+        if tail == MAGIC and pos + 8 != self.size:
+            raise McapError(f"{self.size - pos - 8} byte(s) after the closing magic bytes: "
+                            "the file is corrupt", where=f"byte {pos + 8}")
         if tail != MAGIC:
             if MAGIC.startswith(tail):
                 self.truncated_at = pos + len(tail)
@@ -309,11 +359,11 @@ class _Scan:
             self.drain()
             if self.stopped():
                 return
-            head, data = chunk_data(body, where)
+            head, data = chunk_data(body, where, self.size)
             self.apply_chunk(body, data, head.end_time_ns)
         else:
             self.pending.append((body, where, self.pool.submit(
-                _chunk_job, body, where, self.decoders, self.skipped)))
+                _chunk_job, body, where, self.size, self.decoders, self.skipped)))
             while len(self.pending) > 2 * self.workers and not self.stopped():
                 self.finish_one()
 
@@ -348,7 +398,7 @@ class _Scan:
         for b, w, _fu in rest:
             if self.stopped():
                 return
-            head, d = chunk_data(b, w)
+            head, d = chunk_data(b, w, self.size)
             self.apply_chunk(b, d, head.end_time_ns)
 
     def drain(self) -> None:
@@ -379,16 +429,6 @@ class _Scan:
             at = truncated_at if truncated_at is not None else pos
             raise McapError(f"is truncated at byte {at} before any complete data (no chunk, "
                             "no message)")
-        if not self.saw_footer:
-            if self.in_summary:
-                lost = "; every data record was read (only the summary or footer is missing)"
-            else:
-                lost = "" if self.last_time is None else (
-                    f"; data after log time {self.last_time / 1e9:.6f} s is lost")
-            at = truncated_at if truncated_at is not None else pos
-            warn(f"truncated at byte {at} (no footer): kept {self.nchunks} complete "
-                 f"chunk(s){lost}", path=self.path)
-            truncated_at = at
         columns: dict[str, dict[str, np.ndarray]] = {}
         text_columns: dict[str, list[list[str]]] = {}
         for cid, dec in self.decoders.items():
@@ -401,6 +441,16 @@ class _Scan:
             res = dec.result()
             if res:
                 columns[topic] = res
+        if not self.saw_footer:
+            if self.in_summary:
+                lost = "; every data record was read (only the summary or footer is missing)"
+            else:
+                lost = loss_text({t: int(c["log_time_ns"][-1]) for t, c in columns.items()
+                                  if len(c["log_time_ns"])}, self.last_time)
+            at = truncated_at if truncated_at is not None else pos
+            warn(f"truncated at byte {at} (no footer): kept {self.nchunks} complete "
+                 f"chunk(s){lost}", path=self.path)
+            truncated_at = at
         unknown = {self.channels[c].topic if c in self.channels else f"channel {c}": n
                    for c, n in self.unknown_counts.items()}
         return McapContents(path=self.path, channels=self.channels, columns=columns,
@@ -410,23 +460,30 @@ class _Scan:
                             size_bytes=self.size)
 
 
-def _summary_counts(f: IO[bytes], size: int) -> dict[int, int]:
+def loss_text(last_ns: dict[str, int], overall_ns: int | None) -> str:
+    """``"; data after log time … is lost"`` for a file cut short: per channel, from the
+    last log time kept of each (*last_ns*, topic → [ns]), else the last chunk's end
+    (*overall_ns*); ``""`` when nothing was kept."""
+    if last_ns:
+        per = ", ".join(f"{t / 1e9:.9g} s on {topic}" for topic, t in sorted(last_ns.items()))
+        return f"; data after log time {per} is lost"
+    if overall_ns is None:
+        return ""
+    return f"; data after log time {overall_ns / 1e9:.9g} s is lost"
+
+
+def _summary_counts(f: IO[bytes], size: int, footer: Footer | None) -> dict[int, int]:
     """Per-channel message counts from the Statistics record of the summary (to
-    preallocate); empty when the file has no (valid) footer or statistics."""
+    preallocate, at most one message per 8 bytes of the file); empty when the file has
+    no (valid) footer or statistics."""
     try:
-        if size < 8 + 37 + 8:
+        if footer is None or not footer.summary_start or footer.summary_start >= footer.offset:
             return {}
-        f.seek(size - 8 - 29)
-        foot = f.read(29 + 8)
-        if foot[-8:] != MAGIC or foot[0] != Opcode.FOOTER:
-            return {}
-        summary_start, _so_start = struct.unpack_from("<QQ", foot, 9)
-        (summary_crc,) = struct.unpack_from("<I", foot, 25)
-        if not summary_start or summary_start >= size - 8 - 29:
-            return {}
-        f.seek(summary_start)
-        data = f.read(size - 8 - 29 - summary_start)
-        if summary_crc and zlib.crc32(foot[:25], zlib.crc32(data)) != summary_crc:
+        f.seek(footer.summary_start)
+        data = f.read(footer.offset - footer.summary_start)
+        f.seek(footer.offset)
+        foot = f.read(25)
+        if footer.summary_crc and zlib.crc32(foot, zlib.crc32(data)) != footer.summary_crc:
             return {}  # a damaged summary is not trusted for allocation sizes
         for op, start, length in iter_buffer_records(data):
             if op == Opcode.STATISTICS:
@@ -436,7 +493,7 @@ def _summary_counts(f: IO[bytes], size: int) -> dict[int, int]:
                 out = {}
                 for i in range(n_bytes // 10):
                     cid, cnt = struct.unpack_from("<HQ", body, 46 + 10 * i)
-                    if cnt <= total and cnt < (1 << 34):
+                    if cnt <= total and cnt <= size // 8:
                         out[cid] = cnt
                 return out
     except (OSError, struct.error, ValueError):

@@ -23,8 +23,41 @@ MAGIC = b"\x89MCAP0\r\n"
 #: Bytes before a record's body: opcode (u8) and body length (u64).
 RECORD_HEADER_SIZE = 9
 
-__all__ = ["MAGIC", "Opcode", "RawRecord", "RecordWalker", "iter_records", "parse",
-           "iter_buffer_records"]
+#: The records a summary section may hold (and the Footer that ends it).
+SUMMARY_OPCODES = frozenset({Opcode.SCHEMA, Opcode.CHANNEL, Opcode.CHUNK_INDEX,
+                             Opcode.ATTACHMENT_INDEX, Opcode.METADATA_INDEX,
+                             Opcode.STATISTICS, Opcode.SUMMARY_OFFSET, Opcode.FOOTER})
+
+#: A Footer record: opcode, length, summary_start, summary_offset_start, summary_crc.
+FOOTER_SIZE = RECORD_HEADER_SIZE + 20
+
+__all__ = ["FOOTER_SIZE", "MAGIC", "SUMMARY_OPCODES", "Footer", "Opcode", "RawRecord", "RecordWalker",
+           "iter_records", "parse", "iter_buffer_records", "read_footer"]
+
+
+@dataclass(frozen=True, slots=True)
+class Footer:
+    """The Footer record a file ends with (before the closing magic)."""
+
+    offset: int
+    summary_start: int
+    summary_offset_start: int
+    summary_crc: int
+
+
+def read_footer(stream: IO[bytes], size: int) -> Footer | None:
+    """The Footer at the end of *stream* (*size* bytes long), or None when the file does
+    not end with a Footer record and the closing magic. Such a file claims to be
+    complete: records that do not walk to its footer are corruption, not a cut."""
+    if size < len(MAGIC) + FOOTER_SIZE + len(MAGIC):
+        return None
+    stream.seek(size - len(MAGIC) - FOOTER_SIZE)
+    tail = stream.read(FOOTER_SIZE + len(MAGIC))
+    if tail[-8:] != MAGIC or tail[0] != Opcode.FOOTER or \
+            struct.unpack_from("<Q", tail, 1)[0] != 20:
+        return None
+    start, offsets, crc = struct.unpack_from("<QQI", tail, RECORD_HEADER_SIZE)
+    return Footer(size - len(MAGIC) - FOOTER_SIZE, start, offsets, crc)
 
 
 @dataclass(frozen=True, slots=True)

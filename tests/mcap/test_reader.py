@@ -134,7 +134,7 @@ class TestBadInputs:
         msgs = [str(w.message) for w in rec if issubclass(w.category, FswlogWarning)]
         assert len(msgs) == 1
         assert msgs[0] == (f"{p}: truncated at byte {ci.chunk_start_offset} (no footer): "
-                           "kept 6 complete chunk(s); data after log time 0.230000 s is lost")
+                           "kept 6 complete chunk(s); data after log time 0.23 s on /weld is lost")
         assert c.truncated_at == ci.chunk_start_offset
         assert c.chunks == 6
         for name, arr in cols.items():
