@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import functools
 import os
+import signal
 import sys
+import threading
 import warnings
 from collections.abc import Callable
 from typing import Any, TextIO, TypeVar
@@ -35,13 +37,24 @@ def _show_warning(message: Warning | str, category: type[Warning], filename: str
         click.echo(f"warning: {category.__name__}: {message}", err=True)
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C so every output's temporary file is removed."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:  # noqa: ARG001
+    raise Terminated
+
+
 def handle_errors(func: Callable[..., Any]) -> Callable[..., Any]:
-    """Run a command; turn FswlogError into one stderr line and its exit code."""
+    """Run a command; turn FswlogError into one stderr line and its exit code. SIGTERM
+    is handled like Ctrl-C (temporary files removed; exit 143)."""
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         warnings.showwarning = _show_warning
         warnings.simplefilter("default")
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, _on_sigterm)
         try:
             return func(*args, **kwargs)
         except FswlogError as err:
@@ -53,6 +66,9 @@ def handle_errors(func: Callable[..., Any]) -> Callable[..., Any]:
             name = f"{err.filename}: " if err.filename else ""
             click.echo(f"error: {name}{err.strerror or err}", err=True)
             sys.exit(1)
+        except Terminated:
+            click.echo("error: terminated", err=True)
+            sys.exit(128 + signal.SIGTERM)
         except KeyboardInterrupt:
             click.echo("error: interrupted", err=True)
             sys.exit(130)

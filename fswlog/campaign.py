@@ -14,7 +14,7 @@ from . import view as view_mod
 from .errors import FswlogError, InputError, OutputExistsError
 from .ingest import ingest
 from .io.suffixes import is_mcap, log_stem
-from .outputs import atomic_output
+from .outputs import atomic_output, check_unique_outputs
 from .parallel import map_files
 from .replay import replay_file
 
@@ -87,6 +87,7 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
     if not sources:
         raise InputError("holds no weld logs (.csv, .csv.gz, .parquet, .mat, .mf4, .mcap)",
                          path=folder)
+    check_unique_outputs((s, o) for s in sources for o in outputs_of(s, out_dir))
     if not force:  # one error before any work, not one per weld after it
         planned = [o for s in sources for o in outputs_of(s, out_dir)]
         planned += [os.path.join(out_dir, n) for n in REPORT_FILES]

@@ -60,8 +60,8 @@ def ingest(raw_path: str, output: str, *, meta: str | None = None, mapping: str 
     defaults. Parameters and provenance (source name, size, SHA-256, fswlog version)
     travel as metadata records; *attach_source* stores the raw file as an attachment.
     """
-    check_not_input(output, [raw_path])
     exp_file = meta or sidecar_toml(raw_path)
+    check_not_input(output, [raw_path, exp_file, mapping])
     exp = params_mod.load(exp_file) if exp_file else params_mod.Experiment()
     if overrides:
         exp = params_mod.with_overrides(exp, list(overrides))

@@ -54,6 +54,24 @@ def check_not_input(output: PathArg | None, inputs: Iterable[PathArg | None]) ->
             raise InputError(f"output would overwrite the input {src}", path=out)
 
 
+def check_unique_outputs(planned: Iterable[tuple[PathArg, PathArg]]) -> None:
+    """Refuse a run whose ``(input, output)`` pairs give two inputs the same output
+    (``a.csv`` and ``a.csv.gz`` both → ``a.replay.mcap``), before any work.
+
+    Raises
+    ------
+    InputError
+        Naming the output and both inputs.
+    """
+    seen: dict[str, str] = {}
+    for src, out in planned:
+        key = os.path.normcase(os.path.abspath(os.fspath(out)))
+        first = seen.setdefault(key, os.fspath(src))
+        if first != os.fspath(src):
+            raise InputError(f"{first} and {os.fspath(src)} would both write this output "
+                             "(the same file stem); rename one of them", path=os.fspath(out))
+
+
 def check_output(path: PathArg, *, force: bool = False,
                  inputs: Iterable[PathArg | None] = ()) -> str:
     """The output path, if it may be written: none of *inputs*, not a directory, not an
@@ -224,5 +242,5 @@ def remove_stale_parts(folder: str) -> list[str]:
     return removed
 
 
-__all__ = ["check_not_input", "check_output", "atomic_path", "atomic_output", "AtomicPath",
+__all__ = ["check_not_input", "check_output", "check_unique_outputs", "atomic_path", "atomic_output", "AtomicPath",
            "AtomicOutput", "remove_stale_parts"]

@@ -29,13 +29,14 @@ from .dataset import (
     WeldLog,
     check_not_input,
     load,
+    sidecar_toml,
     write_mcap,
     zero_order_hold,
 )
 from .errors import FswlogError, InputError, VerificationError
 from .io.suffixes import is_mcap, log_stem
 from .mcap import FSWLOG_SCHEMAS, ChannelInfo, McapContents, ScanHooks, Writer, scan
-from .outputs import atomic_output
+from .outputs import atomic_output, check_unique_outputs
 from .parallel import map_ordered
 from .signals import (
     CONTROLLER_REQUIRED,
@@ -766,6 +767,7 @@ def replay_file(file: str, output: str | None, *, meta: str | None = None,
     (``outcome.verify_error``), not raised."""
     if output is None and not do_verify:
         raise InputError("nothing to do: give an output file or ask to verify", path=file)
+    check_not_input(output, [file, meta, None if is_mcap(file) else sidecar_toml(file)])
     if is_mcap(file) and not resample:
         streamed = stream_replay(file, output, meta=meta, overrides=overrides, engine=engine,
                                  mode=mode, do_verify=do_verify, tolerance=tolerance,
@@ -795,10 +797,7 @@ def replay_files(files: list[str], out_dir: str | None, *, jobs: int | None = 0,
     items: list[tuple[str, str | None]] = [
         (f, None if out_dir is None else os.path.join(out_dir, log_stem(f) + ".replay.mcap"))
         for f in files]
-    outs = [o for _f, o in items if o]
-    if len(set(outs)) != len(outs):
-        raise InputError("two inputs would write the same output name; replay them "
-                         "separately", path=out_dir)
+    check_unique_outputs((f, o) for f, o in items if o)
     done = [0]
 
     def finished(i: int, _r: Any) -> None:

@@ -921,7 +921,7 @@ def save(paths: Sequence[str | os.PathLike[str]], out: str | os.PathLike[str], *
     (with the roots they were logged under)."""
     from .dataset import check_not_input
 
-    check_not_input(out, list(paths))
+    check_not_input(out, [*paths, meta])
     _check_output(out, force=force)  # before the replays, not after
     rec, prepared = _open(paths, meta=meta, overrides=overrides, compare=compare, mode=mode,
                           engine=engine, recording_id=recording_id, jobs=jobs,
