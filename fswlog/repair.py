@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from typing import IO
 
 from mcap.records import Attachment, Channel, Metadata, Schema
+import numpy as np
 
 from . import mcap
 from .errors import FswlogError, McapError
@@ -117,7 +118,9 @@ class _Kept:
 
     offset: int
     opcode: int
+    end: int  # the offset after the record
     body: bytes | None = None  # a chunk body whose header times were corrected
+    verified: bool = False  # its own CRC passed
 
 
 class _Plan:
@@ -130,6 +133,7 @@ class _Plan:
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, Channel] = {}
         self.unverified: list[tuple[int, str]] = []  # records only the data CRC confirms
+        self.after_chunk: dict[int, tuple[np.ndarray, np.ndarray]] | None = None
         self.valid_file = False
 
     # -- pass 1 ------------------------------------------------------------------------
@@ -147,6 +151,7 @@ class _Plan:
                 if in_summary:
                     if rec.opcode == Opcode.FOOTER:
                         saw_footer = True
+                        self.footer_record(rec)
                         break
                     continue
                 if rec.opcode == Opcode.DATA_END:
@@ -159,13 +164,20 @@ class _Plan:
                         data_crc_ok = False
                     continue
                 crc = zlib.crc32(rec.body, zlib.crc32(rec.header, crc))
+                if rec.opcode != Opcode.MESSAGE_INDEX:
+                    self.after_chunk = None
                 try:
                     self.record(rec)
                 except (struct.error, UnicodeDecodeError, ValueError, McapError) as err:
                     msg = err.message if isinstance(err, McapError) else str(err)
+                    self.drop_suspect(rec.offset)
                     res.dropped.append(f"{rec.where}: malformed record (opcode "
                                        f"0x{rec.opcode:02x}): {msg}")
-            if saw_footer or in_summary and walker.tail[:8] == mcap.MAGIC:
+            if saw_footer:
+                break
+            if in_summary and walker.tail[:8] == mcap.MAGIC:
+                res.notes.append(f"byte {walker.pos}: the closing magic follows no Footer "
+                                 "record: the summary was written anew")
                 break
             if self.footer is None:
                 if walker.cut or len(walker.tail) < 9 or walker.tail[:8] != mcap.MAGIC:
@@ -173,6 +185,7 @@ class _Plan:
                     res.summary_only = in_summary
                 break
             nxt = self.resume_point(walker.pos)
+            self.drop_suspect(walker.pos)
             res.dropped.append(
                 f"record at byte {walker.pos}: its length runs past the records although the "
                 f"file ends with a footer (byte {self.footer.offset}): the file is corrupt; "
@@ -187,11 +200,49 @@ class _Plan:
         self.check_definitions()
         self.valid_file = saw_footer and res.truncated_at is None
 
+    def footer_record(self, rec: RawRecord) -> None:
+        """The Footer must be 20 bytes and followed by the closing magic, at the end."""
+        if len(rec.body) != 20 or self.footer is None or self.footer.offset != rec.offset:
+            self.res.notes.append(f"{rec.where}: a malformed Footer (not 20 bytes followed "
+                                  "by the closing magic at the end of the file): the "
+                                  "summary was written anew")
+
+    def drop_suspect(self, pos: int) -> None:
+        """The walk broke at *pos*: the record before it may carry the damaged length.
+        It is dropped unless its own CRC vouches for it (a chunk, an attachment)."""
+        if not self.keep:
+            return
+        last = self.keep[-1]
+        if last.end != pos or last.verified:
+            return
+        self.res.dropped.append(f"record at byte {last.offset}: the record before the damaged one (opcode "
+                                f"0x{last.opcode:02x}), its length may be what is damaged: "
+                                "not kept")
+        self.unverified = [(i, w) for i, w in self.unverified if i != len(self.keep) - 1]
+        self.keep.pop()
+
+    def message_index(self, rec: RawRecord) -> None:
+        """A Message Index must follow its chunk and match it (it is written anew)."""
+        if self.after_chunk is None:
+            self.res.dropped.append(f"{rec.where}: a message index record that follows no "
+                                    "chunk: not kept")
+            return
+        (cid, n) = struct.unpack_from("<HI", rec.body, 0)
+        pairs = np.frombuffer(rec.body, dtype="<u8", count=2 * (n // 16),
+                              offset=6).reshape(-1, 2) if n % 16 == 0 else None
+        want = self.after_chunk.get(cid)
+        if pairs is None or want is None or len(pairs) != len(want[0]) or not (
+                np.array_equal(pairs[:, 0], want[0]) and np.array_equal(pairs[:, 1], want[1])):
+            self.res.notes.append(f"{rec.where}: the message index of channel {cid} does not "
+                                  "match its chunk (written anew)")
+
     def record(self, rec: RawRecord) -> None:
         op, body, res = rec.opcode, rec.body, self.res
-        if op in (Opcode.SCHEMA, Opcode.CHANNEL):
+        if op == Opcode.MESSAGE_INDEX:
+            self.message_index(rec)
+        elif op in (Opcode.SCHEMA, Opcode.CHANNEL):
             self.definition(op, body)
-            self.keep.append(_Kept(rec.offset, op))
+            self.keep.append(_Kept(rec.offset, op, rec.end))
         elif op == Opcode.CHUNK:
             try:
                 head, data = mcap.chunk_data(body, rec.where, self.size)
@@ -203,6 +254,12 @@ class _Plan:
                 if inner_op in (Opcode.SCHEMA, Opcode.CHANNEL):
                     self.definition(inner_op, data[start: start + length])
             index = message_index(data)
+            undefined = sorted(set(index) - set(self.channels))
+            if undefined:
+                res.dropped.append(f"chunk at byte {rec.offset}: holds messages of channel(s) "
+                                   f"{undefined}, not defined before it: not kept")
+                return
+            self.after_chunk = index
             fixed = None
             if index:
                 t0 = min(int(lt.min()) for lt, _o in index.values())
@@ -211,14 +268,19 @@ class _Plan:
                     fixed = struct.pack("<QQ", t0, t1) + body[16:]
                     res.notes.append(f"chunk at byte {rec.offset}: its header's message "
                                        "times disagree with its messages (corrected)")
-            self.keep.append(_Kept(rec.offset, op, fixed))
+            self.keep.append(_Kept(rec.offset, op, rec.end, fixed,
+                                   verified=head.uncompressed_crc != 0))
         elif op == Opcode.MESSAGE:
-            struct.unpack_from("<HIQQ", body, 0)
-            self.keep.append(_Kept(rec.offset, op))
+            (cid,) = struct.unpack_from("<HIQQ", body, 0)[:1]
+            if cid not in self.channels:
+                res.dropped.append(f"{rec.where}: a message on channel {cid}, not defined "
+                                   "before it: not kept")
+                return
+            self.keep.append(_Kept(rec.offset, op, rec.end))
             self.unverified.append((len(self.keep) - 1, "message outside chunks"))
         elif op == Opcode.METADATA:
             m = mcap.parse(Metadata, body)
-            self.keep.append(_Kept(rec.offset, op))
+            self.keep.append(_Kept(rec.offset, op, rec.end))
             self.unverified.append((len(self.keep) - 1, f"metadata {m.name!r}"))
         elif op == Opcode.ATTACHMENT:
             a = mcap.parse(Attachment, body)
@@ -226,10 +288,11 @@ class _Plan:
             if stored != 0 and zlib.crc32(body[:-4]) != stored:
                 res.dropped.append(f"{rec.where}: attachment {a.name!r} failed its CRC")
                 return
-            self.keep.append(_Kept(rec.offset, op))
+            self.keep.append(_Kept(rec.offset, op, rec.end, verified=stored != 0))
             if stored == 0:
                 self.unverified.append((len(self.keep) - 1, f"attachment {a.name!r}"))
-        elif op not in (Opcode.HEADER, Opcode.MESSAGE_INDEX):
+        elif op != Opcode.HEADER:
+            self.drop_suspect(rec.offset)
             res.dropped.append(f"{rec.where}: a record with opcode 0x{op:02x}, unknown in the "
                                "data section: not kept")
 
@@ -289,7 +352,8 @@ class _Plan:
         for _i, w in self.unverified:
             kinds[w] = kinds.get(w, 0) + 1
         whats = ", ".join(w if n == 1 else f"{n} × {w}" for w, n in kinds.items()) or "none"
-        if self.res.dropped or resumed:
+        explained = any("CRC" in d for d in self.res.dropped)
+        if explained and not resumed:
             self.res.notes.append("the data section CRC fails, explained by the damage "
                                   "above; the records without a CRC of their own "
                                   f"({whats}) could not be verified separately")

@@ -291,7 +291,10 @@ class _Scan:
             elif op == Opcode.FOOTER:
                 self.footer_record(rec)
                 self.saw_footer = True
-        except McapError:
+        except McapError as err:
+            if err.where is None:
+                raise McapError(f"malformed record (opcode 0x{op:02x}): {err.message}",
+                                where=where) from err
             raise
         except (struct.error, UnicodeDecodeError, ValueError, IndexError, KeyError) as err:
             raise McapError(f"malformed record (opcode 0x{op:02x}): {err}", where=where) from err
