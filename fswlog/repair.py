@@ -134,6 +134,7 @@ class _Plan:
         self.channels: dict[int, Channel] = {}
         self.unverified: list[tuple[int, str]] = []  # records only the data CRC confirms
         self.after_chunk: dict[int, tuple[np.ndarray, np.ndarray]] | None = None
+        self.after_dropped = False  # the indexes of a dropped chunk go with it
         self.valid_file = False
 
     # -- pass 1 ------------------------------------------------------------------------
@@ -165,7 +166,7 @@ class _Plan:
                     continue
                 crc = zlib.crc32(rec.body, zlib.crc32(rec.header, crc))
                 if rec.opcode != Opcode.MESSAGE_INDEX:
-                    self.after_chunk = None
+                    self.after_chunk, self.after_dropped = None, False
                 try:
                     self.record(rec)
                 except (struct.error, UnicodeDecodeError, ValueError, McapError) as err:
@@ -224,6 +225,8 @@ class _Plan:
     def message_index(self, rec: RawRecord) -> None:
         """A Message Index must follow its chunk and match it (it is written anew)."""
         if self.after_chunk is None:
+            if self.after_dropped:
+                return
             self.res.dropped.append(f"{rec.where}: a message index record that follows no "
                                     "chunk: not kept")
             return
@@ -244,6 +247,7 @@ class _Plan:
             self.definition(op, body)
             self.keep.append(_Kept(rec.offset, op, rec.end))
         elif op == Opcode.CHUNK:
+            self.after_dropped = True  # until it is kept
             try:
                 head, data = mcap.chunk_data(body, rec.where, self.size)
             except (McapError, struct.error, UnicodeDecodeError) as err:

@@ -134,3 +134,112 @@ def test_existing_output_and_cli(tmp_path, good):
     r = CliRunner().invoke(main, ["repair", str(tmp_path / "missing.mcap"), "-o",
                                   str(tmp_path / "z.mcap")])
     assert r.exit_code == 1 and r.stderr.startswith("error: ") and "Traceback" not in r.stderr
+
+
+def _metadata_flip(raw: bytes, old: bytes, new: bytes) -> bytes:
+    i = raw.index(old)
+    return raw[:i] + new + raw[i + len(old):]
+
+
+def test_data_section_crc_mismatch_is_a_named_loss(tmp_path):
+    """Issue #15 item 8: one byte of metadata changed (no chunk CRC covers it): the data
+    section CRC fails, repair does not call the file intact and does not keep the
+    unverifiable metadata."""
+    from fswlog.mcap.validate import validate
+    from fswlog.mcap.writer import Writer
+
+    p = tmp_path / "m.mcap"
+    with open(p, "wb") as f:
+        w = Writer(f)
+        sid = w.add_schema("s", b"", "jsonschema")
+        cid = w.add_channel("/x", sid, message_encoding="json")
+        w.write_messages(cid, [1, 2], [b"{}", b"{}"])
+        w.add_metadata("parameters", {"twin.K_i": "1000.0"})
+        w.finish()
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(_metadata_flip(p.read_bytes(), b"1000.0", b"9000.0"))
+    with pytest.raises(McapError, match="data section CRC mismatch"):
+        mcap.read(bad)
+    res = repair(str(bad), str(tmp_path / "fixed.mcap"))
+    assert not res.intact
+    text = "\n".join(res.lines())
+    assert "data section CRC fails" in text and "metadata 'parameters'" in text
+    validate(tmp_path / "fixed.mcap")
+    assert mcap.read(tmp_path / "fixed.mcap").metadata == {}
+
+
+def test_corrupt_summary_is_named(tmp_path, good):
+    from tests.mcap.samples import footer
+
+    raw = bytearray(good.read_bytes())
+    raw[footer(bytes(raw))[0] + 30] ^= 0x01
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(raw))
+    res = repair(str(bad), str(tmp_path / "fixed.mcap"))
+    assert not res.intact and any("summary CRC mismatch" in n for n in res.notes)
+    assert dataset.read_mcap(tmp_path / "fixed.mcap").n_rows == 40000
+
+
+def test_flipped_length_resumes_at_the_next_indexed_chunk(tmp_path, good):
+    """Issue #15 item 3: repair names the corruption (not a truncation) and keeps the
+    chunks after it, found through the CRC-valid summary."""
+    from mcap.reader import make_reader
+
+    raw = bytearray(good.read_bytes())
+    with open(good, "rb") as f:
+        cis = make_reader(f).get_summary().chunk_indexes
+    raw[cis[2].chunk_start_offset + 6] ^= 0x10
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(raw))
+    res = repair(str(bad), str(tmp_path / "fixed.mcap"))
+    assert res.truncated_at is None and not res.intact
+    assert any(f"record at byte {cis[2].chunk_start_offset}" in d and "corrupt" in d
+               for d in res.dropped)
+    assert res.kept_chunks == len(cis) - 1
+
+
+def test_valid_file_without_data_is_copied(tmp_path):
+    """Issue #15 item 10: a valid file without channels is not "nothing to recover"."""
+    from tests.conformance.builders import no_data
+
+    p = tmp_path / "nd.mcap"
+    p.write_bytes(no_data())
+    res = repair(str(p), str(tmp_path / "out.mcap"))
+    assert res.intact
+
+
+def test_only_chunk_failing_its_crc_names_the_crc(tmp_path):
+    from tests.conformance.builders import Options, official, record_offsets
+
+    raw = bytearray(official(Options(attachments=False, metadata=False)))
+    chunks = [o for o, op, _n in record_offsets(bytes(raw)) if op == 0x06]
+    for off in chunks:
+        raw[off + 9 + 60] ^= 0x01
+    p = tmp_path / "c.mcap"
+    p.write_bytes(bytes(raw))
+    res = repair(str(p), str(tmp_path / "out.mcap"))  # the definitions survive
+    assert not res.intact and res.kept_messages == 0
+    assert all("chunk CRC mismatch" in d for d in res.dropped[:len(chunks)])
+
+
+def test_output_through_a_link_to_the_input_is_refused(tmp_path, good):
+    """Issue #15 item 5: not even --force writes over the input through a link."""
+    from fswlog.errors import InputError
+
+    (tmp_path / "sym.mcap").symlink_to(good)
+    (tmp_path / "hard.mcap").hardlink_to(good)
+    before = good.read_bytes()
+    for link in ("sym.mcap", "hard.mcap"):
+        with pytest.raises(InputError, match="would overwrite the input"):
+            repair(str(good), str(tmp_path / link), force=True)
+    assert good.read_bytes() == before
+
+
+def test_loss_is_reported_per_channel(tmp_path, good):
+    """Issue #15 item 11: the loss names each channel's last kept time."""
+    raw = good.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(raw[: int(len(raw) * 0.6)])
+    res = repair(str(cut), str(tmp_path / "fixed.mcap"))
+    text = "\n".join(res.lines())
+    assert "s on /weld," in text and "s on /weld/temperature_c is lost" in text

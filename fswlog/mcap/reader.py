@@ -39,6 +39,7 @@ from .records import (
     Footer,
     Opcode,
     RawRecord,
+    ShortRecordError,
     iter_buffer_records,
     iter_records,
     parse,
@@ -291,10 +292,10 @@ class _Scan:
             elif op == Opcode.FOOTER:
                 self.footer_record(rec)
                 self.saw_footer = True
-        except McapError as err:
-            if err.where is None:
-                raise McapError(f"malformed record (opcode 0x{op:02x}): {err.message}",
-                                where=where) from err
+        except ShortRecordError as err:
+            raise McapError(f"malformed record (opcode 0x{op:02x}): {err.message}",
+                            where=where) from err
+        except McapError:
             raise
         except (struct.error, UnicodeDecodeError, ValueError, IndexError, KeyError) as err:
             raise McapError(f"malformed record (opcode 0x{op:02x}): {err}", where=where) from err

@@ -131,6 +131,11 @@ def iter_buffer_records(data: bytes) -> Iterator[tuple[int, int, int]]:
         pos += RECORD_HEADER_SIZE + length
 
 
+class ShortRecordError(McapError):
+    """A record body ends before its fields (raised by :func:`parse` without a place:
+    the caller adds the record's)."""
+
+
 class _Body:
     """A file-like reader over one record body for mcap's ReadDataStream."""
 
@@ -145,7 +150,7 @@ class _Body:
             n = len(self._b) - self._i
         out = self._b[self._i:self._i + n]
         if len(out) < n:
-            raise McapError("record shorter than its fields")
+            raise ShortRecordError("record shorter than its fields")
         self._i += n
         return out
 
@@ -164,7 +169,7 @@ def parse(record_type: _Readable[R_co], body: bytes) -> R_co:
 
     Raises
     ------
-    McapError
+    ShortRecordError
         The body is shorter than the record's fields.
     """
     return record_type.read(ReadDataStream(cast("IO[bytes]", _Body(body))))
