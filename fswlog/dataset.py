@@ -587,7 +587,7 @@ def _column_names(meta: dict[str, str]) -> list[str] | None:
     """The ``columns`` list of an extra channel's metadata (None if missing or bad)."""
     try:
         names = json.loads(meta.get("columns", ""))
-    except ValueError:
+    except (ValueError, RecursionError):
         return None
     if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
         return None

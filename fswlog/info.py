@@ -126,12 +126,24 @@ def file_info(path: str | os.PathLike[str]) -> FileInfo:
             fields = tuple(k for k in cols if k not in ("log_time_ns",))
         elif ch.topic in c.unknown:
             undecoded = c.unknown[ch.topic]
-        columns = json.loads(ch.metadata["columns"]) if "columns" in ch.metadata else None
+        columns = _column_names(ch.metadata)
         channels.append(ChannelSummary(ch.topic, ch.schema_name, ch.message_encoding, timing,
                                        fields, undecoded, ch.metadata.get("fswlog.role"),
                                        columns))
     return FileInfo(p, c.size_bytes, c.chunks, c.truncated_at, tuple(channels), c.metadata,
                     tuple(c.attachments))
+
+
+def _column_names(meta: dict[str, str]) -> list[str] | None:
+    """The ``columns`` list of a channel's metadata; None when missing or not a JSON list
+    of names (another tool's metadata, or damage)."""
+    try:
+        names = json.loads(meta["columns"]) if "columns" in meta else None
+    except (ValueError, RecursionError):
+        return None
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        return None
+    return names
 
 
 def describe(path: str | os.PathLike[str]) -> dict[str, Any]:
