@@ -222,7 +222,7 @@ def remove_stale_parts(folder: str) -> list[str]:
     """Remove the temporary files fswlog left in *folder* when it was killed: named
     ``.fswlog-<pid>-<hex>.part`` (or ``.fswlog-<hex>.part``, fswlog 0.1), last written
     before this process started, by a process that no longer runs. Returns their paths."""
-    removed = []
+    removed: list[str] = []
     try:
         names = os.listdir(folder)
     except OSError:

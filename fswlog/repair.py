@@ -94,7 +94,7 @@ def repair(in_path: str, output: str, *, force: bool = False) -> RepairResult:
                             if size else "is empty (0 bytes), not an MCAP file", path=in_path)
         plan = _Plan(f, size, res)
         plan.check()
-        if not plan.keep and not plan.valid_file:
+        if not plan.keep and (res.dropped or not plan.valid_file):
             why = res.dropped[0] if res.dropped else (
                 f"no complete record after the header (the file ends at byte {size})")
             raise McapError(f"nothing to recover: {why}", path=in_path)

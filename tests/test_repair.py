@@ -208,7 +208,8 @@ def test_valid_file_without_data_is_copied(tmp_path):
     assert res.intact
 
 
-def test_only_chunk_failing_its_crc_names_the_crc(tmp_path):
+def test_no_chunk_surviving_names_the_reason(tmp_path):
+    """Issue #15 item 10: the real reason, not "no complete record after the header"."""
     from tests.conformance.builders import Options, official, record_offsets
 
     raw = bytearray(official(Options(attachments=False, metadata=False)))
@@ -217,9 +218,9 @@ def test_only_chunk_failing_its_crc_names_the_crc(tmp_path):
         raw[off + 9 + 60] ^= 0x01
     p = tmp_path / "c.mcap"
     p.write_bytes(bytes(raw))
-    res = repair(str(p), str(tmp_path / "out.mcap"))  # the definitions survive
-    assert not res.intact and res.kept_messages == 0
-    assert all("chunk CRC mismatch" in d for d in res.dropped[:len(chunks)])
+    with pytest.raises(McapError, match=r"nothing to recover: chunk at byte 36: .*corrupt"):
+        repair(str(p), str(tmp_path / "out.mcap"))
+    assert not (tmp_path / "out.mcap").exists()
 
 
 def test_output_through_a_link_to_the_input_is_refused(tmp_path, good):
