@@ -382,6 +382,41 @@ def parse_body(path: str, raw: bytes, preamble: Preamble, dialect: Dialect, ncol
             raise _parse_error(path, msg, lines, ncols, preamble.header_line) from err
 
 
+def check_multiline_cells(path: str, table: pa.Table, lines: _Lines,
+                          delimiter: str) -> None:
+    """A quoted cell that spans lines is an error when the lines it holds look like rows
+    (they hold the delimiter: a stray ``"`` such as ``"tool changed`` swallowed them, so
+    they would be lost). A closed multi-line text cell without the delimiter loses no
+    row and is read as it is.
+
+    Raises
+    ------
+    InputError
+        Naming the line where the cell starts.
+    """
+    if not lines.quoted:
+        return
+    for i, col in enumerate(table.columns):
+        if not pa.types.is_string(col.type):
+            continue
+        swallowed = pc.and_(pc.fill_null(pc.match_substring(col, "\n"), False),
+                            pc.fill_null(pc.match_substring(col, delimiter), False))
+        row = pc.index(swallowed, True).as_py()
+        if row < 0:
+            continue
+        start = lines.first_line
+        try:
+            for k, (_rec, end) in enumerate(lines.records()):
+                if k == row:
+                    break
+                start = end + 1
+        except csv.Error:
+            pass
+        raise InputError(f"column {i + 1}: a quoted cell runs over the end of its line (a "
+                         "stray '\"'?): the rows up to its closing quote would be lost",
+                         path=path, where=f"line {start}")
+
+
 def _parse_error(path: str, msg: str, lines: _Lines, ncols: int,
                  header_line: int) -> InputError:
     if "straddl" in msg:
@@ -494,6 +529,7 @@ def read_csv(
     canon = {r.index for r in res.signals.values()}
     as_string = {i for i in range(ncols) if i not in canon}
     table = parse_body(path, raw, pre, dialect, ncols, as_string, lines)
+    check_multiline_cells(path, table, lines, dialect.delimiter)
 
     # the raw bytes are no longer needed unless error messages must count lines the hard
     # way (quotes or blank lines): let them go before the columns are converted
