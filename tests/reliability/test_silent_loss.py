@@ -1,0 +1,67 @@
+"""Issue #15: no data lost silently, no input overwritten — through the command line, with
+files built by the tests."""
+
+from __future__ import annotations
+
+import gzip
+
+import pytest
+
+from tests.reliability.builders import cli, csv_text, good_csv, good_mcap, tree, weld_columns
+
+
+def _with_note(n: int, stray: dict[int, str]) -> str:
+    cols = weld_columns(n)
+    lines = csv_text(cols).splitlines()
+    out = [lines[0] + ",note"]
+    for i, line in enumerate(lines[1:]):
+        out.append(line + "," + stray.get(i, "ok"))
+    return "\n".join(out) + "\n"
+
+
+@pytest.mark.parametrize("stray", [{99: '"tool changed'}, {99: '"a', 109: 'b"'}])
+def test_stray_quote_does_not_drop_rows(tmp_path, stray):
+    """Item 1: a stray quote in a text column is an error naming its line, not a log
+    with rows missing."""
+    src = tmp_path / "w.csv"
+    src.write_text(_with_note(300, stray))
+    r = cli("ingest", src, "-o", tmp_path / "w.mcap")
+    assert r.exit_code == 1
+    assert r.stderr.startswith(f"error: {src}: line 101: column 6: a quoted cell runs over")
+    assert not (tmp_path / "w.mcap").exists()
+
+
+def test_campaign_refuses_two_logs_with_one_stem(tmp_path):
+    """Item 2: a.csv and a.csv.gz would write the same outputs: refused before any work."""
+    d = tmp_path / "logs"
+    d.mkdir()
+    good_csv(d / "a.csv")
+    (d / "a.csv.gz").write_bytes(gzip.compress((d / "a.csv").read_bytes()))
+    good_csv(d / "b.csv", seed=1)
+    r = cli("campaign", d, "-o", tmp_path / "out", "--jobs", "1")
+    assert r.exit_code == 1 and "would both write this output" in r.stderr
+    assert not (tmp_path / "out").exists() or tree(tmp_path / "out") == {}
+
+
+def test_no_command_writes_over_its_inputs(tmp_path):
+    """Item 5: --meta, --map and the sidecar experiment file are inputs too."""
+    src = good_csv(tmp_path / "w.csv")
+    meta = tmp_path / "w.toml"
+    meta.write_text("[twin]\nK_i = 1000.0\n")
+    before = meta.read_bytes()
+    r = cli("ingest", src, "-o", meta, "--meta", meta, "--force")
+    assert r.exit_code == 1 and "would overwrite the input" in r.stderr
+    r = cli("replay", src, "-o", meta, "--force")  # the sidecar of w.csv
+    assert r.exit_code == 1 and "would overwrite the input" in r.stderr
+    assert meta.read_bytes() == before
+
+
+def test_info_with_non_json_columns_metadata(tmp_path):
+    """Item 14: non-JSON ``columns`` channel metadata is not an internal error."""
+    from fswlog.info import _column_names
+
+    assert _column_names({"columns": "[" * 3000}) is None
+    assert _column_names({"columns": "not json"}) is None
+    assert _column_names({"columns": '["a", "b"]'}) == ["a", "b"]
+    r = cli("info", good_mcap(tmp_path))
+    assert r.exit_code == 0
