@@ -326,10 +326,24 @@ def read_toml_file(path: str, *, kind: str, missing: str | None = None,
         text = raw.decode(encoding)
     except UnicodeDecodeError as err:
         raise ParameterError(f"not UTF-8 text (byte {err.start})", path=path) from err
+    return toml_loads(text, path=path)
+
+
+def toml_loads(text: str, *, path: str | os.PathLike[str] | None = None,
+               where: str | None = None) -> dict[str, Any]:
+    """:func:`tomllib.loads` that turns every way TOML text can fail — invalid syntax,
+    an integer of more digits than Python converts (4300), brackets nested deeper than
+    the recursion limit — into one :class:`ParameterError`."""
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise ParameterError(f"invalid TOML: {err}", path=path) from err
+        raise ParameterError(f"invalid TOML: {err}", path=path, where=where) from err
+    except ValueError as err:  # int(<5000 digits>)
+        raise ParameterError("invalid TOML: an integer of more than 4300 digits", path=path,
+                             where=where) from err
+    except RecursionError as err:
+        raise ParameterError("invalid TOML: arrays or tables nested too deeply", path=path,
+                             where=where) from err
 
 
 def validate(exp: Experiment, *, path: str | None = None) -> None:
@@ -406,6 +420,8 @@ def parse_assignment(text: str) -> tuple[str, str, Any]:
         value = tomllib.loads(f"v = {rhs}")["v"]
     except tomllib.TOMLDecodeError:
         value = rhs  # a bare word such as coulomb or EN AW-6082-T6
+    except (ValueError, RecursionError):
+        value = toml_loads(f"v = {rhs}", where=f"--set {lhs}")["v"]  # raises
     return section, key, value
 
 
@@ -518,8 +534,11 @@ def from_metadata(records: dict[str, dict[str, str]], *, path: str | None = None
             try:
                 content[key] = tomllib.loads(f"v = {text}")["v"]
             except tomllib.TOMLDecodeError as err:
-                raise ParameterError(f"metadata value {text!r} is not a TOML literal: {err}",
-                                     path=path, where=_where(section, key)) from err
+                raise ParameterError(f"metadata value {text[:40]!r} is not a TOML literal: "
+                                     f"{err}", path=path, where=_where(section, key)) from err
+            except (ValueError, RecursionError):
+                content[key] = toml_loads(f"v = {text}", path=path,
+                                          where=_where(section, key))["v"]  # raises
         data[section] = content
     return from_dict(data, path=path)
 

@@ -65,3 +65,20 @@ def test_info_with_non_json_columns_metadata(tmp_path):
     assert _column_names({"columns": '["a", "b"]'}) == ["a", "b"]
     r = cli("info", good_mcap(tmp_path))
     assert r.exit_code == 0
+
+
+@pytest.mark.parametrize("value", ["9" * 5000, "[" * 3000 + "]" * 3000])
+def test_huge_integers_and_deep_nesting_are_parameter_errors(tmp_path, value):
+    """Item 14: in an experiment file, in --set and in MCAP metadata: exit 1, not 70."""
+    from fswlog import params
+    from fswlog.errors import ParameterError
+
+    exp = tmp_path / "exp.toml"
+    exp.write_text(f"[twin]\nK_i = {value}\n")
+    src = good_csv(tmp_path / "w.csv")
+    r = cli("ingest", src, "-o", tmp_path / "w.mcap", "--meta", exp)
+    assert r.exit_code == 1 and r.stderr.startswith(f"error: {exp}: invalid TOML")
+    r = cli("ingest", src, "-o", tmp_path / "w.mcap", "--set", f"twin.K_i={value}")
+    assert r.exit_code == 1 and "--set twin.K_i: invalid TOML" in r.stderr
+    with pytest.raises(ParameterError, match=r"\[twin\] K_i: invalid TOML"):
+        params.from_metadata({"twin": {"K_i": value}})
