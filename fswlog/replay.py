@@ -18,6 +18,7 @@ from functools import partial
 from typing import IO, Any
 
 import numpy as np
+from mcap.records import Attachment
 
 from . import __version__, schema
 from . import engine as eng
@@ -519,6 +520,7 @@ class _ReplayStream(ScanHooks):
         self.rows = 0
         self.out: IO[bytes] | None = None  # the output file, if any
         self.early_chunks: list[tuple[bytes, bytes]] = []  # met before the writer exists
+        self.early_attachments: list[Attachment] = []
         self.started: _Started | None = None
         self.writer: Writer | None = None
         self.replay_names: list[str] = []
@@ -555,8 +557,23 @@ class _ReplayStream(ScanHooks):
         else:
             self.copy_chunk(self.writer, body, data)
 
+    def attachment(self, record: Attachment) -> None:
+        if self.out is None:
+            return
+        if self.writer is None:
+            self.early_attachments.append(record)
+        else:
+            self.copy_attachment(self.writer, record)
+
+    @staticmethod
+    def copy_attachment(writer: Writer, a: Attachment) -> None:
+        """An attachment of the input (the source log of ``ingest --attach-source``)."""
+        writer.add_attachment(a.name, a.data, media_type=a.media_type, log_time=a.log_time,
+                              create_time=a.create_time)
+
     def block(self, topic: str, columns: dict[str, np.ndarray]) -> None:
-        if topic == BASE_TOPIC:  # other channels travel as copied chunks
+        if topic == BASE_TOPIC:  # other channels travel as copied chunks (decoded too:
+            # whatever is copied has been checked)
             self.buf.append(columns)
             self.rows += len(columns["log_time_ns"])
             if self.rows >= self.block_rows:
@@ -628,6 +645,9 @@ class _ReplayStream(ScanHooks):
             if self.stopped:
                 return
         self.early_chunks.clear()
+        for a in self.early_attachments:
+            self.copy_attachment(w, a)
+        self.early_attachments.clear()
         self.writer = w
 
     def start_output(self, out: IO[bytes], exp: params_mod.Experiment, mode: str) -> Writer:
@@ -697,7 +717,7 @@ def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
         target = atomic_output(output, force=force) if output else None
         if target is not None:
             stream.out = stack.enter_context(target)
-        contents = scan(in_path, stream, topics={BASE_TOPIC})  # the rest is copied
+        contents = scan(in_path, stream)  # every channel decoded, the others then copied
         if contents is not None:
             stream.process()
             if stream.early_chunks and stream.started is None:

@@ -99,6 +99,9 @@ class ScanHooks:
     def text(self, topic: str, log_time_ns: int, values: list[str]) -> None:
         """One message of an ``fswlog.ExtraTextSample`` channel."""
 
+    def attachment(self, record: Attachment) -> None:
+        """A CRC-checked Attachment record (every block before it was delivered first)."""
+
 
 def read(path: str | os.PathLike[str], *, topics: set[str] | None = None,
          drop: dict[str, set[str]] | None = None) -> McapContents:
@@ -281,7 +284,15 @@ class _Scan:
                         self.hooks.metadata(m.name, dict(m.metadata))
             elif op == Opcode.ATTACHMENT:
                 a = parse(Attachment, body)
+                (stored,) = struct.unpack_from("<I", body, len(body) - 4)
+                if stored and zlib.crc32(body[:-4]) != stored:
+                    raise McapError(f"attachment {a.name!r} CRC mismatch: the file is corrupt",
+                                    where=where)
                 self.attachments.append((a.name, a.media_type, len(a.data)))
+                if self.hooks is not None:
+                    self.drain()
+                    if not self.stopped():
+                        self.hooks.attachment(a)
             elif op == Opcode.DATA_END:
                 (dcrc,) = struct.unpack_from("<I", body, 0)
                 if dcrc != 0 and dcrc != crc_before:

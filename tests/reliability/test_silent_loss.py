@@ -82,3 +82,29 @@ def test_huge_integers_and_deep_nesting_are_parameter_errors(tmp_path, value):
     assert r.exit_code == 1 and "--set twin.K_i: invalid TOML" in r.stderr
     with pytest.raises(ParameterError, match=r"\[twin\] K_i: invalid TOML"):
         params.from_metadata({"twin": {"K_i": value}})
+
+
+def test_replay_keeps_the_source_attachment(tmp_path):
+    """Item 11: what ``ingest --attach-source`` stored survives ``replay``."""
+    from fswlog import mcap
+
+    src = good_csv(tmp_path / "w.csv")
+    assert cli("ingest", src, "-o", tmp_path / "w.mcap", "--attach-source").exit_code == 0
+    r = cli("replay", tmp_path / "w.mcap", "-o", tmp_path / "r.mcap")
+    assert r.exit_code == 0, r.stderr
+    assert [a[0] for a in mcap.read(tmp_path / "r.mcap").attachments] == ["w.csv"]
+
+
+def test_replay_rejects_what_read_rejects(tmp_path):
+    """Item 12: a damaged summary (or any damage read refuses) is an error of replay too,
+    and nothing is written."""
+    from tests.mcap.samples import footer
+
+    p = good_mcap(tmp_path)
+    raw = bytearray(p.read_bytes())
+    raw[footer(bytes(raw))[0] + 20] ^= 0x01
+    p.write_bytes(bytes(raw))
+    r = cli("replay", p, "-o", tmp_path / "r.mcap")
+    assert r.exit_code == 1 and "summary CRC mismatch" in r.stderr
+    assert not (tmp_path / "r.mcap").exists()
+    assert not [x for x in tmp_path.iterdir() if x.name.startswith(".fswlog-")]
