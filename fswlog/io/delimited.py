@@ -37,6 +37,7 @@ import pyarrow.compute as pc
 import pyarrow.csv as pacsv
 
 from ..errors import InputError
+from ..limits import decompression_limit
 from ..signals import TWIN_REQUIRED
 from .cells import BadCell, cell_text, extra_column, strings_to_float
 from .mapping import DELIMITERS, Mapping
@@ -95,16 +96,37 @@ def read_bytes(path: str) -> tuple[bytes, list[str]]:
         raise InputError(f"cannot read: {err.strerror or err}", path=path) from err
     notes: list[str] = []
     if raw[:2] == b"\x1f\x8b":
-        try:
-            raw = gzip.decompress(raw)
-        except (OSError, EOFError, zlib.error) as err:
-            raise InputError(f"corrupt gzip data: {err}", path=path) from err
+        raw = _gunzip(path, raw)
         notes.append("gzip-compressed: decompressed")
         if not raw:
             raise InputError("is empty (gzip holding 0 bytes)", path=path)
     elif path.lower().endswith(".gz"):
         raise InputError("is named .gz but is not gzip data", path=path)
     return raw, notes
+
+
+def _gunzip(path: str, raw: bytes) -> bytes:
+    """gzip data decompressed as a bounded stream: at most
+    :func:`fswlog.limits.decompression_limit` of the file size.
+
+    Raises
+    ------
+    InputError
+        Corrupt gzip data, or more than the limit (a decompression bomb).
+    """
+    limit = decompression_limit(len(raw))
+    out = bytearray()
+    try:
+        with gzip.GzipFile(fileobj=io.BytesIO(raw)) as g:
+            while piece := g.read(1 << 24):
+                out += piece
+                if len(out) > limit:
+                    raise InputError(f"gzip data decompress to more than {limit} bytes from a "
+                                     f"{len(raw)}-byte file: a decompression bomb, or a log "
+                                     "too large to read", path=path)
+    except (OSError, EOFError, zlib.error) as err:
+        raise InputError(f"corrupt gzip data: {err}", path=path) from err
+    return bytes(out)
 
 
 def check_text(path: str, raw: bytes) -> None:

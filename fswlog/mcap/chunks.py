@@ -3,7 +3,6 @@ index of a decompressed chunk."""
 
 from __future__ import annotations
 
-import os
 import struct
 import zlib
 from dataclasses import dataclass
@@ -12,6 +11,7 @@ import numpy as np
 import zstandard
 
 from ..errors import McapError
+from ..limits import decompression_limit
 from .layout import MESSAGE_HEADER_SIZE
 from .records import Opcode
 
@@ -39,27 +39,11 @@ class ChunkHeader:
         return cls(t0, t1, usize, ucrc, comp, dlen, 40 + clen)
 
 
-#: A chunk may declare at least this many uncompressed bytes, whatever the file size.
-MIN_CHUNK_LIMIT = 256 << 20
-#: ... and up to this many times the size of the file that holds it.
-CHUNK_LIMIT_PER_FILE_BYTE = 64
-
-
-def chunk_limit(file_size: int) -> int:
-    """The most uncompressed bytes one chunk of a *file_size*-byte file may declare [B]:
-    ``max(256 MiB, 64 × file_size)``, at most a quarter of the physical memory."""
-    try:
-        memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (ValueError, OSError, AttributeError):
-        memory = 1 << 34
-    return min(max(MIN_CHUNK_LIMIT, CHUNK_LIMIT_PER_FILE_BYTE * file_size), memory // 4)
-
-
 def decompress(compression: str, raw: bytes, uncompressed_size: int, where: str,
                file_size: int) -> bytes:
     """The records of a chunk compressed with *compression* (``""``, ``zstd``, ``lz4``),
     decompressed as a bounded stream: never more than the declared *uncompressed_size*
-    (itself capped by :func:`chunk_limit` of *file_size*) plus one byte is produced.
+    (itself capped by :func:`fswlog.limits.decompression_limit` of *file_size*) plus one byte is produced.
 
     Raises
     ------
@@ -67,7 +51,7 @@ def decompress(compression: str, raw: bytes, uncompressed_size: int, where: str,
         A declared size over the limit, undecodable data, a size other than declared,
         or an unsupported compression.
     """
-    limit = chunk_limit(file_size)
+    limit = decompression_limit(file_size)
     if uncompressed_size > limit:
         raise McapError(f"chunk declares {uncompressed_size} uncompressed bytes, more than "
                         f"fswlog allocates for a {file_size}-byte file ({limit}): the file "

@@ -108,3 +108,21 @@ def test_replay_rejects_what_read_rejects(tmp_path):
     assert r.exit_code == 1 and "summary CRC mismatch" in r.stderr
     assert not (tmp_path / "r.mcap").exists()
     assert not [x for x in tmp_path.iterdir() if x.name.startswith(".fswlog-")]
+
+
+def test_csv_gz_bomb_stops_at_the_limit(tmp_path):
+    """Item 13: repetitive rows that gunzip to far more than 64 × the file (and over
+    256 MiB) are refused after the limit, not read into memory whole."""
+    import zlib
+
+    row = b"0.0,1.0,1000.0,8000.0,450.0\n"
+    c = zlib.compressobj(9, zlib.DEFLATED, 31)
+    block = row * ((16 << 20) // len(row))
+    parts = [c.compress(b"time_s,spindle_torque_nm,spindle_speed_rpm,axial_force_n,"
+                        b"temperature_c\n")]
+    parts += [c.compress(block) for _ in range(24)]  # 384 MiB of rows
+    src = tmp_path / "bomb.csv.gz"
+    src.write_bytes(b"".join(parts) + c.flush())
+    assert src.stat().st_size < 4 << 20
+    r = cli("ingest", src, "-o", tmp_path / "b.mcap")
+    assert r.exit_code == 1 and "decompression bomb" in r.stderr
