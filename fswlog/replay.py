@@ -574,6 +574,9 @@ class _ReplayStream(ScanHooks):
     def block(self, topic: str, columns: dict[str, np.ndarray]) -> None:
         if topic == BASE_TOPIC:  # other channels travel as copied chunks (decoded too:
             # whatever is copied has been checked)
+            if "time_s" not in columns or (self.buf and columns.keys() != self.buf[0].keys()):
+                self.stop()  # messages without a time, or of other fields: read in memory
+                return
             self.buf.append(columns)
             self.rows += len(columns["log_time_ns"])
             if self.rows >= self.block_rows:

@@ -126,3 +126,20 @@ def test_csv_gz_bomb_stops_at_the_limit(tmp_path):
     assert src.stat().st_size < 4 << 20
     r = cli("ingest", src, "-o", tmp_path / "b.mcap")
     assert r.exit_code == 1 and "decompression bomb" in r.stderr
+
+
+def test_empty_weld_payloads_are_an_input_error(tmp_path):
+    """Item 14: /weld messages without any field (empty payloads) are an error naming the
+    file, not an internal error of the streaming replay."""
+    from fswlog import schema
+    from fswlog.mcap import Writer
+
+    p = tmp_path / "e.mcap"
+    with open(p, "wb") as f:
+        w = Writer(f)
+        sid = w.add_schema(schema.WELD, schema.file_descriptor_set())
+        cid = w.add_channel("/weld", sid, metadata={"fswlog.role": "base"})
+        w.write_messages(cid, [0, 10_000_000, 20_000_000], [b"", b"", b""])
+        w.finish()
+    r = cli("replay", p, "-o", tmp_path / "r.mcap")
+    assert r.exit_code == 1 and r.stderr == f"error: {p}: channel /weld has no time_s field\n"
