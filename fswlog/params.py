@@ -279,6 +279,12 @@ def from_dict(data: dict[str, Any], *, path: str | os.PathLike[str] | None = Non
                 path=p, where=_where("experiment", "alloy"))
         material = Material(**mat_over)
     plant = dict(data.get("plant", {}))
+    for key, value in plant.items():
+        items = value if isinstance(value, list) else [value]
+        if not all(isinstance(v, bool | int | float | str) for v in items):
+            raise ParameterError(f"expected a number, a string, true/false or a list of them, "
+                                 f"got {type(value).__name__} {str(value)[:40]!r}", path=p,
+                                 where=_where("plant", key))
     exp = Experiment(
         experiment=info,
         tool=Tool(**values["tool"]),

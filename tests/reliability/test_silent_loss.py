@@ -143,3 +143,15 @@ def test_empty_weld_payloads_are_an_input_error(tmp_path):
         w.finish()
     r = cli("replay", p, "-o", tmp_path / "r.mcap")
     assert r.exit_code == 1 and r.stderr == f"error: {p}: channel /weld has no time_s field\n"
+
+
+@pytest.mark.parametrize("value", ["1979-05-27", "{a = 1}", "07:32:00"])
+def test_plant_values_of_other_types_are_parameter_errors(tmp_path, value):
+    """Item 14: TOML dates and inline tables in [plant] (free-form scalars)."""
+    from fswlog import params
+    from fswlog.errors import ParameterError
+
+    p = tmp_path / "e.toml"
+    p.write_text(f"[plant]\ntc_rate = {value}\n")
+    with pytest.raises(ParameterError, match=r"\[plant\] tc_rate: expected a number"):
+        params.load(p)
