@@ -100,7 +100,7 @@ def repair(in_path: str, output: str, *, force: bool = False) -> RepairResult:
             raise McapError(f"nothing to recover: {why}", path=in_path)
         res.intact = (plan.valid_file and not res.dropped and not res.notes
                       and res.truncated_at is None)
-        with atomic_path(output, force=force) as tmp:
+        with atomic_path(output, force=force, inputs=[in_path]) as tmp:
             with open(tmp, "xb") as out:
                 plan.copy(mcap.Writer(out, library="fswlog repair"))
             try:

@@ -54,6 +54,11 @@ def test_no_command_writes_over_its_inputs(tmp_path):
     r = cli("replay", src, "-o", meta, "--force")  # the sidecar of w.csv
     assert r.exit_code == 1 and "would overwrite the input" in r.stderr
     assert meta.read_bytes() == before
+    mp = tmp_path / "m.map.toml"
+    mp.write_text("[columns]\n")
+    r = cli("ingest", src, "-o", mp, "--map", mp, "--force")
+    assert r.exit_code == 1 and "would overwrite the input" in r.stderr
+    assert mp.read_text() == "[columns]\n"
 
 
 def test_info_with_non_json_columns_metadata(tmp_path):
