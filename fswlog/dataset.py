@@ -36,6 +36,7 @@ from . import mcap, schema
 from . import params as params_mod
 from .errors import InputError, McapError, warn
 from .io import RawTable, load_mapping, read_table
+from .io.checks import TC_GAP_MIN_S, TC_GAP_PERIODS
 from .io.suffixes import is_mcap, is_raw_log, log_stem
 from .outputs import check_not_input  # noqa: F401 - re-exported: its former home
 from .signals import LOG_BY_NAME, LOG_SIGNALS, REPLAY_BY_NAME, REPLAY_SIGNALS
@@ -85,7 +86,8 @@ class WeldLog:
         if name in self.signals:
             return self.signals[name], 0
         if name in self.sparse:
-            return zero_order_hold(self.time_s, *self.sparse[name])
+            t, v = self.sparse[name]
+            return zero_order_hold(self.time_s, t, v, max_hold_s=max_hold_s(t))
         raise KeyError(name)
 
     def on_base_clock(self, *, include_replay: bool = True,
@@ -120,8 +122,19 @@ class WeldLog:
         return float(np.median(np.diff(self.time_s)))
 
 
-def zero_order_hold(base_t: np.ndarray, t: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, int]:
-    """Put native samples (t, v) on the clock *base_t* by zero-order hold.
+def max_hold_s(t: np.ndarray) -> float:
+    """How long a multi-rate signal's sample is held on the base clock [s]: up to what
+    ingest calls a dropout (:data:`fswlog.io.checks.TC_GAP_MIN_S`, or
+    :data:`~fswlog.io.checks.TC_GAP_PERIODS` native periods if longer), so a held value
+    never bridges a dropout or the part of a salvaged file that was lost."""
+    period = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    return max(TC_GAP_MIN_S, TC_GAP_PERIODS * period)
+
+
+def zero_order_hold(base_t: np.ndarray, t: np.ndarray, v: np.ndarray, *,
+                    max_hold_s: float | None = None) -> tuple[np.ndarray, int]:
+    """Put native samples (t, v) on the clock *base_t* by zero-order hold; a value is held
+    at most *max_hold_s* [s] after its sample (later rows NaN), if given.
 
     Returns the values (NaN before the first sample) and the number of base rows that
     carry a held value (no native sample at exactly that time).
@@ -129,7 +142,11 @@ def zero_order_hold(base_t: np.ndarray, t: np.ndarray, v: np.ndarray) -> tuple[n
     if len(t) == 0:
         return np.full(len(base_t), np.nan), 0
     idx = np.searchsorted(t, base_t, side="right") - 1
-    out = np.where(idx >= 0, v[np.clip(idx, 0, None)], np.nan)
+    ok = idx >= 0
+    if max_hold_s is not None:
+        ok &= base_t - t[np.clip(idx, 0, None)] <= max_hold_s
+    out = np.where(ok, v[np.clip(idx, 0, None)], np.nan)
+    idx = np.where(ok, idx, -1)
     exact = (idx >= 0) & (t[np.clip(idx, 0, None)] == base_t)
     held = int(np.count_nonzero((idx >= 0) & ~exact))
     return out, held
@@ -595,24 +612,41 @@ def _column_names(meta: dict[str, str]) -> list[str] | None:
 
 
 def _align_rows(log: WeldLog, skipped: list[str]) -> None:
-    """Give every per-row channel the rows of /weld. A truncated file keeps the rows every
-    dense channel still has (chunks end at different rows); otherwise a channel with
-    another number of rows is left out."""
+    """Give every per-row channel the rows of /weld. A channel with fewer messages (a
+    salvaged file: its chunks end at other rows than /weld's) keeps them, its later rows
+    empty (NaN or ""), never held, with a warning naming what is lost; one with more is
+    cut to /weld's rows in a truncated file, else left out."""
     n = log.n_rows
-    lengths = [len(v) for v in log.signals.values()]
-    lengths += [len(v) for v in log.extra.values()] + [len(v) for v in log.extra_text.values()]
-    lengths += [len(v) for v in (log.replay or {}).values()]
-    if log.truncated_at is not None:
-        _truncate(log, min([n, *lengths]))
-        return
-    for topic, group in ((EXTRA_TOPIC, log.extra), (EXTRA_TEXT_TOPIC, log.extra_text),
-                         (REPLAY_TOPIC, log.replay or {})):
-        rows = {len(v) for v in group.values()}
-        if rows and rows != {n}:
-            skipped.append(f"{topic} ({min(rows)} messages for {n} rows of {BASE_TOPIC})")
-            group.clear()
+    replay = log.replay or {}
+    for topic, rows in ((EXTRA_TOPIC, {len(v) for v in log.extra.values()}),
+                        (EXTRA_TEXT_TOPIC, {len(v) for v in log.extra_text.values()}),
+                        (REPLAY_TOPIC, {len(v) for v in replay.values()})):
+        if not rows or rows == {n}:
+            continue
+        if max(rows) > n and log.truncated_at is None:
+            skipped.append(f"{topic} ({max(rows)} messages for {n} rows of {BASE_TOPIC})")
+            keep = False
+        else:
+            keep = True
+            short = min(rows)
+            if short < n:
+                end = f" (to t = {float(log.time_s[short - 1]):.9g} s)" if short else ""
+                warn(f"{topic} holds {short} of the {n} rows of {BASE_TOPIC}{end}: its later "
+                     "rows are empty (lost, not held)", path=log.path)
+        if topic == EXTRA_TEXT_TOPIC:
+            log.extra_text = {k: v[:n] + [""] * (n - min(n, len(v)))
+                              for k, v in log.extra_text.items()} if keep else {}
+        elif topic == EXTRA_TOPIC:
+            log.extra = {k: _pad_rows(v, n) for k, v in log.extra.items()} if keep else {}
+        else:
+            log.replay = {k: _pad_rows(v, n) for k, v in replay.items()} if keep else {}
     if log.replay is not None and not log.replay:
         log.replay = None
+
+
+def _pad_rows(v: np.ndarray, n: int) -> np.ndarray:
+    """*v* cut or padded with NaN to *n* rows."""
+    return np.concatenate([v, np.full(n - len(v), np.nan)]) if len(v) < n else v[:n]
 
 
 def _kept_topics(log: WeldLog) -> list[str]:
@@ -624,15 +658,6 @@ def _kept_topics(log: WeldLog) -> list[str]:
     if log.replay:
         kept.append(REPLAY_TOPIC)
     return kept
-
-
-def _truncate(log: WeldLog, n: int) -> None:
-    log.time_s = log.time_s[:n]
-    log.signals = {k: v[:n] for k, v in log.signals.items()}
-    log.extra = {k: v[:n] for k, v in log.extra.items()}
-    log.extra_text = {k: v[:n] for k, v in log.extra_text.items()}
-    if log.replay:
-        log.replay = {k: v[:n] for k, v in log.replay.items()}
 
 
 def load(path: str | os.PathLike[str], *, meta: str | None = None, mapping: str | None = None,

@@ -160,3 +160,40 @@ def test_plant_values_of_other_types_are_parameter_errors(tmp_path, value):
     p.write_text(f"[plant]\ntc_rate = {value}\n")
     with pytest.raises(ParameterError, match=r"\[plant\] tc_rate: expected a number"):
         params.load(p)
+
+
+def test_salvaged_replay_file_exports_every_row(tmp_path):
+    """Item 4: a cut replay file (and its repaired copy) exports every /weld row, /replay
+    empty after its loss (not cut to the shortest channel, not dropped), and a
+    multi-rate signal is not held across the lost part; the loss is named per channel."""
+    import numpy as np
+    import pandas as pd
+
+    src = good_csv(tmp_path / "w.csv", n=40000)
+    assert cli("ingest", src, "-o", tmp_path / "w.mcap").exit_code == 0
+    assert cli("replay", tmp_path / "w.mcap", "-o", tmp_path / "r.mcap").exit_code == 0
+    raw = (tmp_path / "r.mcap").read_bytes()
+    (tmp_path / "cut.mcap").write_bytes(raw[: int(len(raw) * 0.7)])
+    r = cli("repair", tmp_path / "cut.mcap", "-o", tmp_path / "fixed.mcap")
+    assert r.exit_code == 0 and "s on /replay, " in r.stdout
+    for name in ("cut.mcap", "fixed.mcap"):
+        r = cli("export", tmp_path / name, "-o", tmp_path / f"{name}.csv")
+        assert r.exit_code == 0, r.stderr
+        assert "/replay holds " in r.stderr and "lost, not held" in r.stderr
+        t = pd.read_csv(tmp_path / f"{name}.csv")
+        assert len(t) == 40000 and "temperature_hat_replay_c" in t.columns
+        last = int(np.flatnonzero(np.isfinite(t["temperature_hat_replay_c"]))[-1])
+        assert 0 < last < 39999 and t["temperature_hat_replay_c"][last + 1:].isna().all()
+
+
+def test_multi_rate_values_are_not_held_across_a_loss():
+    """Item 4: a held value never bridges a dropout or a salvage gap."""
+    import numpy as np
+
+    from fswlog.dataset import WeldLog
+
+    log = WeldLog(time_s=np.arange(0, 30, 0.01))
+    log.sparse["temperature_c"] = (np.arange(0, 10, 0.1), np.full(100, 517.0))
+    v, _held = log.signal("temperature_c")
+    assert np.all(v[log.time_s <= 10.0] == 517.0)
+    assert np.isnan(v[log.time_s > 12.0]).all()
