@@ -15,9 +15,8 @@ from functools import partial
 from typing import TYPE_CHECKING
 
 from .. import params as params_mod
-from ..dataset import check_not_input
 from ..errors import FswlogError, InputError
-from ..outputs import atomic_path, check_output
+from ..outputs import atomic_path, check_not_input, check_output
 from ..parallel import map_ordered
 from .compare import variants
 from .preparation import prepare_file
@@ -93,7 +92,7 @@ def save(paths: Sequence[PathLike], out: PathLike, *, meta: str | None = None,
     ParameterError, InputError
         As :func:`~fswlog.view.preparation.prepare`.
     """
-    check_not_input(out, list(paths))
+    check_not_input(out, [*paths, meta])
     check_output(out, force=force)  # before the replays, not after
     prepared = _prepare_files(paths, meta=meta, overrides=overrides, compare=compare,
                               mode=mode, engine=engine, jobs=jobs, progress=progress)
