@@ -7,7 +7,15 @@ import click
 from fswlog.dataset import load
 from fswlog.export import export as run
 
-from ._common import echo, force_option, handle_errors
+from ._common import (
+    add_option,
+    echo,
+    force_option,
+    handle_errors,
+    map_option,
+    offset_option,
+    parse_offsets,
+)
 
 
 @click.command()
@@ -17,16 +25,20 @@ from ._common import echo, force_option, handle_errors
 @click.option("--hold/--no-hold", default=True, show_default=True,
               help="Put multi-rate signals (e.g. a 10 Hz thermocouple) on the base clock by "
                    "zero-order hold, or keep their native samples only (empty cells between).")
+@map_option
+@add_option
+@offset_option
 @force_option
 @handle_errors
-def export(file, output, hold, force):
+def export(file, output, hold, mapping, add, offsets, force):
     """Export every channel of FILE (MCAP, or a raw log) on the base clock to CSV or
     Parquet, with canonical column names and the replay outputs when present.
 
     Multi-rate signals are put on the base clock by zero-order hold (the value a
-    real-time system would have seen); the number of held rows is reported.
+    real-time system would have seen); the number of held rows is reported. A raw log
+    is read as by ``fswlog ingest`` (--map, --add, --offset).
     """
-    log = load(file)
+    log = load(file, mapping=mapping, add=add, offsets_s=parse_offsets(offsets))
     held = run(log, output, force=force, hold=hold)
     echo(f"wrote {output}: {log.n_rows} rows")
     for name, n in held.items():

@@ -15,6 +15,7 @@ from ._common import (
     force_option,
     handle_errors,
     jobs_option,
+    map_option,
     meta_option,
     set_option,
 )
@@ -29,6 +30,7 @@ if TYPE_CHECKING:
               help="MCAP file to write (the input channels plus /replay); with several "
                    "FILES a folder for <stem>.replay.mcap. Optional with --verify.")
 @meta_option
+@map_option
 @set_option
 @click.option("--resample", is_flag=True,
               help="Put a log with non-uniform timestamps on a uniform clock at its nominal "
@@ -50,8 +52,8 @@ if TYPE_CHECKING:
 @jobs_option
 @force_option
 @handle_errors
-def replay(files, output, meta, overrides, resample, mode, do_verify, tolerance, engine, fmt,
-           jobs, force):
+def replay(files, output, meta, mapping, overrides, resample, mode, do_verify, tolerance,
+           engine, fmt, jobs, force):
     """Replay the digital twin (and the L1 controller) step-exact over FILES.
 
     Each FILE is an MCAP weld log (or a raw log with its experiment file). Parameters
@@ -66,7 +68,7 @@ def replay(files, output, meta, overrides, resample, mode, do_verify, tolerance,
 
     if not output and not do_verify:
         raise click.UsageError("give -o OUT.mcap (or --verify to only compare)")
-    kwargs = dict(meta=meta, overrides=tuple(overrides), engine=engine,
+    kwargs = dict(meta=meta, mapping=mapping, overrides=tuple(overrides), engine=engine,
                   mode=None if mode == "auto" else mode, resample=resample,
                   do_verify=do_verify, tolerance=tolerance, force=force)
     outcomes: list[ReplayOutcome | FswlogError]

@@ -13,6 +13,7 @@ from . import report as report_mod
 from . import view as view_mod
 from .errors import FswlogError, InputError, OutputExistsError
 from .ingest import ingest
+from .io import load_mapping
 from .io.suffixes import is_mcap, log_stem
 from .outputs import atomic_output
 from .parallel import map_files
@@ -47,24 +48,26 @@ RECORDING_FILE = "campaign.rrd"
 
 
 def prepare_one(src: str, out_dir: str, *, overrides: tuple[str, ...] = (),
-                force: bool = False) -> str:
-    """Ingest (raw logs) and replay one weld into *out_dir* (streaming, see
-    :func:`fswlog.replay.replay_file`); returns the replay file."""
+                force: bool = False, mapping: str | None = None) -> str:
+    """Ingest (raw logs, with the MAP file *mapping*, default
+    :func:`~fswlog.io.mapping.find_mapping`) and replay one weld into *out_dir*
+    (streaming, see :func:`fswlog.replay.replay_file`); returns the replay file."""
     stem = log_stem(src)
     if is_mcap(src):
         mcap_in = src
     else:
         mcap_in = os.path.join(out_dir, stem + ".mcap")
-        ingest(src, mcap_in, force=force)
+        ingest(src, mcap_in, mapping=mapping, force=force)
     out = os.path.join(out_dir, stem + ".replay.mcap")
     replay_file(mcap_in, out, overrides=overrides, force=force)
     return out
 
 
 def _prepare_safe(src: str, *, out_dir: str, overrides: tuple[str, ...],
-                  force: bool) -> tuple[str | None, str | None]:
+                  force: bool, mapping: str | None) -> tuple[str | None, str | None]:
     try:
-        return prepare_one(src, out_dir, overrides=overrides, force=force), None
+        return prepare_one(src, out_dir, overrides=overrides, force=force,
+                           mapping=mapping), None
     except FswlogError as err:
         return None, str(err)
 
@@ -76,17 +79,23 @@ def _outcome_text(src: str, outcome: tuple[str | None, str | None]) -> str:
 
 def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bool = False,
         view: bool = True, progress: Callable[[str], None] | None = None,
-        jobs: int | None = 0) -> CampaignResult:
+        jobs: int | None = 0, mapping: str | None = None) -> CampaignResult:
     """Run the pipeline over every weld log of *folder* (see
-    :func:`fswlog.report.folder_logs`) and write into *out_dir*: ``<stem>.mcap``,
-    ``<stem>.replay.mcap``, ``rmspe.json``, ``rmspe.md``, ``rmspe.csv`` and
-    ``campaign.rrd``."""
+    :func:`fswlog.report.folder_scan`; the files it skips are named through *progress*)
+    and write into *out_dir*: ``<stem>.mcap``, ``<stem>.replay.mcap``, ``rmspe.json``,
+    ``rmspe.md``, ``rmspe.csv`` and ``campaign.rrd``. Raw logs are read with the MAP file *mapping*, else each one's
+    :func:`~fswlog.io.mapping.find_mapping`."""
     if not os.path.isdir(folder):
         raise InputError("is not a folder of weld logs", path=folder)
-    sources = report_mod.folder_logs(folder)
+    sources, skipped = report_mod.folder_scan(folder)
+    say = progress or (lambda _msg: None)
+    for s in skipped:
+        say(f"skipped {s.path}: {s.reason}")
     if not sources:
         raise InputError("holds no weld logs (.csv, .csv.gz, .parquet, .mat, .mf4, .mcap)",
                          path=folder)
+    if mapping:  # a bad MAP file: one error before any work
+        load_mapping(mapping)
     if not force:  # one error before any work, not one per weld after it
         planned = [o for s in sources for o in outputs_of(s, out_dir)]
         planned += [os.path.join(out_dir, n) for n in REPORT_FILES]
@@ -98,9 +107,8 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
             raise OutputExistsError(f"exists{more}; use --force to overwrite", path=there[0])
     os.makedirs(out_dir, exist_ok=True)  # only once the run can start
     res = CampaignResult(out_dir=out_dir)
-    say = progress or (lambda _msg: None)
     prepared = map_files(partial(_prepare_safe, out_dir=out_dir, overrides=overrides,
-                                 force=force), sources, jobs,
+                                 force=force, mapping=mapping), sources, jobs,
                          lambda done, total, text: say(f"[{done}/{total}] {text}"),
                          name=_outcome_text)
     for out, err in prepared:

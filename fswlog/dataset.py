@@ -320,9 +320,9 @@ def read_raw(path: str | os.PathLike[str], *, mapping: Mapping | None = None,
     have = set(main.columns).union(*(f.table.columns for f in added))
     missing = [r for r in required if r not in have]
     if missing:
-        names = ", ".join([p, *(os.fspath(a) for a in add)])
+        listed = ", ".join([p, *(os.fspath(a) for a in add)])
         raise InputError(f"missing required signal{'s' if len(missing) > 1 else ''} "
-                         f"{', '.join(missing)} in every file ({names}); map "
+                         f"{', '.join(missing)} in every file ({listed}); map "
                          f"{'them' if len(missing) > 1 else 'it'} in [columns] of a MAP file",
                          path=p)
     return main, added

@@ -759,10 +759,12 @@ class ReplayOutcome:
 def replay_file(file: str, output: str | None, *, meta: str | None = None,
                 overrides: tuple[str, ...] | list[str] = (), engine: str = "compiled",
                 mode: str | None = None, resample: bool = False, do_verify: bool = False,
-                tolerance: float = 0.0, force: bool = False) -> ReplayOutcome:
+                tolerance: float = 0.0, force: bool = False,
+                mapping: str | None = None) -> ReplayOutcome:
     """Replay one file: an MCAP file streams block by block (constant memory); a raw log,
     ``resample`` or a layout the stream cannot take use the in-memory replay. Both give
-    the same outputs to the bit. A verification failure is returned
+    the same outputs to the bit. A raw log is read with the MAP file *mapping* (default:
+    :func:`~fswlog.io.mapping.find_mapping`). A verification failure is returned
     (``outcome.verify_error``), not raised."""
     if output is None and not do_verify:
         raise InputError("nothing to do: give an output file or ask to verify", path=file)
@@ -772,7 +774,7 @@ def replay_file(file: str, output: str | None, *, meta: str | None = None,
                                  force=force)
         if streamed is not None:
             return streamed
-    log = load(file, meta=meta, overrides=overrides)
+    log = load(file, meta=meta, overrides=overrides, mapping=mapping)
     log, rep = replay_log(log, engine=engine, resample=resample, mode=mode)
     ver = compare(log, tolerance) if do_verify else None
     if output:

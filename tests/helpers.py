@@ -218,3 +218,36 @@ class RealWeld:
                   f"{self.temp[k].replace('.', ',')}" for k in self.tc_rows]
         path.write_bytes(("\n".join(lines) + "\n").encode(encoding))
         return path
+
+
+#: How a test hands a raw log its mapping: ``--map``, ``<stem>.map.toml``, ``fswlog.map.toml``.
+MAP_WAYS = ("option", "stem", "folder")
+
+
+def write_mapped_weld(folder: Path, way: str, stem: str = "weld") -> tuple[Path, list[str]]:
+    """Write *folder*/<stem>.csv, a :class:`RealWeld` with the cell's German headers (it
+    reads only with :data:`REAL_MAP`), and its experiment file (``id = <stem>``);
+    the mapping goes where *way* (one of :data:`MAP_WAYS`) says. Returns the log and the
+    command-line arguments that pass the mapping (``--map FILE`` for ``option``)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    w = RealWeld()
+    src = folder / f"{stem}.csv"
+    lines = [",".join(REAL_HEADERS.values())]
+    lines += [f"{k / 1000:.3f},{w.torque[k]},{w.speed[k]},{w.force_kn[k]},{w.temp.get(k, '')}"
+              for k in range(w.n)]
+    src.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    (folder / f"{stem}.toml").write_text(f'[experiment]\nid = "{stem}"\n', encoding="utf-8")
+    args: list[str] = []
+    if way == "option":
+        elsewhere = folder.parent / f"{folder.name}-maps"
+        elsewhere.mkdir(exist_ok=True)
+        map_file = elsewhere / "cell2.toml"
+        args = ["--map", str(map_file)]
+    elif way == "stem":
+        map_file = folder / f"{stem}.map.toml"
+    elif way == "folder":
+        map_file = folder / "fswlog.map.toml"
+    else:
+        raise ValueError(f"unknown way {way!r}; expected one of {MAP_WAYS}")
+    map_file.write_text(REAL_MAP, encoding="utf-8")
+    return src, args

@@ -28,9 +28,12 @@ from ..parallel import Progress
 from ..plots import PlotSeries
 from .collect import (
     check_overrides,
+    collect,
     collect_paths,
     control,
     folder_logs,
+    folder_scan,
+    own_output,
     parse_window,
     rmspe,
     run,
@@ -82,7 +85,10 @@ __all__ = [
     "CampaignReport",
     "parse_window",
     "check_overrides",
+    "own_output",
+    "folder_scan",
     "folder_logs",
+    "collect",
     "collect_paths",
     "resolve_window",
     "Thermocouple",

@@ -4,6 +4,7 @@ with :func:`fswlog.parallel.map_files`) and the results gathered in input order.
 
 from __future__ import annotations
 
+import gzip
 import math
 import os
 from collections.abc import Iterable, Sequence
@@ -13,6 +14,7 @@ from functools import partial
 from .. import params as params_mod
 from .. import stats
 from ..errors import ParameterError
+from ..io import load_mapping
 from ..io.suffixes import FOLDER_RAW_SUFFIXES, folder_raw_stem, is_mcap
 from ..parallel import Progress, map_files
 from ..plots import require_matplotlib
@@ -87,50 +89,87 @@ def check_overrides(overrides: Iterable[str]) -> tuple[str, ...]:
 # --- collecting files -------------------------------------------------------------------
 
 
-def folder_logs(folder: str | os.PathLike[str]) -> list[str]:
-    """The weld logs of one folder (not its subfolders), sorted by file name.
+#: The first header cells of every report table written as CSV (``--format csv``).
+REPORT_CSV_HEADER = "row_type,id,path,"
+
+
+def own_output(path: str | os.PathLike[str]) -> str | None:
+    """Why the file *path* is one of fswlog's own outputs and not a weld log, or None:
+    a CSV whose header is a report table's (``rmspe.csv`` of ``fswlog campaign``, any
+    ``fswlog report --format csv``). Other outputs (``.json``, ``.md``, ``.rrd``) are no
+    raw-log endings, and ``.replay.mcap`` files are handled by :func:`folder_scan`."""
+    p = os.fspath(path)
+    low = os.path.basename(p).lower()
+    if not (low.endswith(".csv") or low.endswith(".csv.gz")):
+        return None
+    try:
+        with (gzip.open(p, "rb") if low.endswith(".gz") else open(p, "rb")) as f:
+            head = f.readline(len(REPORT_CSV_HEADER) + 3)
+    except (OSError, EOFError):
+        return None  # reading it fails later, as the weld log's error
+    if head.lstrip(b"\xef\xbb\xbf").startswith(REPORT_CSV_HEADER.encode()):
+        return "an fswlog report table (header row_type,id,path,…), not a weld log"
+    return None
+
+
+def folder_scan(folder: str | os.PathLike[str]) -> tuple[list[str], list[Skipped]]:
+    """The weld logs of one folder (not its subfolders), sorted by file name, and the
+    files left out because they are fswlog's own outputs (:func:`own_output`).
 
     Every ``*.mcap``, plus every raw log (``.csv``, ``.csv.gz``, ``.parquet``, ``.mat``,
-    ``.mf4``) whose stem has no ``<stem>.mcap`` beside it (the MCAP is taken instead).
-    Where ``<stem>.replay.mcap`` (what ``fswlog replay`` / ``campaign`` write) stands
-    beside ``<stem>.mcap``, only the replayed file is taken.
+    ``.mf4``, ``.tdms``) whose stem has no ``<stem>.mcap`` beside it (the MCAP is taken
+    instead). Where ``<stem>.replay.mcap`` (what ``fswlog replay`` / ``campaign`` write)
+    stands beside ``<stem>.mcap``, only the replayed file is taken.
     Hidden files (``.name``) and other files (``*.toml`` experiment files, READMEs) are
-    left out. Extensions are matched case-insensitively.
+    left out silently. Extensions are matched case-insensitively.
     """
     d = os.fspath(folder)
     names = sorted(n for n in os.listdir(d)
                    if not n.startswith(".") and os.path.isfile(os.path.join(d, n)))
+    lower = {x.lower() for x in names}
     mcaps = {n.lower() for n in names if is_mcap(n)}
     for n in list(mcaps):
         if n.endswith(".replay.mcap"):
             mcaps.add(n[: -len(".replay.mcap")] + ".mcap")
-    out = []
+    out: list[str] = []
+    skipped: list[Skipped] = []
     for n in names:
         low = n.lower()
         if is_mcap(n):
-            if low.endswith(".replay.mcap") or low[:-5] + ".replay.mcap" not in {
-                    m for m in (x.lower() for x in names)}:
+            if low.endswith(".replay.mcap") or low[:-5] + ".replay.mcap" not in lower:
                 out.append(n)
             continue
         stem = folder_raw_stem(n)
         if stem is not None and f"{stem}.mcap".lower() not in mcaps:
-            out.append(n)
-    return [os.path.join(d, n) for n in out]
+            why = own_output(os.path.join(d, n))
+            if why is None:
+                out.append(n)
+            else:
+                skipped.append(Skipped(os.path.join(d, n), why))
+    return [os.path.join(d, n) for n in out], skipped
 
 
-def collect_paths(paths: Iterable[str | os.PathLike[str]]) -> tuple[list[Source],
-                                                                     list[FileError]]:
+def folder_logs(folder: str | os.PathLike[str]) -> list[str]:
+    """The weld logs of one folder: :func:`folder_scan` without the skipped files."""
+    return folder_scan(folder)[0]
+
+
+def collect(paths: Iterable[str | os.PathLike[str]]) -> tuple[list[Source], list[FileError],
+                                                               list[Skipped]]:
     """Expand PATHS into the files to report, in argument order (a folder yields
-    :func:`folder_logs`); a file reached twice is reported once. A folder without weld
-    logs is returned as an error. A named file that does not exist is kept: it fails
-    when it is read, as one error among the others."""
+    :func:`folder_scan`'s logs, and its skipped outputs); a file reached twice is
+    reported once. A folder without weld logs is returned as an error. A named file
+    that does not exist is kept: it fails when it is read, as one error among the
+    others."""
     sources: list[Source] = []
     errors: list[FileError] = []
+    skipped: list[Skipped] = []
     seen: set[str] = set()
     for raw in paths:
         p = os.fspath(raw)
         if os.path.isdir(p):
-            found = folder_logs(p)
+            found, left_out = folder_scan(p)
+            skipped += left_out
             if not found:
                 errors.append(FileError(p, f"{p}: folder holds no weld logs (*.mcap, "
                                            f"{', '.join('*' + e for e in FOLDER_RAW_SUFFIXES)})"))
@@ -142,6 +181,13 @@ def collect_paths(paths: Iterable[str | os.PathLike[str]]) -> tuple[list[Source]
             if key not in seen:
                 seen.add(key)
                 sources.append(s)
+    return sources, errors, skipped
+
+
+def collect_paths(paths: Iterable[str | os.PathLike[str]]) -> tuple[list[Source],
+                                                                     list[FileError]]:
+    """:func:`collect` without the skipped files."""
+    sources, errors, _skipped = collect(paths)
     return sources, errors
 
 
@@ -160,11 +206,15 @@ def run(paths: Iterable[str | os.PathLike[str]], options: ReportOptions, *,
         raise ParameterError(f"unknown report kind {options.kind!r}; expected one of "
                              f"{', '.join(KINDS)}")
     options = replace(options, overrides=check_overrides(options.overrides))
+    if options.mapping:  # a bad MAP file: one error, not one per file
+        load_mapping(options.mapping)
     if options.plot:
         require_matplotlib()  # fail before the work, not after it
-    sources, errors = collect_paths(paths)
-    out = CampaignReport(kind=options.kind, options=options, errors=list(errors))
-    for e in errors:
+    sources, errors, skipped = collect(paths)
+    out = CampaignReport(kind=options.kind, options=options, errors=list(errors),
+                         skipped=list(skipped))
+    first: list[FileError | Skipped] = [*skipped, *errors]
+    for e in first:
         if on_result is not None:
             on_result(e)
     results = map_files(partial(report_file, options=options), sources, jobs, progress,
@@ -187,33 +237,40 @@ def run(paths: Iterable[str | os.PathLike[str]], options: ReportOptions, *,
 def rmspe(paths: Iterable[str | os.PathLike[str]], *, window: Window | None = None,
           overrides: Sequence[str] = (), kelvin: bool = False, plot: bool = False,
           progress: Progress | None = None, on_result: OnResult | None = None,
-          jobs: int | None = 1) -> CampaignReport:
+          jobs: int | None = 1, mapping: str | None = None) -> CampaignReport:
     """RMSPE and error statistics of T̂ against the thermocouple, one row per file,
-    with the campaign summary (pooled and mean of experiments)."""
-    return run(paths, ReportOptions("rmspe", window, tuple(overrides), kelvin, plot=plot),
+    with the campaign summary (pooled and mean of experiments). Raw logs are read with
+    the MAP file *mapping* (default: each log's own, see ``docs/mapping.md``)."""
+    return run(paths, ReportOptions("rmspe", window, tuple(overrides), kelvin, plot=plot,
+                                    mapping=mapping),
                progress=progress, on_result=on_result, jobs=jobs)
 
 
 def steps(paths: Iterable[str | os.PathLike[str]], *, window: Window | None = None,
           overrides: Sequence[str] = (), plot: bool = False,
           progress: Progress | None = None, on_result: OnResult | None = None,
-          jobs: int | None = 1) -> CampaignReport:
-    """Step responses of T and T̂ to the n_set steps of the step-response welds."""
-    return run(paths, ReportOptions("steps", window, tuple(overrides), plot=plot),
+          jobs: int | None = 1, mapping: str | None = None) -> CampaignReport:
+    """Step responses of T and T̂ to the n_set steps of the step-response welds (raw
+    logs read with *mapping*, as in :func:`rmspe`)."""
+    return run(paths, ReportOptions("steps", window, tuple(overrides), plot=plot,
+                                    mapping=mapping),
                progress=progress, on_result=on_result, jobs=jobs)
 
 
 def control(paths: Iterable[str | os.PathLike[str]], *, window: Window | None = None,
             overrides: Sequence[str] = (), settle_s: float = 10.0, plot: bool = False,
             progress: Progress | None = None, on_result: OnResult | None = None,
-            jobs: int | None = 1) -> CampaignReport:
-    """Control performance of the closed-loop welds (shadow replays labelled)."""
+            jobs: int | None = 1, mapping: str | None = None) -> CampaignReport:
+    """Control performance of the closed-loop welds (shadow replays labelled; raw logs
+    read with *mapping*, as in :func:`rmspe`)."""
     if not (isinstance(settle_s, (int, float)) and math.isfinite(settle_s) and settle_s >= 0):
         raise ParameterError(f"settle_s must be a finite number ≥ 0, got {settle_s!r}")
     return run(paths, ReportOptions("control", window, tuple(overrides),
-                                    settle_s=float(settle_s), plot=plot),
+                                    settle_s=float(settle_s), plot=plot,
+                                    mapping=mapping),
                progress=progress, on_result=on_result, jobs=jobs)
 
 
-__all__ = ["parse_window", "check_overrides", "folder_logs", "collect_paths", "run", "rmspe",
+__all__ = ["parse_window", "check_overrides", "own_output",
+           "folder_scan", "folder_logs", "collect", "collect_paths", "run", "rmspe",
            "steps", "control"]

@@ -473,7 +473,10 @@ def _load_for_report(path: str, options: ReportOptions) -> WeldLog:
     """Load only what the report reads: without overrides a stored replay is used, so
     the replay's own inputs need not be decoded; a file without a replay is loaded
     again in full (it is replayed on the fly)."""
-    if options.overrides or not is_mcap(path):
+    if not is_mcap(path):
+        return load(path, overrides=options.overrides, drop=_UNUSED_FIELDS,
+                    mapping=options.mapping)
+    if options.overrides:
         return load(path, overrides=options.overrides, drop=_UNUSED_FIELDS)
     lean = {**_UNUSED_FIELDS, "/weld": set(_REPLAY_ONLY_INPUTS)}
     log = load(path, drop=lean)

@@ -41,6 +41,9 @@ class ReportOptions:
         ``control``: time after activation left out of the deviations. [s]
     plot
         Keep the decimated time series of each file for :func:`write_figures`.
+    mapping
+        MAP file for raw logs (``--map``); None: each log's
+        :func:`~fswlog.io.mapping.find_mapping`.
     """
 
     kind: str = "rmspe"
@@ -49,6 +52,7 @@ class ReportOptions:
     kelvin: bool = False
     settle_s: float = 10.0
     plot: bool = False
+    mapping: str | None = None
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.helpers import cli, cli_ok
+from tests.helpers import MAP_WAYS, cli, cli_ok, one_error_line, write_mapped_weld
 
 
 @pytest.fixture(scope="module")
@@ -40,3 +40,37 @@ def test_a_failed_weld_is_an_error_line_and_exit_1(welds, tmp_path):
     errors = [ln for ln in r.stderr.splitlines() if ln.startswith("error:")]
     assert len(errors) == 1 and "bad.csv" in errors[0]
     assert "paper-exp-01-simulated" in r.stdout  # the good weld is still reported
+
+
+@pytest.mark.parametrize("way", MAP_WAYS)
+def test_campaign_reads_a_raw_log_with_its_mapping(tmp_path, way):
+    src, args = write_mapped_weld(tmp_path / "in", way)
+    out = tmp_path / "out"
+    r = cli_ok("campaign", src.parent, "-o", out, "--no-view", "-j", "1", *args)
+    assert "[1/1] ingested + replayed weld.csv" in r.stderr
+    assert any(ln.startswith("weld ") for ln in r.stdout.splitlines())
+    assert (out / "weld.replay.mcap").is_file()
+
+
+def test_campaign_without_the_mapping_names_the_missing_signals(tmp_path):
+    src, args = write_mapped_weld(tmp_path / "in", "option")
+    r = cli("campaign", src.parent, "-o", tmp_path / "out", "--no-view", "-j", "1")
+    assert r.exit_code == 1
+    assert "missing required signals" in r.stderr and "weld.csv" in r.stderr
+
+
+def test_a_bad_map_file_is_one_error_before_any_work(tmp_path):
+    src, _args = write_mapped_weld(tmp_path / "in", "folder")
+    bad = tmp_path / "bad.map.toml"
+    bad.write_text("[columns]\ntime_s = 5\n")
+    line = one_error_line(cli("campaign", src.parent, "-o", tmp_path / "out", "--no-view",
+                              "--map", bad))
+    assert str(bad) in line
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_campaign_over_a_campaign_output_skips_the_report_table(welds, tmp_path):
+    out = tmp_path / "out"
+    cli_ok("campaign", welds, "-o", out, "--no-view", "-j", "1")
+    r = cli_ok("campaign", out, "-o", tmp_path / "again", "--no-view", "-j", "1")
+    assert f"skipped {out / 'rmspe.csv'}: an fswlog report table" in r.stderr

@@ -11,7 +11,7 @@ import pytest
 from fswlog import dataset, simulate
 from fswlog.ingest import ingest
 from fswlog.outputs import atomic_output
-from tests.helpers import cli, cli_ok
+from tests.helpers import MAP_WAYS, cli, cli_ok, one_error_line, write_mapped_weld
 
 
 @pytest.fixture(scope="module")
@@ -53,3 +53,27 @@ def test_multi_rate_input_is_replayed_in_memory(tmp_path):
     assert not info["streamed"] and info["steps"] == n
     assert info["zero_order_hold_rows"] == {"spindle_torque_nm": 200}
     assert info["verify"] is None
+
+
+@pytest.mark.parametrize("way", MAP_WAYS)
+def test_replay_reads_a_raw_log_with_its_mapping(tmp_path, way):
+    src, args = write_mapped_weld(tmp_path / "in", way)
+    r = cli_ok("replay", src, "-o", tmp_path / "r.mcap", *args)
+    assert "replayed" in r.stdout and "1200 steps" in r.stdout
+    log = dataset.read_mcap(tmp_path / "r.mcap")
+    assert "temperature_hat_replay_c" in log.replay and "temperature_c" in log.sparse
+
+
+def test_replay_without_the_mapping_says_to_map_the_columns(tmp_path):
+    src, _args = write_mapped_weld(tmp_path / "in", "option")
+    line = one_error_line(cli("replay", src, "-o", tmp_path / "r.mcap"))
+    assert "missing required signals" in line and "map them" in line
+    assert not (tmp_path / "r.mcap").exists()
+
+
+def test_replay_of_several_raw_logs_takes_one_mapping(tmp_path):
+    a, args = write_mapped_weld(tmp_path / "in", "option", stem="a")
+    b, _ = write_mapped_weld(tmp_path / "in", "option", stem="b")
+    cli_ok("replay", a, b, "-o", tmp_path / "out", "-j", "1", *args)
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["a.replay.mcap",
+                                                                     "b.replay.mcap"]

@@ -14,6 +14,7 @@ from click.testing import CliRunner
 from fswlog import params
 from fswlog.cli import main
 from fswlog.dataset import WeldLog, write_mcap
+from tests.helpers import MAP_WAYS, write_mapped_weld
 
 
 def small_log(exp_id: str, offset_k: float) -> WeldLog:
@@ -135,3 +136,33 @@ def test_plot_without_matplotlib(folder, tmp_path, monkeypatch):
     assert r.exit_code == 1
     assert "pip install 'fswlog[plot]'" in r.stderr
     assert r.stdout == ""
+
+
+@pytest.mark.parametrize("way", MAP_WAYS)
+def test_report_reads_a_raw_log_with_its_mapping(tmp_path, way):
+    src, args = write_mapped_weld(tmp_path / "in", way)
+    target = src if way == "option" else src.parent  # a folder finds it too
+    r = run("rmspe", target, "--format", "json", *args)
+    assert r.exit_code == 0, r.output
+    assert [e["id"] for e in json.loads(r.stdout)["experiments"]] == ["weld"]
+
+
+def test_report_without_the_mapping_is_the_files_error(tmp_path):
+    src, _args = write_mapped_weld(tmp_path / "in", "option")
+    r = run("rmspe", src)
+    assert r.exit_code == 1 and "missing required signals" in r.stderr
+
+
+def test_report_over_a_campaign_output_skips_its_report_table(tmp_path):
+    src, args = write_mapped_weld(tmp_path / "in", "folder")
+    out = tmp_path / "out"
+    c = CliRunner().invoke(main, ["campaign", str(src.parent), "-o", str(out), "--no-view",
+                                  "-j", "1"])
+    assert c.exit_code == 0, c.output
+    r = run("rmspe", out, "--format", "json")
+    assert r.exit_code == 0, r.output
+    assert f"skipped {out / 'rmspe.csv'}: an fswlog report table" in r.stderr
+    doc = json.loads(r.stdout)
+    assert [e["id"] for e in doc["experiments"]] == ["weld"]
+    assert doc["skipped"] == [{"path": str(out / "rmspe.csv"), "reason": (
+        "an fswlog report table (header row_type,id,path,…), not a weld log")}]

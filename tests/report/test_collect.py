@@ -73,6 +73,27 @@ def test_folder_collection_rules(tmp_path):
                    "g.replay.mcap", "h.replay.mcap"]
 
 
+def test_folder_scan_skips_report_tables_and_says_why(tmp_path):
+    import gzip
+
+    header = "row_type,id,path,alloy\nexperiment,exp01,exp01.mcap,6082\n"
+    (tmp_path / "rmspe.csv").write_text(header, encoding="utf-8")
+    (tmp_path / "summary.csv").write_text("\ufeff" + header, encoding="utf-8")
+    with gzip.open(tmp_path / "old.csv.gz", "wt") as f:
+        f.write(header)
+    (tmp_path / "weld.csv").write_text("time_s,spindle_torque_nm\n0,1\n")
+    (tmp_path / "rmspe.json").write_text("{}")
+    found, skipped = report.folder_scan(tmp_path)
+    assert [os.path.basename(p) for p in found] == ["weld.csv"]
+    assert [os.path.basename(s.path) for s in skipped] == ["old.csv.gz", "rmspe.csv",
+                                                           "summary.csv"]
+    assert all("fswlog report table" in s.reason for s in skipped)
+    assert report.folder_logs(tmp_path) == found
+    srcs, errs, left_out = report.collect([tmp_path])
+    assert [s.path for s in srcs] == found and not errs and left_out == skipped
+    assert report.own_output(tmp_path / "weld.csv") is None
+
+
 def test_collect_paths_dedupes_and_keeps_explicit_files(tmp_path):
     (tmp_path / "a.mcap").write_bytes(b"")
     (tmp_path / "empty").mkdir()
