@@ -74,7 +74,8 @@ def set_option(func: F) -> F:
     return click.option(
         "--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE",
         help="Override one parameter of the experiment file, e.g. --set twin.K_i=800 or "
-             "--set material.mu=0.45 (repeatable).")(func)
+             "--set material.A_mpa=300 (repeatable). A parameter without effect under the "
+             "chosen model (material.mu under twin.friction = seed) is warned about.")(func)
 
 
 def meta_option(func: F) -> F:

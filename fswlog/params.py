@@ -19,7 +19,7 @@ import tomllib
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
-from .errors import ParameterError
+from .errors import ParameterError, warn
 
 # --- defaults (spec §2) ---------------------------------------------------------------
 
@@ -50,6 +50,25 @@ FRICTION_VARIANTS = ("seed", "coulomb")
 MAX_TOOL_MM = 1000.0
 
 SPEC_ID = "twin-and-controller v1.2"
+
+#: A nominal axial force below this looks like kN in an N key [N] (the data's threshold,
+#: :data:`fswlog.io.checks.FORCE_KN_SUSPECT_N`).
+FORCE_KN_SUSPECT_N = 100.0
+#: A welding speed below this looks like m/min or mm/s in an mm/min key [mm/min].
+SPEED_SUSPECT_MM_MIN = 1.0
+#: A sample period above this looks like milliseconds in a seconds key [s].
+SAMPLE_PERIOD_SUSPECT_S = 1.0
+#: A tool dimension below this looks like metres or centimetres in an mm key [mm].
+TOOL_SUSPECT_MM = 1.0
+
+#: Parameters with (practically) no effect under a model choice: (section, key) ->
+#: (section, key, value of the choice, why).
+NO_EFFECT: dict[tuple[str, str], tuple[str, str, Any, str]] = {
+    ("material", "mu"): (
+        "twin", "friction", "seed",
+        "eq. (4) as printed gives τ_f ≈ 1000 MPa ≫ τ_s: full sticking, τ_c = τ_s whatever "
+        "μ is; --set twin.friction=coulomb selects a model in which μ matters"),
+}
 
 
 # --- the parameter sections ----------------------------------------------------------
@@ -292,7 +311,8 @@ def from_dict(data: dict[str, Any], *, path: str | os.PathLike[str] | None = Non
 
 
 def load(path: str | os.PathLike[str]) -> Experiment:
-    """Read and validate an experiment file.
+    """Read and validate an experiment file; warn about implausible values
+    (:func:`warn_implausible`).
 
     Raises
     ------
@@ -300,7 +320,54 @@ def load(path: str | os.PathLike[str]) -> Experiment:
         If the file cannot be read, is not TOML, or fails validation.
     """
     p = os.fspath(path)
-    return from_dict(read_toml_file(p, kind="experiment file"), path=p)
+    exp = from_dict(read_toml_file(p, kind="experiment file"), path=p)
+    warn_implausible(exp, path=p)
+    return exp
+
+
+def warn_implausible(exp: Experiment, *, path: str | None = None,
+                     keys: set[tuple[str, str]] | None = None) -> None:
+    """Warn (:class:`~fswlog.errors.FswlogWarning`) about values that are valid but
+    look like a unit slip, as the data's plausibility checks do: a nominal force below
+    :data:`FORCE_KN_SUSPECT_N` (kN in an N key), a welding speed below
+    :data:`SPEED_SUSPECT_MM_MIN`, a sample period above :data:`SAMPLE_PERIOD_SUSPECT_S`,
+    a tool dimension below :data:`TOOL_SUSPECT_MM`, a set point at or above T_m.
+    Only *keys* ``(section, key)`` are checked when given (the ``--set`` ones)."""
+    def check(section: str, key: str, bad: bool, why: str) -> None:
+        if bad and (keys is None or (section, key) in keys):
+            value = getattr(getattr(exp, section), key)
+            warn(f"{value!r} {why}", path=path, where=_where(section, key))
+
+    e, t, c, m = exp.experiment, exp.tool, exp.controller, exp.material
+    f = e.axial_force_n
+    check("experiment", "axial_force_n", f is not None and 0 < f < FORCE_KN_SUSPECT_N,
+          f"N is below {FORCE_KN_SUSPECT_N:g} N: looks like kN (write {f or 0:g} kN as "
+          f"{(f or 0) * 1000:g})")
+    v = e.welding_speed_mm_min
+    check("experiment", "welding_speed_mm_min", v is not None and 0 < v < SPEED_SUSPECT_MM_MIN,
+          f"mm/min is below {SPEED_SUSPECT_MM_MIN:g} mm/min: looks like m/min or mm/s")
+    ts = e.sample_period_s
+    check("experiment", "sample_period_s", ts is not None and ts > SAMPLE_PERIOD_SUSPECT_S,
+          f"s is above {SAMPLE_PERIOD_SUSPECT_S:g} s: looks like milliseconds")
+    for key in ("r_s_mm", "r_p_mm"):
+        check("tool", key, getattr(t, key) < TOOL_SUSPECT_MM,
+              f"mm is below {TOOL_SUSPECT_MM:g} mm: looks like metres or centimetres")
+    check("controller", "T_set_c", c.T_set_c is not None and c.T_set_c >= m.T_m_c,
+          f"°C is at or above the melting temperature T_m_c = {m.T_m_c:g} °C")
+
+
+def warn_no_effect(exp: Experiment, keys: list[tuple[str, str]], *,
+                   where: str = "--set") -> None:
+    """Warn about each ``(section, key)`` of *keys* that has (practically) no effect
+    under *exp*'s model choices (:data:`NO_EFFECT`)."""
+    for section, key in keys:
+        rule = NO_EFFECT.get((section, key))
+        if rule is None:
+            continue
+        sec, choice, value, why = rule
+        if getattr(getattr(exp, sec), choice) == value:
+            warn(f"{section}.{key} has practically no effect under [{sec}] {choice} = "
+                 f"{toml_literal(value)}: {why}", where=where)
 
 
 def read_toml_file(path: str, *, kind: str, missing: str | None = None,
@@ -440,7 +507,11 @@ def with_overrides(exp: Experiment, assignments: list[str] | tuple[str, ...]) ->
             mat_overrides[key] = value
     if alloy_changed:
         data["material"] = mat_overrides
-    return from_dict(data, path="--set")
+    out = from_dict(data, path="--set")
+    given = [parse_assignment(text)[:2] for text in assignments]
+    warn_implausible(out, path="--set", keys=set(given))
+    warn_no_effect(out, given)
+    return out
 
 
 # --- serialisation ----------------------------------------------------------------------

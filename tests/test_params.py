@@ -557,3 +557,79 @@ def test_round_trip_property(notes, k_i):
     assert P.from_dict(tomllib.loads(P.to_toml(exp))) == exp
     assert P.from_metadata(P.to_metadata(exp)) == exp
     assert math.isfinite(exp.twin.K_i)
+
+
+# --- plausibility and no-effect warnings (issue #12) ---------------------------------------
+
+@pytest.mark.parametrize("toml, where, text", [
+    ("[experiment]\naxial_force_n = 8.3\n", "[experiment] axial_force_n",
+     "8.3 N is below 100 N: looks like kN (write 8.3 kN as 8300)"),
+    ("[experiment]\nwelding_speed_mm_min = 0.1\n", "[experiment] welding_speed_mm_min",
+     "looks like m/min or mm/s"),
+    ("[experiment]\nsample_period_s = 1.5\n", "[experiment] sample_period_s",
+     "looks like milliseconds"),
+    ("[tool]\nr_s_mm = 0.01\nr_p_mm = 0.002\nl_p_mm = 0.0\n", "[tool] r_s_mm",
+     "looks like metres or centimetres"),
+    ("[controller]\nT_set_c = 600.0\n", "[controller] T_set_c",
+     "at or above the melting temperature"),
+])
+def test_an_implausible_experiment_file_is_a_warning_naming_file_and_key(tmp_path, toml,
+                                                                        where, text):
+    from fswlog.errors import FswlogWarning
+
+    f = tmp_path / "e.toml"
+    f.write_text(toml)
+    with pytest.warns(FswlogWarning) as got:
+        P.load(f)
+    msgs = [str(w.message) for w in got]
+    assert any(m.startswith(f"{f}: {where}: ") and text in m for m in msgs), msgs
+
+
+def test_a_plausible_experiment_file_warns_nothing(tmp_path):
+    import warnings
+
+    f = tmp_path / "e.toml"
+    f.write_text("[experiment]\naxial_force_n = 8300.0\nwelding_speed_mm_min = 100.0\n"
+                 "sample_period_s = 0.001\n[controller]\nT_set_c = 530.0\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        P.load(f)
+        P.load(FULL)
+
+
+def test_set_warns_only_about_the_keys_it_sets():
+    from fswlog.errors import FswlogWarning
+
+    with pytest.warns(FswlogWarning, match=r"--set: \[experiment\] axial_force_n: 8.3 N"):
+        exp = P.with_overrides(P.Experiment(), ["experiment.axial_force_n=8.3"])
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        P.with_overrides(exp, ["twin.K_i=800"])  # the 8.3 is not this call's
+
+
+def test_mu_under_seed_friction_warns_and_indeed_changes_nothing():
+    import warnings
+
+    import numpy as np
+
+    from fswlog.errors import FswlogWarning
+    from fswlog.model import torque
+
+    with pytest.warns(FswlogWarning, match="material.mu has practically no effect under "
+                                           r'\[twin\] friction = "seed"'):
+        exp = P.with_overrides(P.Experiment(), ["material.mu=0.45"])
+    base = P.Experiment()
+    assert exp.material.mu == 0.45
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # under coulomb μ matters: no warning
+        coul = P.with_overrides(base, ["twin.friction=coulomb", "material.mu=0.45"])
+    T = np.linspace(20.0, 560.0, 200)
+
+    def M_p(e):
+        return [torque.process_torque_nm(float(t), 800.0, 8300.0, e.material, e.tool,
+                                         e.twin.friction) for t in T]
+
+    assert M_p(exp) == M_p(base)  # bit for bit: full sticking
+    assert M_p(coul) != M_p(P.with_overrides(base, ["twin.friction=coulomb"]))

@@ -356,3 +356,12 @@ def test_messy_sample_log_gives_the_same_rmspe(tmp_path):
         reports.append(d)
     assert '"rmspe_percent"' in json.dumps(reports[0])
     assert reports[0] == reports[1]
+
+
+def test_an_experiment_force_in_kn_is_a_warning_line(tmp_path):
+    meta = tmp_path / "e.toml"
+    meta.write_text("[experiment]\naxial_force_n = 8.3\n")
+    r = run("ingest", DATA / "raw" / "canonical.csv", "-o", tmp_path / "c.mcap", "--meta", meta)
+    assert r.exit_code == 0, r.output
+    assert (f"warning: {meta}: [experiment] axial_force_n: 8.3 N is below 100 N: looks like "
+            f"kN (write 8.3 kN as 8300)") in r.stderr.splitlines()
