@@ -510,13 +510,14 @@ def report_file(source: Source | str, options: ReportOptions) -> FileReport | Fi
             else:
                 mode = controller_mode(log, log.experiment or params_mod.Experiment())
                 if options.kind == "steps":
-                    if mode == "closed_loop" and not src.explicit:
-                        return Skipped(path, "closed-loop weld: n_set is the controller's "
-                                             "output, not a step schedule")
-                    result = _file_steps(log, path, options)
                     if mode == "closed_loop":
-                        result.notes.append("closed-loop weld: the steps are the "
-                                            "controller's n_set changes")
+                        reason = ("closed-loop weld: n_set is the controller's output, not "
+                                  "a step schedule")
+                        if not src.explicit:
+                            return Skipped(path, reason)
+                        raise InputError(f"not an open-loop step weld ({reason}); "
+                                         "`report control` evaluates it", path=path)
+                    result = _file_steps(log, path, options)
                 else:
                     if mode == "off":
                         reason = ("open-loop weld without a controller: no "

@@ -166,3 +166,13 @@ def test_report_over_a_campaign_output_skips_its_report_table(tmp_path):
     assert [e["id"] for e in doc["experiments"]] == ["weld"]
     assert doc["skipped"] == [{"path": str(out / "rmspe.csv"), "reason": (
         "an fswlog report table (header row_type,id,path,…), not a weld log")}]
+
+
+def test_steps_on_a_named_closed_loop_weld_is_refused(tmp_path):
+    from tests.report.builders import control_log, write
+
+    write(control_log(), tmp_path / "c.mcap")
+    r = run("steps", tmp_path / "c.mcap")
+    assert r.exit_code == 1
+    errors = [ln for ln in r.stderr.splitlines() if ln.startswith("error:")]
+    assert len(errors) == 1 and "not an open-loop step weld" in errors[0]

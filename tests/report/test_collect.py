@@ -136,3 +136,13 @@ def test_steps_skip_closed_loop_welds_in_folders(tmp_path):
     write(control_log(), tmp_path / "c.mcap")
     rep = report.steps([tmp_path])
     assert rep.ok and not rep.files and "closed-loop" in rep.skipped[0].reason
+
+
+def test_steps_refuse_a_named_closed_loop_weld(tmp_path):
+    write(control_log(), tmp_path / "c.mcap")
+    rep = report.steps([tmp_path / "c.mcap"])
+    assert not rep.files and len(rep.errors) == 1
+    msg = rep.errors[0].message
+    assert msg.startswith(f"{tmp_path / 'c.mcap'}: not an open-loop step weld (closed-loop "
+                          "weld: n_set is the controller's output")
+    assert "`report control` evaluates it" in msg
