@@ -38,7 +38,9 @@ def _numbers(spec: str) -> list[int]:
               help="A custom experiment file instead of a paper experiment.")
 @click.option("-o", "--output", "out_dir", required=True, type=click.Path(file_okay=False),
               metavar="DIR", help="Output folder (created if missing).")
-@click.option("--duration", type=float, help="Duration of the weld [s] (default: per experiment).")
+@click.option("--duration", type=float,
+              help="Duration of the weld [s], at most the experiment's schedule (default: "
+                   "the whole schedule).")
 @click.option("--sample-period", type=float, default=0.001, show_default=True,
               help="Sample period of the simulated real-time system [s].")
 @click.option("--seed", type=int, help="Random seed (default: per experiment, so the sample "
@@ -70,7 +72,7 @@ def simulate(paper, exp_file, out_dir, duration, sample_period, seed, write_mcap
     jobs: list[tuple[str | None, int | params.Experiment]] = []
     if paper:
         for n in _numbers(paper):
-            jobs.append((None, n))
+            jobs.append((sim.paper_stem(n), n))  # the same names with --set
     else:
         exp = params.load(exp_file)
         stem = os.path.splitext(os.path.basename(exp_file))[0]

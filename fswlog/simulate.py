@@ -222,7 +222,12 @@ def schedule(exp: Experiment, p: pl.PlantParams, sample_period_s: float,
     t_retract_end = w1 + p.retract_s
     total = t_retract_end + p.post_s
     if duration_s is not None:
-        total = min(total, float(duration_s))
+        if float(duration_s) > total + 0.5 * sample_period_s:
+            raise ParameterError(f"duration_s {float(duration_s):g} s is longer than this "
+                                 f"experiment's schedule ({total:g} s, approach to tool in "
+                                 f"air): give at most {total:g} s, or lengthen the schedule "
+                                 "in [plant] (e.g. post_s, the tool in air)")
+        total = float(duration_s)
     n = round(total / sample_period_s)
     if n > MAX_SAMPLES:
         raise ParameterError(f"{total:g} s at the sample period {sample_period_s:g} s would be "
@@ -529,11 +534,19 @@ def _atomic_write(path: Path, data: bytes) -> None:
         f.write(data)
 
 
+def paper_stem(number: int) -> str:
+    """The file stem of paper experiment *number*: ``expNN_simulated``."""
+    return f"exp{int(number):02d}_simulated"
+
+
 def default_stem(result: SimResult) -> str:
+    """:func:`paper_stem` for a paper experiment, else the experiment id made a file
+    name, with ``_simulated`` appended unless it already ends so."""
     if result.number is not None:
-        return f"exp{result.number:02d}_simulated"
+        return paper_stem(result.number)
     ident = result.experiment.experiment.id or "weld"
-    return "".join(c if c.isalnum() or c in "-_" else "_" for c in ident) + "_simulated"
+    stem = "".join(c if c.isalnum() or c in "-_" else "_" for c in ident)
+    return stem if stem.endswith(("_simulated", "-simulated")) else stem + "_simulated"
 
 
 def write_raw(result: SimResult, out_dir: str | os.PathLike[str], *,
