@@ -34,6 +34,8 @@ def campaign(folder, out_dir, overrides, mapping, no_view, jobs, force):
         for r in res.report.errors:
             click.echo(f"error: {r.message}", err=True)
         echo(report.format_rows(res.report, "table"))
+        for text in res.report.notes:
+            note(f"note: {text}")
     for p in res.outputs:
         note(f"wrote {p}")
     if not res.ok:

@@ -81,6 +81,8 @@ def _finish(rep: CampaignReport, fmt: str, plot_dir: str | None) -> None:
         for p in lib.write_figures(rep, plot_dir):
             note(f"wrote {p}")
     echo(lib.format_rows(rep, fmt))
+    for text in rep.notes:
+        note(f"note: {text}")
     if rep.errors:
         note(f"{len(rep.errors)} file(s) failed (see the error lines above); "
              f"{len(rep.files)} reported")

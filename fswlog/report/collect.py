@@ -227,11 +227,47 @@ def run(paths: Iterable[str | os.PathLike[str]], options: ReportOptions, *,
             out.skipped.append(r)
         else:
             out.errors.append(r)
+    out.notes += label_variants(out.files)
     if options.kind == "rmspe" and out.files:
         out.summary = stats.campaign_summary([f.error_stats for f in out.files
                                               if f.error_stats is not None],
                                              labels=[f.id for f in out.files])
     return out
+
+
+def label_variants(files: Sequence[FileReport]) -> list[str]:
+    """Label the files of one weld (the same id) and say that the summary counts it more
+    than once.
+
+    Files of one id whose parameters differ (replays with different ``--set`` values)
+    get the id plus the differing parameters, ``exp03 [twin.K_i=800]``; files of one id
+    with the same parameters keep it. Returns one note per weld reported more than once.
+    """
+    groups: dict[str, list[FileReport]] = {}
+    for f in files:
+        groups.setdefault(f.id, []).append(f)
+    notes = []
+    for wid, group in groups.items():
+        if len(group) < 2:
+            continue
+        keys = sorted({k for f in group for k in f.parameters
+                       if any(g.parameters.get(k) != f.parameters.get(k) for g in group)})
+        for f in group:
+            if keys:
+                f.id = f"{wid} [{' '.join(_assignment(k, f.parameters.get(k)) for k in keys)}]"
+        what = (f"{len(group)} variants of one weld (differing in {', '.join(keys)})" if keys
+                else f"one weld with the same parameters in {len(group)} files "
+                     f"({', '.join(os.path.basename(f.path) for f in group)})")
+        pooled = " POOLED and MEAN count it" if any(f.kind == "rmspe" for f in group) else ""
+        notes.append(f"{wid}: {what};{pooled or ' it is listed'} {len(group)} times")
+    return notes
+
+
+def _assignment(key: str, value: object) -> str:
+    """``section.key=value`` as ``--set`` takes it (``unset`` for a missing value)."""
+    if value is None:
+        return f"{key}=unset"
+    return f"{key}={params_mod.toml_literal(value)}"
 
 
 def rmspe(paths: Iterable[str | os.PathLike[str]], *, window: Window | None = None,
@@ -271,6 +307,6 @@ def control(paths: Iterable[str | os.PathLike[str]], *, window: Window | None = 
                progress=progress, on_result=on_result, jobs=jobs)
 
 
-__all__ = ["parse_window", "check_overrides", "own_output",
+__all__ = ["parse_window", "check_overrides", "own_output", "label_variants",
            "folder_scan", "folder_logs", "collect", "collect_paths", "run", "rmspe",
            "steps", "control"]

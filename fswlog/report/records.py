@@ -171,8 +171,8 @@ class FileReport:
 @dataclass
 class CampaignReport:
     """The result of one report run: one :class:`FileReport` per reported file, the
-    files that failed and those skipped, and (``rmspe``) the campaign summary of
-    :func:`fswlog.stats.campaign_summary`."""
+    files that failed and those skipped, (``rmspe``) the campaign summary of
+    :func:`fswlog.stats.campaign_summary`, and notes about the run as a whole."""
 
     kind: str
     options: ReportOptions
@@ -181,6 +181,8 @@ class CampaignReport:
     skipped: list[Skipped] = field(default_factory=list)
     summary: dict[str, Any] | None = None
     figures: list[str] = field(default_factory=list)
+    #: Remarks about the run as a whole (e.g. one weld reported in several files).
+    notes: list[str] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:

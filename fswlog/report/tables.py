@@ -184,6 +184,8 @@ def to_dict(report: CampaignReport) -> dict[str, Any]:
     doc["skipped"] = [{"path": s.path, "reason": s.reason} for s in report.skipped]
     doc["errors"] = [{"path": e.path, "message": e.message} for e in report.errors]
     doc["figures"] = list(report.figures)
+    if report.notes:
+        doc["notes"] = list(report.notes)
     return _clean(doc)
 
 

@@ -176,3 +176,19 @@ def test_steps_on_a_named_closed_loop_weld_is_refused(tmp_path):
     assert r.exit_code == 1
     errors = [ln for ln in r.stderr.splitlines() if ln.startswith("error:")]
     assert len(errors) == 1 and "not an open-loop step weld" in errors[0]
+
+
+def test_replays_with_different_set_values_are_labelled_variants(tmp_path):
+    src, args = write_mapped_weld(tmp_path / "in", "folder")
+    cli = CliRunner()
+    assert cli.invoke(main, ["ingest", str(src), "-o", str(tmp_path / "w.mcap")]).exit_code == 0
+    for K_i in ("800", "1200"):
+        r = cli.invoke(main, ["replay", str(tmp_path / "w.mcap"), "-o",
+                              str(tmp_path / f"K{K_i}.replay.mcap"), "--set", f"twin.K_i={K_i}"])
+        assert r.exit_code == 0, r.output
+    r = run("rmspe", tmp_path / "K800.replay.mcap", tmp_path / "K1200.replay.mcap")
+    assert r.exit_code == 0, r.output
+    ids = [ln.split("  ")[0] for ln in r.stdout.splitlines() if ln.startswith("weld")]
+    assert ids == ["weld [twin.K_i=800.0]", "weld [twin.K_i=1200.0]"]
+    assert ("note: weld: 2 variants of one weld (differing in twin.K_i); POOLED and MEAN "
+            "count it 2 times") in r.stderr.splitlines()

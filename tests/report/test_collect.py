@@ -146,3 +146,40 @@ def test_steps_refuse_a_named_closed_loop_weld(tmp_path):
     assert msg.startswith(f"{tmp_path / 'c.mcap'}: not an open-loop step weld (closed-loop "
                           "weld: n_set is the controller's output")
     assert "`report control` evaluates it" in msg
+
+
+def test_variants_of_one_weld_are_labelled_and_the_double_count_is_said(tmp_path):
+    from dataclasses import replace
+
+    base = hand_log()
+    for name, K_i in (("a", 800.0), ("b", 1200.0)):
+        log = hand_log(offset_k=1.0 if name == "b" else 0.0)
+        log.experiment = replace(base.experiment, twin=replace(base.experiment.twin, K_i=K_i))
+        write(log, tmp_path / f"{name}.replay.mcap")
+    write(hand_log(exp_id="hand-02"), tmp_path / "c.mcap")
+    rep = report.rmspe([tmp_path / "a.replay.mcap", tmp_path / "b.replay.mcap",
+                        tmp_path / "c.mcap"])
+    assert [f.id for f in rep.files] == ["hand-01 [twin.K_i=800.0]",
+                                         "hand-01 [twin.K_i=1200.0]", "hand-02"]
+    assert rep.notes == ["hand-01: 2 variants of one weld (differing in twin.K_i); POOLED "
+                         "and MEAN count it 2 times"]
+    doc = report.to_dict(rep)
+    assert doc["notes"] == rep.notes
+    assert [e["id"] for e in doc["experiments"]][:2] == ["hand-01 [twin.K_i=800.0]",
+                                                         "hand-01 [twin.K_i=1200.0]"]
+
+
+def test_one_weld_in_two_files_with_the_same_parameters_is_said(tmp_path):
+    write(hand_log(), tmp_path / "a.mcap")
+    write(hand_log(), tmp_path / "copy.mcap")
+    rep = report.rmspe([tmp_path / "a.mcap", tmp_path / "copy.mcap"])
+    assert [f.id for f in rep.files] == ["hand-01", "hand-01"]
+    assert rep.notes == ["hand-01: one weld with the same parameters in 2 files (a.mcap, "
+                         "copy.mcap); POOLED and MEAN count it 2 times"]
+
+
+def test_distinct_welds_have_no_run_notes(tmp_path):
+    write(hand_log(), tmp_path / "a.mcap")
+    write(hand_log(exp_id="hand-02"), tmp_path / "b.mcap")
+    rep = report.rmspe([tmp_path])
+    assert rep.notes == [] and "notes" not in report.to_dict(rep)
