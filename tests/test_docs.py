@@ -78,3 +78,22 @@ def test_mapping_page_documents_every_key_the_parser_accepts():
 
     m = mapping.mapping_from_dict(tomllib.loads(example))
     assert m.time_format == "epoch_ms" and m.offsets_s == {"TC.csv": 0.42}
+
+
+def test_mapping_page_names_every_command_with_a_map_option():
+    import click
+
+    from fswlog.cli import main
+
+    def has_map(cmd: click.Command | None) -> bool:
+        if isinstance(cmd, click.Group):
+            return all(has_map(sub) for sub in cmd.commands.values())
+        return cmd is not None and any(p.name == "mapping" for p in cmd.params)
+
+    ctx = click.Context(main)
+    have = {n for n in main.list_commands(ctx) if has_map(main.get_command(ctx, n))}
+    # every command that reads a raw log (view once the view package takes it)
+    assert {"inspect", "ingest", "export", "replay", "report", "campaign"} <= have
+    part = (REPO / "docs" / "mapping.md").read_text(encoding="utf-8").split(
+        "## Where fswlog finds it", 1)[1].split("\n## ", 1)[0]
+    assert {c for c in have if f"`fswlog {c}`" in part} == have
