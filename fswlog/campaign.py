@@ -83,8 +83,8 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
     """Run the pipeline over every weld log of *folder* (see
     :func:`fswlog.report.folder_scan`; the files it skips are named through *progress*)
     and write into *out_dir*: ``<stem>.mcap``, ``<stem>.replay.mcap``, ``rmspe.json``,
-    ``rmspe.md``, ``rmspe.csv`` and ``campaign.rrd``. Raw logs are read with the MAP file *mapping*, else each one's
-    :func:`~fswlog.io.mapping.find_mapping`."""
+    ``rmspe.md``, ``rmspe.csv`` and ``campaign.rrd``. Raw logs are read with the MAP file
+    *mapping*, else each one's :func:`~fswlog.io.mapping.find_mapping`."""
     if not os.path.isdir(folder):
         raise InputError("is not a folder of weld logs", path=folder)
     sources, skipped = report_mod.folder_scan(folder)

@@ -13,7 +13,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from fswlog import params as P
-from fswlog.errors import FswlogError, ParameterError
+from fswlog.errors import FswlogError, FswlogWarning, ParameterError
 
 DATA = Path(__file__).parent / "data" / "params"
 FULL = DATA / "full.toml"
@@ -371,11 +371,13 @@ class TestOverrides:
         sets = ["experiment.alloy=EN AW-5083-H111", "material.mu=0.3"]
         if order:
             sets.reverse()
-        exp = P.with_overrides(P.Experiment(), sets)
+        with pytest.warns(FswlogWarning, match="material.mu has practically no effect"):
+            exp = P.with_overrides(P.Experiment(), sets)
         assert exp.material == P.Material(**{**SPEC_5083, "mu": 0.3})
 
     def test_material_override_kept(self):
-        exp = P.with_overrides(P.Experiment(), ["material.mu=0.25"])
+        with pytest.warns(FswlogWarning, match="material.mu has practically no effect"):
+            exp = P.with_overrides(P.Experiment(), ["material.mu=0.25"])
         assert exp.material == P.Material(**{**SPEC_6082, "mu": 0.25})
         assert exp.experiment.alloy == "EN AW-6082-T6"
 
@@ -575,7 +577,6 @@ def test_round_trip_property(notes, k_i):
 ])
 def test_an_implausible_experiment_file_is_a_warning_naming_file_and_key(tmp_path, toml,
                                                                         where, text):
-    from fswlog.errors import FswlogWarning
 
     f = tmp_path / "e.toml"
     f.write_text(toml)
@@ -598,7 +599,6 @@ def test_a_plausible_experiment_file_warns_nothing(tmp_path):
 
 
 def test_set_warns_only_about_the_keys_it_sets():
-    from fswlog.errors import FswlogWarning
 
     with pytest.warns(FswlogWarning, match=r"--set: \[experiment\] axial_force_n: 8.3 N"):
         exp = P.with_overrides(P.Experiment(), ["experiment.axial_force_n=8.3"])
@@ -614,7 +614,6 @@ def test_mu_under_seed_friction_warns_and_indeed_changes_nothing():
 
     import numpy as np
 
-    from fswlog.errors import FswlogWarning
     from fswlog.model import torque
 
     with pytest.warns(FswlogWarning, match="material.mu has practically no effect under "
