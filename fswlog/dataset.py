@@ -802,8 +802,9 @@ def load(path: str | os.PathLike[str], *, meta: str | None = None,
 
     For a raw file, the experiment file is *meta*, else a ``.toml`` next to it with the
     same stem (``exp01.csv.gz`` → ``exp01.toml``), else the defaults; the MAP file is
-    *mapping*, else :func:`~fswlog.io.mapping.find_mapping` (``exp01.map.toml``, else ``fswlog.map.toml`` in
-    the folder), else none; *add* are other files of the same weld (:func:`read_raw`).
+    *mapping*, else :func:`~fswlog.io.mapping.find_mapping` (``exp01.map.toml``, else
+    ``fswlog.map.toml`` in the folder), else none; *add* are other files of the same weld
+    (:func:`read_raw`).
     For MCAP, *meta* replaces the stored parameters. *overrides* (``section.key=value``)
     apply last.
     """
