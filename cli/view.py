@@ -12,6 +12,7 @@ from ._common import (
     force_option,
     handle_errors,
     jobs_option,
+    map_option,
     meta_option,
     note,
     set_option,
@@ -32,6 +33,7 @@ from ._common import (
               help="gRPC port for --serve or --spawn (default 9876).")
 @click.option("--web-port", type=int, default=None, help="HTTP port of --web (default 9090).")
 @meta_option
+@map_option
 @set_option
 @click.option("--compare", multiple=True, metavar="SECTION.KEY=V1,V2,...",
               help="Overlay replays with these values of one parameter, e.g. "
@@ -44,8 +46,9 @@ from ._common import (
 @force_option
 @handle_errors
 def view(paths: tuple[str, ...], save_path: str | None, spawn: bool, serve: bool, web: bool,
-         port: int | None, web_port: int | None, meta: str | None, overrides: tuple[str, ...],
-         compare: tuple[str, ...], mode: str, jobs: int, force: bool) -> None:
+         port: int | None, web_port: int | None, meta: str | None, mapping: str | None,
+         overrides: tuple[str, ...], compare: tuple[str, ...], mode: str, jobs: int,
+         force: bool) -> None:
     """Show weld logs and their replays on Rerun timelines with a ready layout.
 
     FILE... are MCAP weld logs (replayed or not) or raw logs. A log without replay
@@ -70,20 +73,21 @@ def view(paths: tuple[str, ...], save_path: str | None, spawn: bool, serve: bool
     if save_path:
         prepared = lib.save(paths, save_path, meta=meta, overrides=overrides,
                             compare=compare or None, mode=replay_mode, force=force, jobs=jobs,
-                            progress=ProgressBar())
+                            progress=ProgressBar(), mapping=mapping)
         for p in prepared:
             echo(p.describe())
         echo(f"wrote {save_path}")
     elif spawn:
         prepared = lib.spawn(paths, meta=meta, overrides=overrides, compare=compare or None,
-                             mode=replay_mode, port=port or 9876)
+                             mode=replay_mode, port=port or 9876, mapping=mapping)
         for p in prepared:
             echo(p.describe())
         echo("sent to the viewer")
     else:
         rec, uri, prepared = lib.serve(paths, meta=meta, overrides=overrides,
                                        compare=compare or None, mode=replay_mode,
-                                       grpc_port=port, web=web, web_port=web_port)
+                                       grpc_port=port, web=web, web_port=web_port,
+                                       mapping=mapping)
         for p in prepared:
             echo(p.describe())
         echo(f"serving on {uri}; connect a viewer with: rerun {uri}")

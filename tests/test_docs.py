@@ -92,8 +92,8 @@ def test_mapping_page_names_every_command_with_a_map_option():
 
     ctx = click.Context(main)
     have = {n for n in main.list_commands(ctx) if has_map(main.get_command(ctx, n))}
-    # every command that reads a raw log (view once the view package takes it)
-    assert {"inspect", "ingest", "export", "replay", "report", "campaign"} <= have
+    # every command that reads a raw log
+    assert {"inspect", "ingest", "export", "replay", "report", "view", "campaign"} <= have
     part = (REPO / "docs" / "mapping.md").read_text(encoding="utf-8").split(
         "## Where fswlog finds it", 1)[1].split("\n## ", 1)[0]
     assert {c for c in have if f"`fswlog {c}`" in part} == have

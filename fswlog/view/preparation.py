@@ -252,9 +252,10 @@ def prepare(log: WeldLog, *, overrides: Sequence[str] = (), compare: CompareSpec
 
 def prepare_file(path: str | os.PathLike[str], *, meta: str | None = None,
                  overrides: Sequence[str] = (), compare: CompareSpec = None,
-                 mode: str | None = None, engine: str = "compiled") -> PreparedLog:
-    """Load *path* (MCAP or a raw log, :func:`fswlog.dataset.load`) and :func:`prepare`
-    it. A plain top-level function with picklable arguments and result, for a process
-    pool."""
-    log = load(path, meta=meta)
+                 mode: str | None = None, engine: str = "compiled",
+                 mapping: str | None = None) -> PreparedLog:
+    """Load *path* (MCAP or a raw log with the MAP file *mapping*, default its own:
+    :func:`fswlog.dataset.load`) and :func:`prepare` it. A plain top-level function with
+    picklable arguments and result, for a process pool."""
+    log = load(path, meta=meta, mapping=mapping)
     return prepare(log, overrides=overrides, compare=compare, mode=mode, engine=engine)

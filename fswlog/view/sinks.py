@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 from .. import params as params_mod
 from ..dataset import check_not_input
 from ..errors import FswlogError, InputError
+from ..io import load_mapping
 from ..outputs import atomic_path, check_output
 from ..parallel import map_ordered
 from .compare import variants
@@ -56,14 +57,17 @@ def write_rrd(rec: rr.RecordingStream, out: PathLike, *, force: bool = False) ->
 
 def _prepare_files(paths: Sequence[PathLike], *, meta: str | None, overrides: Sequence[str],
                    compare: str | Sequence[str] | None, mode: str | None, engine: str,
-                   jobs: int | None, progress: Progress | None) -> list[PreparedLog]:
+                   jobs: int | None, progress: Progress | None,
+                   mapping: str | None = None) -> list[PreparedLog]:
     """:func:`~fswlog.view.preparation.prepare_file` of each path, on *jobs* worker processes,
-    in input order. Bad *compare* and *overrides* fail here, before any replay."""
+    in input order. Bad *compare*, *overrides* and *mapping* fail here, before any replay."""
     if not paths:
         raise InputError("no weld log to show")
     compared = variants(compare)
     if overrides:
         params_mod.with_overrides(params_mod.Experiment(), list(overrides))  # fail early
+    if mapping:
+        load_mapping(mapping)
     done = 0
 
     def finished(i: int, _result: PreparedLog) -> None:
@@ -73,7 +77,7 @@ def _prepare_files(paths: Sequence[PathLike], *, meta: str | None, overrides: Se
             progress(done, len(paths), str(paths[i]))
 
     return map_ordered(partial(prepare_file, meta=meta, overrides=overrides,
-                               compare=compared, mode=mode, engine=engine),
+                               compare=compared, mode=mode, engine=engine, mapping=mapping),
                        list(paths), jobs=jobs, on_done=finished)
 
 
@@ -81,7 +85,7 @@ def save(paths: Sequence[PathLike], out: PathLike, *, meta: str | None = None,
          overrides: Sequence[str] = (), compare: str | Sequence[str] | None = None,
          mode: str | None = None, engine: str = "compiled", force: bool = False,
          recording_id: str | None = None, jobs: int | None = 1,
-         progress: Progress | None = None) -> list[PreparedLog]:
+         progress: Progress | None = None, mapping: str | None = None) -> list[PreparedLog]:
     """Prepare *paths* (on *jobs* worker processes; 0 = one per core), build one
     recording and write it to *out* (``.rrd``), headless. Returns the prepared logs
     (with the roots they were logged under).
@@ -96,7 +100,8 @@ def save(paths: Sequence[PathLike], out: PathLike, *, meta: str | None = None,
     check_not_input(out, list(paths))
     check_output(out, force=force)  # before the replays, not after
     prepared = _prepare_files(paths, meta=meta, overrides=overrides, compare=compare,
-                              mode=mode, engine=engine, jobs=jobs, progress=progress)
+                              mode=mode, engine=engine, jobs=jobs, progress=progress,
+                              mapping=mapping)
     rec, prepared = record(prepared, recording_id=recording_id)
     write_rrd(rec, out, force=force)
     return prepared
@@ -105,11 +110,12 @@ def save(paths: Sequence[PathLike], out: PathLike, *, meta: str | None = None,
 def spawn(paths: Sequence[PathLike], *, meta: str | None = None,
           overrides: Sequence[str] = (), compare: str | Sequence[str] | None = None,
           mode: str | None = None, engine: str = "compiled",
-          port: int = 9876) -> list[PreparedLog]:
+          port: int = 9876, mapping: str | None = None) -> list[PreparedLog]:
     """Prepare *paths* and show them in a Rerun viewer started for them on *port* (needs
     a screen); the data is sent and the stream closed, the viewer keeps running."""
     prepared = _prepare_files(paths, meta=meta, overrides=overrides, compare=compare,
-                              mode=mode, engine=engine, jobs=1, progress=None)
+                              mode=mode, engine=engine, jobs=1, progress=None,
+                              mapping=mapping)
     rec, prepared = record(prepared)
     rec.spawn(port=port, connect=True)
     rec.flush()
@@ -131,7 +137,7 @@ def serve(paths: Sequence[PathLike], *, meta: str | None = None,
           overrides: Sequence[str] = (), compare: str | Sequence[str] | None = None,
           mode: str | None = None, engine: str = "compiled", grpc_port: int | None = None,
           web: bool = False, web_port: int | None = None,
-          open_browser: bool = False
+          open_browser: bool = False, mapping: str | None = None
           ) -> tuple[rr.RecordingStream, str, list[PreparedLog]]:
     """Prepare *paths* and serve the recording over gRPC (``rec.serve_grpc``, port
     *grpc_port*, default 9876); with *web* also host the web viewer
@@ -152,7 +158,8 @@ def serve(paths: Sequence[PathLike], *, meta: str | None = None,
     if web:
         _port_free(web_port or 9090)
     prepared = _prepare_files(paths, meta=meta, overrides=overrides, compare=compare,
-                              mode=mode, engine=engine, jobs=1, progress=None)
+                              mode=mode, engine=engine, jobs=1, progress=None,
+                              mapping=mapping)
     rec, prepared = record(prepared)
     uri = rec.serve_grpc(grpc_port=grpc_port)
     if web:

@@ -6,7 +6,7 @@ import pytest
 from rerun.chunk import RrdReader
 
 from fswlog import view as lib
-from tests.helpers import DATA, cli, one_error_line
+from tests.helpers import DATA, MAP_WAYS, cli, one_error_line, write_mapped_weld
 
 CANONICAL = DATA / "raw" / "canonical.csv"
 
@@ -112,3 +112,29 @@ def test_spawn_and_serve_call_the_library(monkeypatch, tmp_path):
     assert r.exit_code == 0, r.output
     assert "connect a viewer with: rerun rerun+http://127.0.0.1:9999/proxy" in r.stdout
     assert calls["serve"][1]["grpc_port"] == 9999 and calls["disconnected"]
+
+
+@pytest.mark.parametrize("way", MAP_WAYS)
+def test_view_reads_a_raw_log_with_its_mapping(tmp_path, way):
+    src, args = write_mapped_weld(tmp_path / "in", way)
+    out = tmp_path / "w.rrd"
+    r = run("view", src, "--save", out, "--mode", "off", *args)
+    assert r.exit_code == 0, r.output
+    assert f"wrote {out}" in r.stdout
+    assert {"/weld/temperature/measured", "/weld/temperature/twin"} <= entities(out)
+
+
+def test_view_without_the_mapping_is_one_error_line(tmp_path):
+    src, _args = write_mapped_weld(tmp_path / "in", "option")
+    line = one_error_line(run("view", src, "--save", tmp_path / "w.rrd"))
+    assert "missing required signals" in line
+    assert not (tmp_path / "w.rrd").exists()
+
+
+def test_view_passes_the_map_to_spawn_and_serve(monkeypatch, tmp_path):
+    src, args = write_mapped_weld(tmp_path / "in", "option")
+    seen = {}
+    monkeypatch.setattr(lib, "spawn", lambda paths, **kw: seen.setdefault("kw", kw) and [])
+    r = run("view", src, "--spawn", *args)
+    assert r.exit_code == 0, r.output
+    assert seen["kw"]["mapping"] == args[1]

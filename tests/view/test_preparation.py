@@ -89,3 +89,14 @@ def test_controller_switches_are_events():
     assert control == [(10, "controller on (logged)"), (20, "controller off (logged)"),
                        (30, "controller on (logged)")]
     assert [e.time_s for e in p.events] == sorted(e.time_s for e in p.events)
+
+
+def test_prepare_file_reads_a_raw_log_with_the_given_mapping(tmp_path):
+    from fswlog.errors import InputError
+    from tests.helpers import write_mapped_weld
+
+    src, args = write_mapped_weld(tmp_path / "in", "option")
+    p = view.prepare_file(src, mapping=args[1], mode="off")
+    assert p.root == "weld"
+    with pytest.raises(InputError, match="missing required signals"):
+        view.prepare_file(src, mode="off")
