@@ -313,9 +313,9 @@ def read_raw(path: str | os.PathLike[str], *, mapping: Mapping | None = None,
     have = set(main.columns).union(*(f.table.columns for f in added))
     missing = [r for r in required if r not in have]
     if missing:
-        names = ", ".join([p, *(os.fspath(a) for a in add)])
+        listed = ", ".join([p, *(os.fspath(a) for a in add)])
         raise InputError(f"missing required signal{'s' if len(missing) > 1 else ''} "
-                         f"{', '.join(missing)} in every file ({names}); map "
+                         f"{', '.join(missing)} in every file ({listed}); map "
                          f"{'them' if len(missing) > 1 else 'it'} in [columns] of a MAP file",
                          path=p)
     return main, added
@@ -803,8 +803,9 @@ def load(path: str | os.PathLike[str], *, meta: str | None = None,
 
     For a raw file, the experiment file is *meta*, else a ``.toml`` next to it with the
     same stem (``exp01.csv.gz`` → ``exp01.toml``), else the defaults; the MAP file is
-    *mapping*, else :func:`~fswlog.io.mapping.find_mapping` (``exp01.map.toml``, else ``fswlog.map.toml`` in
-    the folder), else none; *add* are other files of the same weld (:func:`read_raw`).
+    *mapping*, else :func:`~fswlog.io.mapping.find_mapping` (``exp01.map.toml``, else
+    ``fswlog.map.toml`` in the folder), else none; *add* are other files of the same weld
+    (:func:`read_raw`).
     For MCAP, *meta* replaces the stored parameters. *overrides* (``section.key=value``)
     apply last.
     """

@@ -474,7 +474,10 @@ def _load_for_report(path: str, options: ReportOptions) -> WeldLog:
     """Load only what the report reads: without overrides a stored replay is used, so
     the replay's own inputs need not be decoded; a file without a replay is loaded
     again in full (it is replayed on the fly)."""
-    if options.overrides or not is_mcap(path):
+    if not is_mcap(path):
+        return load(path, overrides=options.overrides, drop=_UNUSED_FIELDS,
+                    mapping=options.mapping)
+    if options.overrides:
         return load(path, overrides=options.overrides, drop=_UNUSED_FIELDS)
     lean = {**_UNUSED_FIELDS, "/weld": set(_REPLAY_ONLY_INPUTS)}
     log = load(path, drop=lean)
@@ -508,13 +511,14 @@ def report_file(source: Source | str, options: ReportOptions) -> FileReport | Fi
             else:
                 mode = controller_mode(log, log.experiment or params_mod.Experiment())
                 if options.kind == "steps":
-                    if mode == "closed_loop" and not src.explicit:
-                        return Skipped(path, "closed-loop weld: n_set is the controller's "
-                                             "output, not a step schedule")
-                    result = _file_steps(log, path, options)
                     if mode == "closed_loop":
-                        result.notes.append("closed-loop weld: the steps are the "
-                                            "controller's n_set changes")
+                        reason = ("closed-loop weld: n_set is the controller's output, not "
+                                  "a step schedule")
+                        if not src.explicit:
+                            return Skipped(path, reason)
+                        raise InputError(f"not an open-loop step weld ({reason}); "
+                                         "`report control` evaluates it", path=path)
+                    result = _file_steps(log, path, options)
                 else:
                     if mode == "off":
                         reason = ("open-loop weld without a controller: no "

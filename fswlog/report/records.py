@@ -42,6 +42,9 @@ class ReportOptions:
         ``control``: time after activation left out of the deviations. [s]
     plot
         Keep the decimated time series of each file for :func:`write_figures`.
+    mapping
+        MAP file for raw logs (``--map``); None: each log's
+        :func:`~fswlog.io.mapping.find_mapping`.
     """
 
     kind: str = "rmspe"
@@ -50,6 +53,7 @@ class ReportOptions:
     kelvin: bool = False
     settle_s: float = 10.0
     plot: bool = False
+    mapping: str | None = None
 
 
 @dataclass(frozen=True)
@@ -171,8 +175,8 @@ class FileReport:
 @dataclass
 class CampaignReport:
     """The result of one report run: one :class:`FileReport` per reported file, the
-    files that failed and those skipped, and (``rmspe``) the campaign summary of
-    :func:`fswlog.stats.campaign_summary`."""
+    files that failed and those skipped, (``rmspe``) the campaign summary of
+    :func:`fswlog.stats.campaign_summary`, and notes about the run as a whole."""
 
     kind: str
     options: ReportOptions
@@ -181,6 +185,8 @@ class CampaignReport:
     skipped: list[Skipped] = field(default_factory=list)
     summary: dict[str, Any] | None = None
     figures: list[str] = field(default_factory=list)
+    #: Remarks about the run as a whole (e.g. one weld reported in several files).
+    notes: list[str] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:

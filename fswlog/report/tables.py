@@ -294,6 +294,8 @@ def to_dict(report: CampaignReport, *, precision: str = "full") -> dict[str, Any
     doc["skipped"] = [{"path": s.path, "reason": s.reason} for s in report.skipped]
     doc["errors"] = [{"path": e.path, "message": e.message} for e in report.errors]
     doc["figures"] = list(report.figures)
+    if report.notes:
+        doc["notes"] = list(report.notes)
     doc = _clean(doc)
     if precision == "full":
         return doc

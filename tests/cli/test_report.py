@@ -14,6 +14,7 @@ from click.testing import CliRunner
 from fswlog import params
 from fswlog.cli import main
 from fswlog.dataset import WeldLog, write_mcap
+from tests.helpers import MAP_WAYS, write_mapped_weld
 
 
 def small_log(exp_id: str, offset_k: float) -> WeldLog:
@@ -213,3 +214,59 @@ def test_precision_full_table(folder):
     row = next(ln for ln in r.stdout.splitlines() if ln.startswith("exp-a"))
     assert "1.0" in row.split() and "5.0" in row.split()
     assert run("rmspe", folder, "--precision", "exact").exit_code == 2
+
+
+@pytest.mark.parametrize("way", MAP_WAYS)
+def test_report_reads_a_raw_log_with_its_mapping(tmp_path, way):
+    src, args = write_mapped_weld(tmp_path / "in", way)
+    target = src if way == "option" else src.parent  # a folder finds it too
+    r = run("rmspe", target, "--format", "json", *args)
+    assert r.exit_code == 0, r.output
+    assert [e["id"] for e in json.loads(r.stdout)["experiments"]] == ["weld"]
+
+
+def test_report_without_the_mapping_is_the_files_error(tmp_path):
+    src, _args = write_mapped_weld(tmp_path / "in", "option")
+    r = run("rmspe", src)
+    assert r.exit_code == 1 and "missing required signals" in r.stderr
+
+
+def test_report_over_a_campaign_output_skips_its_report_table(tmp_path):
+    src, args = write_mapped_weld(tmp_path / "in", "folder")
+    out = tmp_path / "out"
+    c = CliRunner().invoke(main, ["campaign", str(src.parent), "-o", str(out), "--no-view",
+                                  "-j", "1"])
+    assert c.exit_code == 0, c.output
+    r = run("rmspe", out, "--format", "json")
+    assert r.exit_code == 0, r.output
+    assert f"skipped {out / 'rmspe.csv'}: an fswlog report table" in r.stderr
+    doc = json.loads(r.stdout)
+    assert [e["id"] for e in doc["experiments"]] == ["weld"]
+    assert doc["skipped"] == [{"path": str(out / "rmspe.csv"), "reason": (
+        "an fswlog report table (header row_type,id,path,…), not a weld log")}]
+
+
+def test_steps_on_a_named_closed_loop_weld_is_refused(tmp_path):
+    from tests.report.builders import control_log, write
+
+    write(control_log(), tmp_path / "c.mcap")
+    r = run("steps", tmp_path / "c.mcap")
+    assert r.exit_code == 1
+    errors = [ln for ln in r.stderr.splitlines() if ln.startswith("error:")]
+    assert len(errors) == 1 and "not an open-loop step weld" in errors[0]
+
+
+def test_replays_with_different_set_values_are_labelled_variants(tmp_path):
+    src, args = write_mapped_weld(tmp_path / "in", "folder")
+    cli = CliRunner()
+    assert cli.invoke(main, ["ingest", str(src), "-o", str(tmp_path / "w.mcap")]).exit_code == 0
+    for K_i in ("800", "1200"):
+        r = cli.invoke(main, ["replay", str(tmp_path / "w.mcap"), "-o",
+                              str(tmp_path / f"K{K_i}.replay.mcap"), "--set", f"twin.K_i={K_i}"])
+        assert r.exit_code == 0, r.output
+    r = run("rmspe", tmp_path / "K800.replay.mcap", tmp_path / "K1200.replay.mcap")
+    assert r.exit_code == 0, r.output
+    ids = [ln.split("  ")[0] for ln in r.stdout.splitlines() if ln.startswith("weld")]
+    assert ids == ["weld [twin.K_i=800.0]", "weld [twin.K_i=1200.0]"]
+    assert ("note: weld: 2 variants of one weld (differing in twin.K_i); POOLED and MEAN "
+            "count it 2 times") in r.stderr.splitlines()
