@@ -111,6 +111,33 @@ class Twin:
     inertia_kg_m2: float = 0.02285  #: spindle inertia I [kg·m²]
     idle_torque_table: tuple[tuple[float, float], ...] = IDLE_TORQUE_TABLE  #: [(1/min, N·m)]
     sensitivity_threshold_nm_per_k: float = 0.05  #: ill-conditioned below this [N·m/K]
+    #: observer sub-steps per logged sample: an integer ≥ 1 or "auto" (spec §9; docs/model.md)
+    substeps: int | str = "auto"
+
+
+#: Torque-correction submodels of ``[calibration] model`` (docs/calibration.md).
+CORRECTION_MODELS = ("constant", "linear")
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """``[calibration]``: a fitted torque correction ΔM(v, F_z) of the twin (spec §9:
+    an extension outside §1–§8; absent means none). Written by ``fswlog calibrate``.
+
+    ``coefficients_nm`` holds one row per entry of ``alloys`` ("*" for every alloy):
+    ``[c0]`` (model ``constant``) or ``[c0, c_v, c_F]`` (``linear``:
+    ΔM = c0 + c_v·(v − v_ref) + c_F·(F_z − F_ref), units N·m, N·m/(mm/min), N·m/N).
+    """
+
+    model: str = "constant"
+    alloys: tuple[str, ...] = ("*",)
+    coefficients_nm: tuple[tuple[float, ...], ...] = ((0.0,),)
+    v_ref_mm_min: float = 0.0  #: reference welding speed [mm/min]
+    F_ref_n: float = 0.0  #: reference axial force [N]
+    v_range_mm_min: tuple[float, ...] = ()  #: fitted range (lo, hi) [mm/min]
+    F_range_n: tuple[float, ...] = ()  #: fitted range (lo, hi) [N]
+    welds: tuple[str, ...] = ()  #: ids of the welds it was fitted on
+    source: str | None = None  #: the CAL.toml it came from (name and sha256)
 
 
 @dataclass(frozen=True)
@@ -138,6 +165,8 @@ class Experiment:
     material: Material = field(default_factory=lambda: Material(**ALLOY_TABLE[DEFAULT_ALLOY]))
     twin: Twin = field(default_factory=Twin)
     controller: Controller = field(default_factory=Controller)
+    #: ``[calibration]``: a fitted torque correction (None: none, spec §1–§8 exactly).
+    calibration: Calibration | None = None
     #: ``[plant]``: simulator settings (free-form scalars, validated by fswlog.simulate).
     plant: dict[str, Any] = field(default_factory=dict)
 
@@ -154,7 +183,12 @@ SECTIONS: dict[str, type] = {
     "material": Material,
     "twin": Twin,
     "controller": Controller,
+    "calibration": Calibration,
 }
+
+#: Keys written only when they differ from their default (spec §9 extensions), so that a
+#: file or MCAP without extensions is byte for byte what it was before them.
+_OMIT_DEFAULT: dict[str, dict[str, Any]] = {"twin": {"substeps": "auto"}}
 
 # Types per key: "float", "float?", "str", "str?", "bool", "table".
 _TYPES: dict[str, dict[str, str]] = {
@@ -166,10 +200,13 @@ _TYPES: dict[str, dict[str, str]] = {
     "material": {k: "float" for k in ALLOY_TABLE[DEFAULT_ALLOY]},
     "twin": dict(friction="str", K_p="float", K_i="float", tau_d_s="float", T_init_c="float?",
                  inertia_kg_m2="float", idle_torque_table="table",
-                 sensitivity_threshold_nm_per_k="float"),
+                 sensitivity_threshold_nm_per_k="float", substeps="substeps"),
     "controller": dict(enabled="bool", t_on_s="float?", t_off_s="float?", T_set_c="float?",
                        T_corr_k="float", K_m="float", tau_m_s="float", omega_c_rad_s="float",
                        n_min_rpm="float", n_max_rpm="float"),
+    "calibration": dict(model="str", alloys="strs", coefficients_nm="rows",
+                        v_ref_mm_min="float", F_ref_n="float", v_range_mm_min="floats",
+                        F_range_n="floats", welds="strs", source="str?"),
 }
 
 
@@ -212,6 +249,28 @@ def _coerce(value: Any, kind: str, section: str, key: str, path: str | None) -> 
         if not isinstance(value, bool):
             raise bad("true or false")
         return value
+    if base == "substeps":
+        if value == "auto":
+            return value
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise bad('an integer ≥ 1 or "auto"')
+        return value
+    if base == "strs":
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+            raise bad("a list of strings")
+        return tuple(value)
+    if base in ("floats", "rows"):
+        items = value if isinstance(value, (list, tuple)) else None
+        if items is None:
+            raise bad("a list of numbers" if base == "floats" else "a list of lists of numbers")
+        if base == "rows":
+            return tuple(_coerce(row, "floats", section, key, path) for row in items)
+        if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in items):
+            raise bad("a list of numbers")
+        out_f = tuple(float(v) for v in items)
+        if not all(math.isfinite(v) for v in out_f):
+            raise ParameterError("values must be finite", path=path, where=_where(section, key))
+        return out_f
     if base == "table":
         if not isinstance(value, (list, tuple)) or not value:
             raise bad("a non-empty list of [rpm, N·m] pairs")
@@ -285,6 +344,7 @@ def from_dict(data: dict[str, Any], *, path: str | os.PathLike[str] | None = Non
         material=material,
         twin=Twin(**values["twin"]),
         controller=Controller(**values["controller"]),
+        calibration=Calibration(**values["calibration"]) if values["calibration"] else None,
         plant=plant,
     )
     validate(exp, path=p)
@@ -388,6 +448,18 @@ def validate(exp: Experiment, *, path: str | None = None) -> None:
         need(c.t_off_s > c.t_on_s, "controller", "t_off_s", "must be after t_on_s")
     if c.T_set_c is not None:
         need(c.T_set_c > m.T_inf_c, "controller", "T_set_c", "must be above T_inf_c")
+    cal = exp.calibration
+    if cal is not None:
+        width = 1 if cal.model == "constant" else 3
+        need(cal.model in CORRECTION_MODELS, "calibration", "model",
+             f"must be one of {', '.join(repr(v) for v in CORRECTION_MODELS)}")
+        need(len(cal.coefficients_nm) == len(cal.alloys) and all(
+            len(row) == width for row in cal.coefficients_nm), "calibration", "coefficients_nm",
+            f"must hold one row of {width} number(s) per entry of alloys")
+        for key in ("v_range_mm_min", "F_range_n"):
+            r = getattr(cal, key)
+            need(len(r) in (0, 2) and (not r or r[0] <= r[1]), "calibration", key,
+                 "must be empty or [lo, hi] with lo ≤ hi")
 
 
 # --- overrides ------------------------------------------------------------------------
@@ -451,13 +523,18 @@ def to_dict(exp: Experiment) -> dict[str, dict[str, Any]]:
     out: dict[str, dict[str, Any]] = {}
     for section in SECTIONS:
         obj = getattr(exp, section)
+        if obj is None:
+            continue
+        omit = _OMIT_DEFAULT.get(section, {})
         d = {}
         for f in fields(obj):
             v = getattr(obj, f.name)
-            if v is None:
+            if v is None or (f.name in omit and v == omit[f.name]):
                 continue
-            if f.name == "idle_torque_table":
+            if f.name in ("idle_torque_table", "coefficients_nm"):
                 v = [list(r) for r in v]
+            elif isinstance(v, tuple):
+                v = list(v)
             d[f.name] = v
         out[section] = d
     if exp.plant:
@@ -524,6 +601,38 @@ def from_metadata(records: dict[str, dict[str, str]], *, path: str | None = None
     return from_dict(data, path=path)
 
 
+def calibration_assignments(path: str | os.PathLike[str]) -> tuple[str, ...]:
+    """A calibration file (an experiment-file fragment, e.g. from ``fswlog calibrate``)
+    as ``--set`` assignments, with ``calibration.source`` naming the file (its name and
+    the sha256 of its bytes), so applying it is an override like any other and the
+    replay's metadata records it.
+
+    Raises
+    ------
+    ParameterError
+        If the file cannot be read, is not TOML, or is not a valid fragment.
+    """
+    import hashlib
+
+    p = os.fspath(path)
+    data = read_toml_file(p, kind="calibration file")
+    from_dict(data, path=p)  # validate the fragment on its own
+    with open(p, "rb") as f:
+        digest = hashlib.sha256(f.read()).hexdigest()
+    out = [f"{section}.{key}={toml_literal(_as_toml(value))}"
+           for section, content in data.items() for key, value in content.items()
+           if not (section == "calibration" and key == "source")]
+    if "calibration" in data:
+        out.append(f"calibration.source={toml_literal(f'{os.path.basename(p)} sha256:{digest}')}")
+    return tuple(out)
+
+
+def _as_toml(value: Any) -> Any:
+    if isinstance(value, (list, tuple)):
+        return [_as_toml(v) for v in value]
+    return value
+
+
 def flat(exp: Experiment) -> dict[str, Any]:
     """``{"twin.K_i": 1000.0, ...}``: every parameter under its ``--set`` name."""
     return {f"{s}.{k}": v for s, content in to_dict(exp).items() for k, v in content.items()}
@@ -538,7 +647,10 @@ __all__ = [
     "Material",
     "Twin",
     "Controller",
+    "Calibration",
+    "CORRECTION_MODELS",
     "Experiment",
+    "calibration_assignments",
     "load",
     "from_dict",
     "validate",

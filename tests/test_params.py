@@ -160,7 +160,7 @@ class TestLoadFull:
 
 # (file content, "[section] key" named in the message, regex for the rest of the message)
 FILE_ERRORS = [
-    ("[foo]\nx = 1\n", "[foo]", r"unknown section; known sections are controller, experiment"),
+    ("[foo]\nx = 1\n", "[foo]", r"unknown section; known sections are calibration, controller, experiment"),
     ("[twin]\nK_x = 1.0\n", "[twin] K_x", r"unknown key; known keys are friction, K_p, K_i"),
     ("[material]\nrho = 2.7\n", "[material] rho", r"unknown key"),
     ('[twin]\nK_i = "1000"\n', "[twin] K_i", r"expected a number, got str '1000'$"),
@@ -531,7 +531,9 @@ def test_flat():
     assert "twin.T_init_c" not in f
     assert "experiment.id" not in f
     assert len(f["twin.idle_torque_table"]) == 35
-    expected = {f"{s}.{k}" for s, kinds in P._TYPES.items() for k in kinds}
+    # the spec §9 extensions are written only when set: none by default
+    expected = {f"{s}.{k}" for s, kinds in P._TYPES.items() for k in kinds
+                if s != "calibration" and f"{s}.{k}" != "twin.substeps"}
     assert set(f) == expected - {"twin.T_init_c", "experiment.id", "experiment.joint_type",
                                  "experiment.welding_speed_mm_min", "experiment.axial_force_n",
                                  "experiment.sample_period_s", "experiment.weld_start_s",

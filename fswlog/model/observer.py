@@ -43,7 +43,8 @@ def observer_step(p: Any, idle_x: Any, idle_y: Any, idle_s: Any, seg: int, x: fl
                   M_s: float, n: float, F_z: float) -> tuple[
                       float, float, float, float, float, float, int,
                       float, float, float, float, float, float, bool, bool]:
-    """Advance the observer by one sample (spec §4: hold rules and steps 1–9).
+    """Advance the observer by one sample (spec §4: hold rules and steps 1–9), in
+    ``p.substeps`` sub-steps of ``p.T_s`` with the inputs held (spec §9; one: §4 exactly).
 
     Parameters
     ----------
@@ -65,7 +66,8 @@ def observer_step(p: Any, idle_x: Any, idle_y: Any, idle_s: Any, seg: int, x: fl
     Returns
     -------
     (x, T̂_k, n_f, hold_M, hold_n, hold_F, seg, M_p, M_a, M_I, M̂_s, e, |∂M_p/∂T|,
-    held, skipped): the new state, then the step's intermediates [N·m, N·m/K] (NaN on a
+    held, skipped): the new state, then the intermediates of the last sub-step
+    [N·m, N·m/K] (NaN on a
     skipped step) and flags.
     """
     held = False
@@ -84,24 +86,28 @@ def observer_step(p: Any, idle_x: Any, idle_y: Any, idle_s: Any, seg: int, x: fl
     if not (math.isfinite(hold_M) and math.isfinite(hold_n) and math.isfinite(hold_F)):
         return (x, T_hat, n_f, hold_M, hold_n, hold_F, seg,
                 _NAN, _NAN, _NAN, _NAN, _NAN, _NAN, False, True)
-    T_inf, T_m, T_s = p.T_inf_c, p.T_m_c, p.T_s
-    # steps 1-3: filtered speed, its derivative, acceleration torque (eq. 10)
-    n_f_prev = hold_n if math.isnan(n_f) else n_f
-    n_f = filtered_speed_rpm(n_f_prev, hold_n, p.gain)
-    n_dot = speed_derivative_rpm_per_s(n_f, n_f_prev, T_s)
-    M_a = acceleration_torque_at(n_dot, p.accel_coef)
-    # step 4: idle torque (Table A2)
+    T_inf, T_m, h = p.T_inf_c, p.T_m_c, p.T_s
+    # step 4: idle torque (Table A2); the inputs are held over the sub-steps
     M_I, seg = idle_torque_at(hold_n, idle_x, idle_y, idle_s, seg)
-    # step 5: process torque at the previous estimate (eqs. 1-8) and |∂M_p/∂T| there
-    M_p, sens = process_torque_at(
-        T_hat, hold_n, hold_F, T_inf, T_m, p.m, p.strength_mpa, p.C,
-        p.eps0_per_s, p.rate_coef, p.friction_coef, p.j,
-        p.q_sat, p.torque_per_stress)
-    # steps 6-9: eq. (9), error, clamped PI
-    M_hat = M_p + M_a + M_I
-    e = M_hat - hold_M
-    x = clip(x + p.K_i * T_s * e, T_inf, T_m)
-    T_hat = clip(x + p.K_p * e, T_inf, T_m)
+    n_f_prev = hold_n if math.isnan(n_f) else n_f
+    M_p = M_a = M_hat = e = sens = _NAN
+    # N sub-steps of length h = T_s/N (spec §9); N = 1 is spec §4 exactly
+    for _ in range(int(p.substeps)):
+        # steps 1-3: filtered speed, its derivative, acceleration torque (eq. 10)
+        n_f = filtered_speed_rpm(n_f_prev, hold_n, p.gain)
+        n_dot = speed_derivative_rpm_per_s(n_f, n_f_prev, h)
+        M_a = acceleration_torque_at(n_dot, p.accel_coef)
+        # step 5: process torque at the previous estimate (eqs. 1-8) and |∂M_p/∂T| there
+        M_p, sens = process_torque_at(
+            T_hat, hold_n, hold_F, T_inf, T_m, p.m, p.strength_mpa, p.C,
+            p.eps0_per_s, p.rate_coef, p.friction_coef, p.j,
+            p.q_sat, p.torque_per_stress)
+        # steps 6-9: eq. (9) (plus a calibration's ΔM, 0 without one), error, clamped PI
+        M_hat = M_p + M_a + M_I + p.M_corr_nm
+        e = M_hat - hold_M
+        x = clip(x + p.K_i * h * e, T_inf, T_m)
+        T_hat = clip(x + p.K_p * e, T_inf, T_m)
+        n_f_prev = n_f
     return (x, T_hat, n_f, hold_M, hold_n, hold_F, seg,
             M_p, M_a, M_I, M_hat, e, sens, held, False)
 

@@ -17,6 +17,8 @@ from typing import NamedTuple
 
 from ..params import Controller, Experiment
 from . import spindle, torque
+from .correction import torque_correction_nm
+from .stability import resolve_substeps
 
 
 @dataclass(frozen=True, slots=True)
@@ -96,9 +98,9 @@ class ReplayParameters(NamedTuple):
     torque_per_stress
         2π·G/1000 (:func:`torque.torque_per_stress_nm_per_mpa`). [N·m/MPa]
     gain
-        Speed-filter gain T_s/(τ_d + T_s). [-]
+        Speed-filter gain h/(τ_d + h) of one integration step h. [-]
     T_s
-        Sample period. [s]
+        Integration step h = T_s/N: the sample period divided by the sub-steps. [s]
     accel_coef
         I·2π/60 (:func:`spindle.acceleration_torque_coefficient`). [N·m per 1/(min·s)]
     K_i, K_p
@@ -113,6 +115,12 @@ class ReplayParameters(NamedTuple):
         Command limits. [1/min]
     T_corr
         Offset added to T̂. [K]
+    substeps
+        Observer sub-steps N per logged sample (:func:`stability.resolve_substeps`), as
+        a float (the record is a tuple of floats). [-]
+    M_corr_nm
+        Torque correction ΔM of a calibration (:func:`correction.torque_correction_nm`;
+        0 without one). [N·m]
     """
 
     T_inf_c: float
@@ -142,12 +150,16 @@ class ReplayParameters(NamedTuple):
     n_min: float
     n_max: float
     T_corr: float
+    substeps: float = 1.0
+    M_corr_nm: float = 0.0
 
     @classmethod
     def from_experiment(cls, exp: Experiment, sample_period_s: float) -> ReplayParameters:
         """The constants of a replay of *exp* at sample period T_s [s]."""
         mat, tool, tw, ctl = exp.material, exp.tool, exp.twin, exp.controller
         c = l1_coefficients(ctl, sample_period_s)
+        n_sub = resolve_substeps(exp, sample_period_s)
+        h = sample_period_s / n_sub
         return cls(
             T_inf_c=mat.T_inf_c, T_m_c=mat.T_m_c, m=mat.m,
             strength_mpa=torque.strain_hardening_stress_mpa(mat), C=mat.C,
@@ -155,11 +167,12 @@ class ReplayParameters(NamedTuple):
             friction_coef=torque.friction_coefficient_mpa_per_n(mat, tool, tw.friction),
             j=mat.j, q_sat=torque.sticking_ratio(mat.j),
             torque_per_stress=torque.torque_per_stress_nm_per_mpa(tool),
-            gain=spindle.speed_filter_gain(sample_period_s, tw.tau_d_s), T_s=sample_period_s,
+            gain=spindle.speed_filter_gain(h, tw.tau_d_s), T_s=h,
             accel_coef=spindle.acceleration_torque_coefficient(tw.inertia_kg_m2),
             K_i=tw.K_i, K_p=tw.K_p, threshold=tw.sensitivity_threshold_nm_per_k,
             a=c.a, K_m=ctl.K_m, b0=c.b0, b1=c.b1, b2=c.b2, a1=c.a1, a2=c.a2,
             n_min=ctl.n_min_rpm, n_max=ctl.n_max_rpm, T_corr=ctl.T_corr_k,
+            substeps=float(n_sub), M_corr_nm=torque_correction_nm(exp),
         )
 
 
