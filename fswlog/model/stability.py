@@ -20,6 +20,10 @@ docs/model.md has the argument.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
 
 from ..params import Experiment
 from . import torque
@@ -91,6 +95,63 @@ def _cached_bound(exp: Experiment) -> float:
     return b
 
 
+@dataclass(frozen=True, slots=True)
+class LoopGain:
+    """The observer's loop gain over a window of a replay.
+
+    Attributes
+    ----------
+    max_gain
+        Largest g = K_i·(T_s/N)·|∂M_p/∂T| over the window (NaN: no finite sensitivity). [-]
+    sample_period_s
+        Logged sample period T_s. [s]
+    substeps
+        N used.
+    warning
+        :func:`stability_warning` text, or None.
+    """
+
+    max_gain: float
+    sample_period_s: float
+    substeps: int
+    warning: str | None
+
+
+def replay_loop_gain(exp: Experiment, sample_period_s: float, sensitivity_nm_per_k: Any,
+                     window: Any = None, saturated: Any = None) -> LoopGain:
+    """Largest loop gain of a replay over the rows *window* selects (a bool mask; None:
+    every row), from its ``torque_sensitivity_nm_per_k`` output [N·m/K].
+
+    At a clamp (T̂ = T_∞ or T_m) the model's sensitivity is 0 although the estimate got
+    there by diverging: rows flagged *saturated* count with :func:`sensitivity_bound`,
+    the sensitivity just inside the clamp.
+
+    Parameters
+    ----------
+    exp
+        Parameters of the replay (``twin.K_i``, ``twin.substeps``).
+    sample_period_s
+        Logged sample period T_s. [s]
+    sensitivity_nm_per_k
+        |∂M_p/∂T| per row (NaN on skipped steps). [N·m/K]
+    window
+        Rows to take the maximum over (e.g. the weld phase).
+    saturated
+        The replay's ``observer_saturated`` flag per row (1.0 at a clamp), or None.
+    """
+    n_sub = resolve_substeps(exp, sample_period_s)
+    s = np.asarray(sensitivity_nm_per_k, dtype=np.float64)
+    rows = np.ones(s.shape, dtype=bool) if window is None else np.asarray(window, dtype=bool)
+    s = s[rows]
+    s = s[np.isfinite(s)]
+    top = float(s.max()) if s.size else math.nan
+    if saturated is not None and bool(np.any(np.asarray(saturated)[rows] == 1.0)):
+        top = max(_cached_bound(exp), 0.0 if math.isnan(top) else top)
+    g = loop_gain(exp.twin.K_i, sample_period_s / n_sub, top) if math.isfinite(top) else math.nan
+    return LoopGain(g, float(sample_period_s), n_sub,
+                    stability_warning(g, sample_period_s, n_sub))
+
+
 def stability_warning(max_gain: float, sample_period_s: float, substeps: int) -> str | None:
     """The warning for a replay whose largest loop gain over the weld phase is
     *max_gain*, or None below :data:`WARN_GAIN`."""
@@ -102,5 +163,5 @@ def stability_warning(max_gain: float, sample_period_s: float, substeps: int) ->
             "sub-step(s): set twin.substeps (\"auto\" or larger) or lower twin.K_i")
 
 
-__all__ = ["AUTO_TARGET", "WARN_GAIN", "LIMIT_GAIN", "MAX_SUBSTEPS", "THETA_MIN",
+__all__ = ["LoopGain", "replay_loop_gain", "AUTO_TARGET", "WARN_GAIN", "LIMIT_GAIN", "MAX_SUBSTEPS", "THETA_MIN",
            "sensitivity_bound", "loop_gain", "resolve_substeps", "stability_warning"]

@@ -27,9 +27,10 @@ from ..arrays import runs
 from ..dataset import WeldLog, load
 from ..errors import FswlogError, FswlogWarning, InputError, ParameterError
 from ..io.suffixes import folder_raw_stem, is_mcap
+from ..model.stability import replay_loop_gain
 from ..phases import Phases
 from ..plots import PlotSeries
-from ..replay import controller_mode
+from ..replay import controller_mode, nominal_period
 from .records import (
     KINDS,
     ControlInfo,
@@ -316,6 +317,18 @@ def _file_report(kind: str, path: str, b: _Base, rinfo: ReplayInfo, thermo: Ther
                       control_info=control_info)
 
 
+def _loop_gain_note(log: WeldLog, window: tuple[float, float]) -> str | None:
+    """The observer's stability warning over *window* (None when the loop gain stays
+    below :data:`fswlog.model.stability.WARN_GAIN` or the replay has no sensitivity)."""
+    sens = (log.replay or {}).get("torque_sensitivity_nm_per_k")
+    if sens is None:
+        return None
+    exp = log.experiment or params_mod.Experiment()
+    T_s, _ = nominal_period(exp, log.time_s, log.path)
+    sat = (log.replay or {}).get("observer_saturated")
+    return replay_loop_gain(exp, T_s, sens, _in(log.time_s, window), sat).warning
+
+
 def _file_rmspe(log: WeldLog, path: str, options: ReportOptions) -> FileReport:
     tc = thermocouple_samples(log)
     log, rinfo = ensure_replay(log, _policy(options, "off", (_T_HAT,)))
@@ -331,6 +344,9 @@ def _file_rmspe(log: WeldLog, path: str, options: ReportOptions) -> FileReport:
     if tc.n_before_log:
         b.notes.append(f"{tc.n_before_log} thermocouple sample(s) before the log's first "
                           "row left out")
+    unstable = _loop_gain_note(log, b.window)
+    if unstable:
+        b.notes.append(unstable)
     es = stats.error_statistics(
         tc.time_s, T_hat[tc.rows], tc.T_c, window=b.window,
         exclude=None if excl_rows is None else excl_rows[tc.rows],
@@ -460,7 +476,7 @@ def _file_control(log: WeldLog, path: str, options: ReportOptions, mode: str) ->
 #: Fields no report reads: not decoded, so a long log stays small in memory.
 _UNUSED_FIELDS = {
     "/replay": {"process_torque_model_nm", "acceleration_torque_nm", "idle_torque_nm",
-                "spindle_torque_model_nm", "torque_error_nm", "torque_sensitivity_nm_per_k",
+                "spindle_torque_model_nm", "torque_error_nm",
                 "l1_sigma_hat_rpm", "l1_predictor_c", "l1_filter_output_rpm"},
 }
 
