@@ -343,6 +343,41 @@ def torque_mismatch_nm(v_mm_min: float, F_z_n: float, alloy: str) -> float:
     return float(np.interp(F_z_n / 1000.0, forces, per_force))
 
 
+#: Coefficients (ΔM at v = 300 mm/min and F_z = 7.8 kN [N·m], per 100 mm/min, per kN) of
+#: :func:`smooth_torque_mismatch_nm`, per alloy.
+SMOOTH_MISMATCH: dict[str, tuple[float, float, float]] = {
+    "EN AW-6082-T6": (20.0, 2.0, -6.0),
+    "EN AW-5083-H111": (6.5, 0.7, -2.0),
+}
+MISMATCH_VARIANTS = ("table", "smooth")
+
+
+def smooth_torque_mismatch_nm(v_mm_min: float, F_z_n: float, alloy: str) -> float:
+    """A mismatch torque that is linear in v and F_z [N·m] (the ``smooth`` plant variant,
+    for calibration tests: a submodel smooth in v and F_z can capture it, unlike
+    :data:`MISMATCH_TABLE_NM`). ΔM = a + b·(v − 300)/100 + c·(F_z/1000 − 7.8) with
+    (a, b, c) from :data:`SMOOTH_MISMATCH` (EN AW-6082-T6 for an unknown alloy)."""
+    a, b, c = SMOOTH_MISMATCH.get(alloy, SMOOTH_MISMATCH["EN AW-6082-T6"])
+    return a + b * (v_mm_min - 300.0) / 100.0 + c * (F_z_n / 1000.0 - 7.8)
+
+
+def mismatch_nm(v_mm_min: float, F_z_n: float, alloy: str, variant: str = "table") -> float:
+    """The plant's mismatch torque of *variant* (``table``: :func:`torque_mismatch_nm`,
+    ``smooth``: :func:`smooth_torque_mismatch_nm`). [N·m]
+
+    Raises
+    ------
+    ParameterError
+        Unknown *variant*.
+    """
+    if variant == "table":
+        return torque_mismatch_nm(v_mm_min, F_z_n, alloy)
+    if variant == "smooth":
+        return smooth_torque_mismatch_nm(v_mm_min, F_z_n, alloy)
+    raise ParameterError(f"unknown mismatch variant {variant!r}; expected one of "
+                         f"{', '.join(MISMATCH_VARIANTS)}")
+
+
 # --- the time-stepping kernel -----------------------------------------------------------
 
 #: State vector layout of :func:`advance`.
@@ -584,6 +619,10 @@ __all__ = [
     "process_torque",
     "idle_torque",
     "torque_mismatch_nm",
+    "SMOOTH_MISMATCH",
+    "MISMATCH_VARIANTS",
+    "smooth_torque_mismatch_nm",
+    "mismatch_nm",
     "advance",
     "parameter_vector",
     "initial_state",

@@ -126,10 +126,14 @@ def _level_durations(p: pl.PlantParams) -> list[float]:
     return [p.first_level_s] + [p.level_s] * (len(levels) - 1)
 
 
-def paper_experiment(number: int) -> Experiment:
+def paper_experiment(number: int, mismatch: str = "table") -> Experiment:
     """The paper's experiment *number* (1–14, Tables 1 and 2) with every parameter the
     simulator needs: ``[experiment]`` (``simulated = true``), ``[controller]`` for the
     closed-loop welds 11–14 and a fully resolved ``[plant]`` section.
+
+    *mismatch* ``smooth`` takes the plant's torque mismatch from
+    :func:`fswlog.plant.smooth_torque_mismatch_nm` (linear in v and F_z, for calibration)
+    instead of the table, and leaves out the per-experiment offsets of exp. 12–13.
 
     Raises
     ------
@@ -158,8 +162,11 @@ def paper_experiment(number: int) -> Experiment:
         title = (f"Table 2 closed-loop weld {number}: {alloy}, v = {v:g} mm/min, "
                  f"F_z = {fz:g} kN, T_set = {t_set:g} °C, T_corr = {t_corr:g} K, {joint}")
     plant["heat_index_k"] = pl.HEAT_INDEX_K[alloy]
-    plant["torque_offset_nm"] = pl.torque_mismatch_nm(v, fz * 1000.0, alloy)
-    plant.update(_PLANT_OVERRIDES.get(number, {}))
+    plant["torque_offset_nm"] = pl.mismatch_nm(v, fz * 1000.0, alloy, mismatch)
+    extra = dict(_PLANT_OVERRIDES.get(number, {}))
+    if mismatch != "table":
+        extra.pop("torque_offset_nm", None)
+    plant.update(extra)
     p = pl.plant_params({**plant})
     closed = number in TABLE_2
     w0, w1 = _weld_times(p, closed)
@@ -419,6 +426,79 @@ def simulate(experiment: int | Experiment, *, duration_s: float | None = None,
     return SimResult(cols, exp, notes, truth, number, p.seed, sch.phases)
 
 
+#: Speed ramp rate between the levels of an air run, up and down. [1/(min·s)]
+AIR_RUN_RAMP_RPM_PER_S = 2000.0
+AIR_RUN_DOWN_RPM_PER_S = 100.0
+
+
+def air_run(*, level_s: float = 3.0, sample_period_s: float = DEFAULT_SAMPLE_PERIOD_S,
+            seed: int = 2000, plant: dict[str, Any] | None = None) -> SimResult:
+    """A simulated air run: the spindle turning in air (no contact, no force) through
+    every speed of the idle-torque table, up in alternate steps and ramps of
+    :data:`AIR_RUN_RAMP_RPM_PER_S`, each level held *level_s* [s], then down in one ramp
+    of :data:`AIR_RUN_DOWN_RPM_PER_S`. The plant's idle torque
+    (``idle_torque_factor`` × Table A2) and inertia (``inertia_kg_m2``) differ from the
+    twin's defaults; ``fswlog calibrate spindle`` recovers them.
+
+    Parameters
+    ----------
+    level_s
+        Time at each table speed. [s]
+    sample_period_s
+        Period of the simulated real-time system. [s]
+    seed
+        Seed of the numpy Generator.
+    plant
+        ``[plant]`` settings (defaults of :class:`fswlog.plant.PlantParams`).
+    """
+    if not level_s > 0 or not sample_period_s > 0:
+        raise ParameterError("level_s and sample_period_s must be > 0")
+    p = pl.plant_params({"force_noise_n": 0.0, "force_disturbance_n": 0.0, **(plant or {}),
+                         "seed": int(seed)})
+    exp0 = Experiment()
+    speeds = [r[0] for r in exp0.twin.idle_torque_table]
+    ts = sample_period_s
+    # up: alternately a step and a ramp to each level, held level_s; down: one slow ramp
+    # (a fast deceleration would need a negative torque, which a log cannot tell from 0)
+    segs: list[np.ndarray] = [np.full(int(round(level_s / ts)), speeds[0])]
+    per_level = int(round(level_s / ts))
+    for i, (a, b) in enumerate(zip(speeds, speeds[1:], strict=False)):
+        if i % 2:
+            k = max(1, int(round((b - a) / AIR_RUN_RAMP_RPM_PER_S / ts)))
+            segs.append(np.linspace(a, b, k + 1)[1:])
+        segs.append(np.full(per_level, b))
+    k = max(1, int(round((speeds[-1] - speeds[0]) / AIR_RUN_DOWN_RPM_PER_S / ts)))
+    segs.append(np.linspace(speeds[-1], speeds[0], k + 1)[1:])
+    n_set = np.concatenate(segs)
+    count = n_set.size
+    zeros = np.zeros(count)
+    info = replace(exp0.experiment, id="air-run", simulated=True,
+                               sample_period_s=ts, joint_type=None,
+                               notes="SIMULATED air run (spindle in air, no weld): fswlog "
+                                     "plant simulator.")
+    exp = replace(exp0, experiment=info, plant=pl.plant_dict(p))
+    rng = np.random.default_rng(p.seed)
+    noise = _noise(rng, count, p, ts)
+    par = pl.parameter_vector(p, exp, ts)
+    twin = ReplayParameters.from_experiment(exp, ts)
+    idle_x, idle_y = (a.copy() for a in idle_table_arrays(exp.twin.idle_torque_table))
+    idle_s = idle_table_slopes(exp.twin.idle_torque_table).copy()
+    state = pl.initial_state(float(n_set[0]), exp.material.T_inf_c)
+    out = {k: np.zeros(count) for k in ("M", "n", "F", "T", "n_true", "F_true", "M_proc")}
+    pl.advance(0, count, n_set, zeros, zeros, zeros, zeros, noise, state, par, twin, idle_x,
+               idle_y, idle_s, out["M"], out["n"], out["F"], out["T"], out["n_true"],
+               out["F_true"], out["M_proc"])
+    cols = {"time_s": _quantise(np.arange(count) * ts, 6), "spindle_torque_nm": out["M"],
+            "spindle_speed_rpm": out["n"], "spindle_speed_set_rpm": _quantise(n_set, 2),
+            "axial_force_n": out["F"]}
+    notes = ["SIMULATED air run, not measured: fswlog plant simulator "
+             f"(fswlog.simulate, fswlog {__version__}).",
+             f"seed {p.seed}; sample period {ts:g} s; {count} samples; plant idle torque "
+             f"{p.idle_torque_factor:g} × Table A2, inertia {p.inertia_kg_m2:g} kg·m²."]
+    truth = {"spindle_speed_true_rpm": out["n_true"]}
+    return SimResult(cols, exp, notes, truth, None, p.seed, {})
+
+
 def _closed_loop(exp: Experiment, sch: Schedule, n_set: np.ndarray, args: tuple,
                  engine: Any, ts: float) -> tuple[np.ndarray, np.ndarray]:
     """The real-time loop: plant step k, then engine.run on step k's measurements, whose
@@ -484,8 +564,9 @@ def _format_column(x: np.ndarray, decimals: int | None) -> list[str]:
 def csv_header(result: SimResult) -> list[str]:
     """The ``#`` comment lines that open a simulated CSV."""
     lines = list(result.notes)
-    lines.append("temperature_c: thermocouple sent at 10 Hz over WLAN: empty cells between "
-                 "its samples and during dropouts.")
+    if "temperature_c" in result.columns:
+        lines.append("temperature_c: thermocouple sent at 10 Hz over WLAN: empty cells between "
+                     "its samples and during dropouts.")
     if result.closed_loop:
         lines.append("spindle_speed_set_rpm and temperature_hat_c are the online outputs of "
                      "fswlog.engine (full float64 precision): a replay reproduces them bit "
