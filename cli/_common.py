@@ -77,6 +77,23 @@ def set_option(func: F) -> F:
              "--set material.mu=0.45 (repeatable).")(func)
 
 
+def calibration_option(func: F) -> F:
+    return click.option(
+        "--calibration", type=click.Path(dir_okay=False), metavar="CAL.toml",
+        help="Apply a calibration (an experiment-file fragment from `fswlog calibrate`) "
+             "before any --set; recorded with the results.")(func)
+
+
+def with_calibration(calibration: str | None, overrides: tuple[str, ...]) -> tuple[str, ...]:
+    """*overrides* preceded by the ``--set`` assignments of the calibration file (a bad
+    file raises ParameterError, mapped by :func:`handle_errors`)."""
+    if not calibration:
+        return tuple(overrides)
+    from fswlog.params import calibration_assignments
+
+    return calibration_assignments(calibration) + tuple(overrides)
+
+
 def meta_option(func: F) -> F:
     return click.option(
         "--meta", type=click.Path(dir_okay=False), metavar="EXP.toml",

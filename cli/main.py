@@ -20,6 +20,8 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "view": ("view", "view", "Show logs and replays on Rerun timelines with a ready layout."),
     "campaign": ("campaign", "campaign", "Ingest, replay, report and view a folder of welds."),
     "simulate": ("simulate", "simulate", "Simulate welds (the paper's 14 experiments)."),
+    "calibrate": ("calibrate", "calibrate", "Fit a torque correction or the spindle (CAL.toml)."),
+    "sweep": ("sweep", "sweep", "RMSPE over a grid of parameter values and welds."),
 }
 
 

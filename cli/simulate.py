@@ -44,10 +44,17 @@ def _numbers(spec: str) -> list[int]:
 @click.option("--seed", type=int, help="Random seed (default: per experiment, so the sample "
                                        "logs are reproducible).")
 @click.option("--mcap", "write_mcap", is_flag=True, help="Also write an MCAP file per weld.")
+@click.option("--mismatch", type=click.Choice(["table", "smooth"]), default="table",
+              show_default=True, help="Plant torque mismatch of --paper welds: the shipped "
+                                      "table, or smooth (linear in v and F_z) for calibration.")
+@click.option("--air-run", "air", is_flag=True,
+              help="Simulate an air run (spindle in air through every idle-table speed) "
+                   "for `fswlog calibrate spindle`, instead of welds.")
 @set_option
 @click.option("--force", is_flag=True, help="Overwrite existing files in the output folder.")
 @handle_errors
-def simulate(paper, exp_file, out_dir, duration, sample_period, seed, write_mcap, overrides, force):
+def simulate(paper, exp_file, out_dir, duration, sample_period, seed, write_mcap, mismatch, air,
+             overrides, force):
     """Simulate friction stir welds with a plant model that is NOT the twin, so the twin
     shows realistic errors; closed-loop welds run the same twin and controller code as
     replay, so `fswlog replay --verify` of them is bit-exact.
@@ -56,9 +63,18 @@ def simulate(paper, exp_file, out_dir, duration, sample_period, seed, write_mcap
     (.toml), and with --mcap an ingested .mcap. `fswlog simulate --paper all -o
     sample_logs --force` regenerates the shipped sample campaign.
     """
+    if air:
+        if paper or exp_file:
+            raise click.UsageError("--air-run takes neither --paper nor --experiment")
+        res = sim.air_run(sample_period_s=sample_period,
+                          **({} if seed is None else {"seed": seed}))
+        for p in sim.write_raw(res, out_dir, force=force):
+            echo(f"wrote {p}")
+        return
     if bool(paper) == bool(exp_file):
         raise click.UsageError("give exactly one of --paper N or --experiment EXP.toml")
-    custom = duration is not None or seed is not None or sample_period != 0.001 or overrides
+    custom = (duration is not None or seed is not None or sample_period != 0.001 or overrides
+              or mismatch != "table")
     if paper == "all" and not custom and not write_mcap:
         # the shipped sample campaign, with its README of achieved figures
         if not force:
@@ -78,6 +94,8 @@ def simulate(paper, exp_file, out_dir, duration, sample_period, seed, write_mcap
     for i, (stem, what) in enumerate(jobs, 1):
         if len(jobs) > 1:
             note(f"[{i}/{len(jobs)}] simulating {stem or f'experiment {what}'} …")
+        if isinstance(what, int) and mismatch != "table":
+            what = sim.paper_experiment(what, mismatch)
         if overrides:
             what = params.with_overrides(
                 sim.paper_experiment(what) if isinstance(what, int) else what, list(overrides))

@@ -1,0 +1,37 @@
+"""``fswlog sweep``: parse, call :func:`fswlog.sweep.sweep`, print."""
+
+from __future__ import annotations
+
+import click
+
+from fswlog import sweep as lib
+
+from ._common import (ProgressBar, calibration_option, echo, handle_errors, jobs_option, note,
+                      set_option, with_calibration)
+
+
+@click.command()
+@click.argument("paths", nargs=-1, required=True, type=click.Path())
+@click.option("--grid", "grid", multiple=True, required=True, metavar="SECTION.KEY=V1,V2,…",
+              help="One axis of the grid (repeatable), e.g. --grid twin.K_i=600,1000,1500.")
+@calibration_option
+@set_option
+@jobs_option
+@click.option("--format", "fmt", type=click.Choice(list(lib.FORMATS)), default="table",
+              show_default=True, help="Output on stdout.")
+@click.option("--plot", "plot_dir", type=click.Path(file_okay=False), metavar="DIR",
+              help="Figures of the sweep (not drawn yet: see the note).")
+@handle_errors
+def sweep(paths, grid, calibration, overrides, jobs, fmt, plot_dir):
+    """RMSPE and mean error of every combination of the --grid values over every weld
+    (one row per combination and weld, as `report rmspe --set` gives it alone), a
+    summary per combination (mean and worst RMSPE, mean error) and the best one."""
+    base = with_calibration(calibration, overrides)
+    result = lib.sweep(list(paths), grid, base=base, jobs=jobs, progress=ProgressBar())
+    if plot_dir:
+        # TODO(lead): draw with plots.sweep_figure (issue 16) once it is merged
+        note("note: --plot: the sweep figure is not drawn yet (it needs plots.sweep_figure)")
+    for r in result.rows:
+        if r.error:
+            click.echo(f"error: {r.error}", err=True)
+    echo(lib.format_sweep(result, fmt))

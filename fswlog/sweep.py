@@ -1,0 +1,200 @@
+"""Parameter sweeps: ``report rmspe`` over every combination of a grid of ``--set``
+values and every weld (docs/calibration.md).
+
+Each (combination, weld) is one :func:`fswlog.report.report_file` call with the
+combination's assignments after the calibration's, so every value is exactly what
+``fswlog report rmspe WELD --calibration CAL.toml --set …`` gives for it alone. The
+files run on :func:`fswlog.parallel.map_files`.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from . import params as params_mod
+from .errors import ParameterError
+from .parallel import Progress, map_files
+from .report.compute import report_file
+from .report.records import FileError, FileReport, ReportOptions, Skipped
+
+FORMATS = ("table", "csv", "json")
+
+
+def parse_grid(specs: tuple[str, ...] | list[str]) -> list[tuple[str, list[Any]]]:
+    """``section.key=v1,v2,…`` per axis → [(name, [values])] (values as TOML literals,
+    checked against the experiment file's keys).
+
+    Raises
+    ------
+    ParameterError
+        A malformed axis, an unknown key or a repeated one.
+    """
+    axes: list[tuple[str, list[Any]]] = []
+    for spec in specs:
+        if "=" not in spec:
+            raise ParameterError(f"--grid {spec!r}: expected section.key=v1,v2,…")
+        name, rhs = (x.strip() for x in spec.split("=", 1))
+        values = [params_mod.parse_assignment(f"{name}={v.strip()}")[2]
+                  for v in rhs.split(",") if v.strip()]
+        if not values:
+            raise ParameterError(f"--grid {spec!r}: no values")
+        if any(n == name for n, _ in axes):
+            raise ParameterError(f"--grid {name}: given twice")
+        params_mod.with_overrides(params_mod.Experiment(),
+                                  [f"{name}={params_mod.toml_literal(values[0])}"])
+        axes.append((name, values))
+    if not axes:
+        raise ParameterError("a sweep needs at least one --grid section.key=v1,v2,…")
+    return axes
+
+
+def combinations(axes: list[tuple[str, list[Any]]]) -> list[dict[str, Any]]:
+    """Every combination of the axes, the last axis varying fastest."""
+    names = [n for n, _ in axes]
+    return [dict(zip(names, combo, strict=True))
+            for combo in itertools.product(*(v for _, v in axes))]
+
+
+def assignments(combo: dict[str, Any]) -> tuple[str, ...]:
+    """A combination as ``--set`` assignments."""
+    return tuple(f"{k}={params_mod.toml_literal(v)}" for k, v in combo.items())
+
+
+@dataclass(frozen=True, slots=True)
+class SweepRow:
+    """One (combination, weld): the overrides and the ``report rmspe`` figures (NaN and
+    *error* set when the weld could not be reported)."""
+
+    overrides: dict[str, Any]
+    id: str
+    path: str
+    rmspe_percent: float
+    bias_k: float
+    std_k: float
+    mae_k: float
+    n_used: int
+    error: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class SweepSummary:
+    """One combination over every weld: mean and worst RMSPE [%], mean bias [K]."""
+
+    overrides: dict[str, Any]
+    mean_rmspe_percent: float
+    worst_rmspe_percent: float
+    mean_bias_k: float
+    n_welds: int
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Rows per (combination, weld), one summary per combination, and the best one
+    (lowest mean RMSPE; None if no combination has a figure)."""
+
+    rows: list[SweepRow]
+    summaries: list[SweepSummary]
+    best: SweepSummary | None
+    axes: list[tuple[str, list[Any]]]
+
+
+def _job(item: tuple[str, tuple[str, ...], dict[str, Any]]) -> SweepRow:
+    path, sets, combo = item
+    r = report_file(path, ReportOptions(kind="rmspe", overrides=sets))
+    if isinstance(r, FileReport) and r.error_stats is not None:
+        es = r.error_stats
+        return SweepRow(combo, r.id, path, float(es.rmspe_percent), float(es.bias_k),
+                        float(es.std_k), float(es.mae_k), int(es.n_used))
+    msg = r.message if isinstance(r, FileError) else (
+        r.reason if isinstance(r, Skipped) else "no statistics")
+    nan = math.nan
+    return SweepRow(combo, path, path, nan, nan, nan, nan, 0, msg)
+
+
+def sweep(paths: list[str], grid: tuple[str, ...] | list[str], *,
+          base: tuple[str, ...] = (), jobs: int | None = None,
+          progress: Progress | None = None) -> SweepResult:
+    """Run ``report rmspe`` for every combination of *grid* over every weld of *paths*.
+
+    Parameters
+    ----------
+    paths
+        Weld files (MCAP or raw logs with their experiment file).
+    grid
+        Axes ``section.key=v1,v2,…`` (:func:`parse_grid`).
+    base
+        Assignments applied before each combination (a calibration, other ``--set``).
+    jobs
+        Processes (:func:`fswlog.parallel.map_files`; 0 or None: one per core).
+    """
+    axes = parse_grid(grid)
+    combos = combinations(axes)
+    items = [(p, tuple(base) + assignments(c), c) for c in combos for p in paths]
+    rows = map_files(_job, items, jobs, progress)
+    summaries = []
+    for c in combos:
+        mine = [r for r in rows if r.overrides == c and math.isfinite(r.rmspe_percent)]
+        rm = [r.rmspe_percent for r in mine]
+        summaries.append(SweepSummary(
+            c, float(np.mean(rm)) if rm else math.nan, float(np.max(rm)) if rm else math.nan,
+            float(np.mean([r.bias_k for r in mine])) if mine else math.nan, len(mine)))
+    finite = [s for s in summaries if math.isfinite(s.mean_rmspe_percent)]
+    best = min(finite, key=lambda s: s.mean_rmspe_percent) if finite else None
+    return SweepResult(rows, summaries, best, axes)
+
+
+def _num(v: float, spec: str = ".2f") -> str:
+    return "-" if not math.isfinite(v) else format(v, spec)
+
+
+def format_sweep(result: SweepResult, fmt: str = "table") -> str:
+    """The sweep as ``table`` (rows, summaries, best), ``csv`` (rows) or ``json``."""
+    if fmt == "json":
+        def clean(d: dict[str, Any]) -> dict[str, Any]:
+            return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                    for k, v in d.items()}
+        doc = {"grid": {n: v for n, v in result.axes},
+               "rows": [clean({f: getattr(r, f) for f in SweepRow.__slots__})
+                        for r in result.rows],
+               "summary": [clean({f: getattr(s, f) for f in SweepSummary.__slots__})
+                           for s in result.summaries],
+               "best": None if result.best is None else clean(
+                   {f: getattr(result.best, f) for f in SweepSummary.__slots__})}
+        return json.dumps(doc, indent=2, ensure_ascii=False)
+    names = [n for n, _ in result.axes]
+    if fmt == "csv":
+        lines = [",".join(names + ["id", "rmspe_percent", "bias_k", "std_k", "mae_k",
+                                   "n_used", "error"])]
+        for r in result.rows:
+            lines.append(",".join([repr(r.overrides[n]) for n in names] + [
+                r.id, repr(r.rmspe_percent), repr(r.bias_k), repr(r.std_k), repr(r.mae_k),
+                str(r.n_used), json.dumps(r.error or "")]))
+        return "\n".join(lines)
+    if fmt != "table":
+        raise ParameterError(f"unknown format {fmt!r}; expected one of {', '.join(FORMATS)}")
+    out = ["| " + " | ".join(names) + " | weld | RMSPE [%] | mean error [K] |",
+           "|" + "---|" * (len(names) + 3)]
+    for r in result.rows:
+        out.append("| " + " | ".join(str(r.overrides[n]) for n in names)
+                   + f" | {r.id} | {_num(r.rmspe_percent)} | {_num(r.bias_k, '+.1f')} |")
+    out += ["", "| " + " | ".join(names) + " | mean RMSPE [%] | worst RMSPE [%] | "
+            "mean error [K] | welds |", "|" + "---|" * (len(names) + 4)]
+    for s in result.summaries:
+        out.append("| " + " | ".join(str(s.overrides[n]) for n in names)
+                   + f" | {_num(s.mean_rmspe_percent)} | {_num(s.worst_rmspe_percent)} | "
+                     f"{_num(s.mean_bias_k, '+.1f')} | {s.n_welds} |")
+    if result.best is not None:
+        b = result.best
+        out += ["", "best: " + ", ".join(f"{k} = {v}" for k, v in b.overrides.items())
+                + f" (mean RMSPE {_num(b.mean_rmspe_percent)} %)"]
+    return "\n".join(out)
+
+
+__all__ = ["FORMATS", "parse_grid", "combinations", "assignments", "SweepRow",
+           "SweepSummary", "SweepResult", "sweep", "format_sweep"]
