@@ -116,3 +116,25 @@ def write_canonical_csv(path, n=500, seed=0, *, all_signals=True) -> dict[str, n
         for i in range(n):
             f.write(",".join(repr(float(c[i])) for c in cols.values()) + "\n")
     return cols
+
+
+# --- short simulated welds (calibration and sweep tests) ------------------------------------
+
+#: Plant settings of a short step weld: one n_set level, 4 s of weld phase.
+SHORT_WELD = ("plant.first_level_s=4.0", "plant.pyramid=false", "plant.plunge_s=3.0",
+              "plant.dwell_s=2.0")
+
+
+def short_welds(out_dir: Path, numbers=(1, 2, 9), mismatch: str = "smooth") -> list[str]:
+    """Short Table-1 welds simulated with the *mismatch* plant into *out_dir* (raw CSV +
+    TOML); returns the CSV paths in the order of *numbers*."""
+    from fswlog import params, simulate
+
+    paths = []
+    for n in numbers:
+        exp = simulate.paper_experiment(n, mismatch)
+        exp = params.with_overrides(exp, [*SHORT_WELD, f"plant.n_last_rpm={exp.plant['n_first_rpm']}"])
+        res = simulate.simulate(exp)
+        csv, _toml = simulate.write_raw(res, out_dir, stem=f"exp{n:02d}", force=True)
+        paths.append(str(csv))
+    return paths

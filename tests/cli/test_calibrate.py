@@ -1,0 +1,34 @@
+"""``fswlog calibrate`` and ``--calibration``."""
+
+from __future__ import annotations
+
+import json
+
+from tests.helpers import cli, cli_ok, one_error_line, short_welds
+
+
+def test_correction_then_report_with_calibration(tmp_path):
+    paths = short_welds(tmp_path, (1, 2, 9))
+    cal = tmp_path / "cal.toml"
+    r = cli_ok("calibrate", "correction", *paths, "-o", cal, "--cross-validate", "-j", "1")
+    assert "held-out" in r.stdout and "campaign (mean)" in r.stdout
+    out = cli_ok("report", "rmspe", paths[0], "--calibration", cal, "--format", "json")
+    doc = json.loads(out.stdout)
+    (f,) = doc["files"] if "files" in doc else doc["experiments"]
+    assert "sha256:" in f["parameters"]["calibration.source"]
+    assert abs(f["error_stats"]["bias_k"] if "error_stats" in f else f["bias_k"]) < 5.0
+
+
+def test_missing_calibration_is_one_line(tmp_path):
+    paths = short_welds(tmp_path, (1,))
+    r = cli("report", "rmspe", paths[0], "--calibration", tmp_path / "none.toml")
+    assert r.exit_code == 1
+    assert "none.toml" in one_error_line(r)
+
+
+def test_air_run_then_spindle(tmp_path):
+    cli_ok("simulate", "--air-run", "-o", tmp_path)
+    csv = next(tmp_path.glob("*.csv.gz"))
+    cli_ok("calibrate", "spindle", csv, "-o", tmp_path / "spindle.toml")
+    text = (tmp_path / "spindle.toml").read_text()
+    assert "[twin]" in text and "inertia_kg_m2" in text
