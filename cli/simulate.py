@@ -68,8 +68,8 @@ def simulate(paper, exp_file, out_dir, duration, sample_period, seed, write_mcap
             raise click.UsageError("--air-run takes neither --paper nor --experiment")
         res = sim.air_run(sample_period_s=sample_period,
                           **({} if seed is None else {"seed": seed}))
-        for p in sim.write_raw(res, out_dir, force=force):
-            echo(f"wrote {p}")
+        for written in sim.write_raw(res, out_dir, force=force):
+            echo(f"wrote {written}")
         return
     if bool(paper) == bool(exp_file):
         raise click.UsageError("give exactly one of --paper N or --experiment EXP.toml")

@@ -407,7 +407,7 @@ def simulate(experiment: int | Experiment, *, duration_s: float | None = None,
     if T_hat is not None:
         assert sch.active is not None
         cols["temperature_hat_c"] = T_hat
-        cols["temperature_set_c"] = np.full(n, float(exp.controller.T_set_c))
+        cols["temperature_set_c"] = np.full(n, _set_point(exp))
         cols["controller_active"] = sch.active.astype(np.float64)
     cols["welding_speed_mm_min"] = v_meas
     cols["tool_position_mm"] = pos
@@ -499,6 +499,15 @@ def air_run(*, level_s: float = 3.0, sample_period_s: float = DEFAULT_SAMPLE_PER
     return SimResult(cols, exp, notes, truth, None, p.seed, {})
 
 
+def _set_point(exp: Experiment) -> float:
+    """The closed loop's set point T_set [°C] (checked by :func:`simulate`)."""
+    t_set = exp.controller.T_set_c
+    if t_set is None:
+        raise ParameterError("a closed-loop simulation needs a set point",
+                             where="[controller] T_set_c")
+    return float(t_set)
+
+
 def _closed_loop(exp: Experiment, sch: Schedule, n_set: np.ndarray, args: tuple,
                  engine: Any, ts: float) -> tuple[np.ndarray, np.ndarray]:
     """The real-time loop: plant step k, then engine.run on step k's measurements, whose
@@ -507,7 +516,7 @@ def _closed_loop(exp: Experiment, sch: Schedule, n_set: np.ndarray, args: tuple,
     n = len(n_set)
     M, n_meas, F = args[11], args[12], args[13]
     active = sch.active
-    T_set = np.full(n, float(exp.controller.T_set_c))
+    T_set = np.full(n, _set_point(exp))
     T_hat = np.full(n, np.nan)
     state = engine.ReplayState.initial(exp)
     on = np.flatnonzero(active)
@@ -703,8 +712,9 @@ def _twin_replay(result: SimResult, controller: bool) -> dict[str, np.ndarray]:
         spindle_speed_set_rpm=c["spindle_speed_set_rpm"] if controller else None,
         controller_active=c.get("controller_active") if controller else None,
         temperature_set_c=c.get("temperature_set_c") if controller else None)
-    return engine.run(inputs, result.experiment, result.experiment.experiment.sample_period_s,
-                      controller=controller, engine="compiled").outputs
+    ts = result.experiment.experiment.sample_period_s or DEFAULT_SAMPLE_PERIOD_S
+    return engine.run(inputs, result.experiment, ts, controller=controller,
+                      engine="compiled").outputs
 
 
 def evaluate(result: SimResult, *, settle_s: float = 10.0) -> dict[str, Any]:
@@ -720,7 +730,9 @@ def evaluate(result: SimResult, *, settle_s: float = 10.0) -> dict[str, Any]:
     c = result.columns
     info = result.experiment.experiment
     t = c["time_s"]
-    w0, w1 = float(info.weld_start_s), float(info.weld_end_s)
+    w0, w1 = result.phases["weld"]
+    if info.weld_start_s is not None and info.weld_end_s is not None:
+        w0, w1 = float(info.weld_start_s), float(info.weld_end_s)
     replay = _twin_replay(result, controller=result.closed_loop)
     T_hat = replay["temperature_hat_replay_c"]
     T = c["temperature_c"]

@@ -393,3 +393,43 @@ def test_read_only_inputs_are_accepted():
     M.setflags(write=False)
     res = engine.run(engine.ReplayInputs(M, np.full(10, 1000.0), np.full(10, 8000.0)), EXP, T_S)
     assert np.isfinite(res.outputs["temperature_hat_replay_c"]).all()
+
+
+# --- sub-steps (spec §9) ------------------------------------------------------------------
+
+EXP_SUB = dataclasses.replace(EXP, twin=Twin(substeps=7))
+
+
+@pytest.mark.parametrize("controller", [False, True])
+def test_substeps_compiled_reference_and_chunks_agree(controller):
+    inputs = make_log(11, 300, EXP_SUB, lead_nan=3)
+    a = engine.run(inputs, EXP_SUB, T_S, controller=controller, engine="compiled")
+    b = engine.run(inputs, EXP_SUB, T_S, controller=controller, engine="reference")
+    assert_same_bits(a.outputs, b.outputs)
+    parts, last, _, _ = run_chunked(inputs, EXP_SUB, [1, 77, 150], controller=controller)
+    assert_same_bits(parts, a.outputs)
+    assert last.state.bits() == a.state.bits()
+
+
+def test_one_substep_is_spec_section_4():
+    """substeps = 1 (what "auto" gives at 1 kHz) is the spec's step exactly."""
+    inputs = make_log(12, 300, EXP)
+    one = dataclasses.replace(EXP, twin=Twin(substeps=1))
+    assert_same_bits(engine.run(inputs, one, T_S, controller=True).outputs,
+                     engine.run(inputs, EXP, T_S, controller=True).outputs)
+
+
+def test_substeps_integrate_like_a_faster_log():
+    """N sub-steps of a held sample are N samples of a log N times faster with the same
+    value repeated."""
+    inputs = make_log(13, 40, EXP, nan_frac=0.0)
+    n = 5
+    slow = dataclasses.replace(EXP, twin=Twin(substeps=n))
+    fast = dataclasses.replace(EXP, twin=Twin(substeps=1))
+    rep = engine.ReplayInputs(*(np.repeat(getattr(inputs, f), n) for f in
+                                ("spindle_torque_nm", "spindle_speed_rpm", "axial_force_n")))
+    a = engine.run(engine.ReplayInputs(inputs.spindle_torque_nm, inputs.spindle_speed_rpm,
+                                       inputs.axial_force_n), slow, T_S * n)
+    b = engine.run(rep, fast, T_S)
+    np.testing.assert_allclose(a.outputs["temperature_hat_replay_c"],
+                               b.outputs["temperature_hat_replay_c"][n - 1::n], rtol=1e-12)

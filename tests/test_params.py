@@ -559,3 +559,47 @@ def test_round_trip_property(notes, k_i):
     assert P.from_dict(tomllib.loads(P.to_toml(exp))) == exp
     assert P.from_metadata(P.to_metadata(exp)) == exp
     assert math.isfinite(exp.twin.K_i)
+
+
+# --- spec §9 extensions: twin.substeps and [calibration] ---------------------------------
+
+
+def test_substeps_accepts_integers_and_auto():
+    assert P.Experiment().twin.substeps == "auto"
+    assert P.with_overrides(P.Experiment(), ["twin.substeps=8"]).twin.substeps == 8
+    for bad in ("0", "2.5", '"fast"', "true"):
+        with pytest.raises(ParameterError, match=r"\[twin\] substeps"):
+            P.with_overrides(P.Experiment(), [f"twin.substeps={bad}"])
+
+
+def test_extensions_are_written_only_when_set():
+    assert "substeps" not in P.to_metadata(P.Experiment())["twin"]
+    assert "calibration" not in P.to_metadata(P.Experiment())
+    exp = P.with_overrides(P.Experiment(), ["twin.substeps=3", 'calibration.model="constant"',
+                                            "calibration.coefficients_nm=[[2.5]]"])
+    meta = P.to_metadata(exp)
+    assert meta["twin"]["substeps"] == "3"
+    assert P.from_metadata(meta) == exp
+
+
+def test_calibration_rows_must_fit_the_model():
+    with pytest.raises(ParameterError, match=r"\[calibration\] coefficients_nm"):
+        P.with_overrides(P.Experiment(), ['calibration.model="linear"',
+                                          "calibration.coefficients_nm=[[1.0]]"])
+    with pytest.raises(ParameterError, match=r"\[calibration\] model"):
+        P.with_overrides(P.Experiment(), ['calibration.model="cubic"'])
+
+
+def test_calibration_assignments_record_the_source(tmp_path):
+    cal = tmp_path / "cal.toml"
+    cal.write_text('[calibration]\nmodel = "constant"\ncoefficients_nm = [[3.0]]\n'
+                   "[twin]\ninertia_kg_m2 = 0.03\n")
+    sets = P.calibration_assignments(cal)
+    exp = P.with_overrides(P.Experiment(), sets)
+    assert exp.calibration.coefficients_nm == ((3.0,),)
+    assert exp.twin.inertia_kg_m2 == 0.03
+    assert exp.calibration.source.startswith("cal.toml sha256:")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[calibration]\nmodel = 3\n")
+    with pytest.raises(ParameterError, match="bad.toml"):
+        P.calibration_assignments(bad)

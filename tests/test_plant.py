@@ -206,3 +206,16 @@ def test_robot_vibration_peaks_at_the_eigenfrequency():
     peak = amplitude(850.0)
     assert peak > 4 * amplitude(600.0)
     assert peak > 4 * amplitude(1200.0)
+
+
+def test_smooth_mismatch_is_linear_in_v_and_F():
+    f = pl.smooth_torque_mismatch_nm
+    a = f(100.0, 7300.0, "EN AW-6082-T6")
+    b = f(300.0, 7300.0, "EN AW-6082-T6")
+    c = f(500.0, 7300.0, "EN AW-6082-T6")
+    assert b - a == pytest.approx(c - b)
+    assert f(300.0, 7800.0, "EN AW-6082-T6") == pytest.approx(20.0)
+    assert pl.mismatch_nm(100.0, 8300.0, "EN AW-6082-T6", "table") == \
+        pl.torque_mismatch_nm(100.0, 8300.0, "EN AW-6082-T6")
+    with pytest.raises(ParameterError, match="unknown mismatch"):
+        pl.mismatch_nm(100.0, 8300.0, "EN AW-6082-T6", "wavy")

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from fswlog import engine, params
+from fswlog import plant as pl
 from fswlog import simulate as sim
 from fswlog.errors import OutputExistsError, ParameterError
 from fswlog.signals import LOG_BY_NAME
@@ -267,3 +268,19 @@ def test_simulate_an_experiment_object():
 def test_main_usage(capsys):
     assert sim.main([]) == 2
     assert "SIMULATED" in capsys.readouterr().out
+
+
+def test_paper_experiment_smooth_mismatch():
+    exp = sim.paper_experiment(12, "smooth")
+    assert exp.plant["torque_offset_nm"] == pl.smooth_torque_mismatch_nm(
+        exp.experiment.welding_speed_mm_min, exp.experiment.axial_force_n, exp.experiment.alloy)
+    assert sim.paper_experiment(12).plant["torque_offset_nm"] == -10.5
+
+
+def test_air_run_has_no_contact_and_visits_every_table_speed():
+    res = sim.air_run(level_s=0.2)
+    n_set = res.columns["spindle_speed_set_rpm"]
+    for speed, _ in params.IDLE_TORQUE_TABLE:
+        assert np.any(n_set == speed)
+    assert np.all(res.columns["axial_force_n"] == 0.0)
+    assert "temperature_c" not in res.columns
