@@ -50,7 +50,8 @@ REPLAY_TOPIC = "/replay"
 #: Rows per block when a log is written: every channel's samples of one block are written
 #: before the next block's (see write_mcap).
 WRITE_BLOCK_ROWS = 16384
-PARAM_RECORDS = ("experiment", "tool", "material", "twin", "controller", "plant")
+#: Metadata records that hold parameters: one per experiment-file section.
+PARAM_RECORDS = (*params_mod.SECTIONS, "plant")
 
 
 @dataclass

@@ -32,3 +32,21 @@ def test_air_run_then_spindle(tmp_path):
     cli_ok("calibrate", "spindle", csv, "-o", tmp_path / "spindle.toml")
     text = (tmp_path / "spindle.toml").read_text()
     assert "[twin]" in text and "inertia_kg_m2" in text
+
+
+def test_campaign_with_calibration_records_it_in_the_replay(tmp_path):
+    import shutil
+
+    from fswlog.dataset import read_mcap
+
+    src = tmp_path / "src"
+    src.mkdir()
+    paths = short_welds(src, (1, 2))
+    cal = tmp_path / "cal.toml"
+    cli_ok("calibrate", "correction", *paths, "-o", cal, "--model", "constant", "-j", "1")
+    out = tmp_path / "out"
+    cli_ok("campaign", src, "-o", out, "--no-view", "--calibration", cal, "-j", "1")
+    log = read_mcap(out / "exp01.replay.mcap")
+    assert log.experiment.calibration is not None
+    assert log.experiment.calibration.source.startswith("cal.toml sha256:")
+    shutil.rmtree(out)
