@@ -17,21 +17,26 @@ from ._common import (ProgressBar, calibration_option, echo, handle_errors, jobs
 @calibration_option
 @set_option
 @jobs_option
+@click.option("--kind", type=click.Choice(list(lib.KINDS)), default="rmspe", show_default=True,
+              help="rmspe: the soft sensor's error; control: T − T_set of closed-loop welds "
+                   "(controller.* combinations of simulated welds are simulated again with "
+                   "the plant).")
 @click.option("--format", "fmt", type=click.Choice(list(lib.FORMATS)), default="table",
               show_default=True, help="Output on stdout.")
 @click.option("--plot", "plot_dir", type=click.Path(file_okay=False), metavar="DIR",
               help="Figures of the sweep (not drawn yet: see the note).")
 @handle_errors
-def sweep(paths, grid, calibration, overrides, jobs, fmt, plot_dir):
+def sweep(paths, grid, calibration, overrides, jobs, kind, fmt, plot_dir):
     """RMSPE and mean error of every combination of the --grid values over every weld
     (one row per combination and weld, as `report rmspe --set` gives it alone), a
     summary per combination (mean and worst RMSPE, mean error) and the best one."""
     base = with_calibration(calibration, overrides)
-    result = lib.sweep(list(paths), grid, base=base, jobs=jobs, progress=ProgressBar())
+    result = lib.sweep(list(paths), grid, base=base, jobs=jobs, kind=kind,
+                       progress=ProgressBar())
     if plot_dir:
         # TODO(lead): draw with plots.sweep_figure (issue 16) once it is merged
         note("note: --plot: the sweep figure is not drawn yet (it needs plots.sweep_figure)")
     for r in result.rows:
         if r.error:
             click.echo(f"error: {r.error}", err=True)
-    echo(lib.format_sweep(result, fmt))
+    echo(lib.format_sweep(result, fmt, kind))

@@ -5,13 +5,22 @@ Each (combination, weld) is one :func:`fswlog.report.report_file` call with the
 combination's assignments after the calibration's, so every value is exactly what
 ``fswlog report rmspe WELD --calibration CAL.toml --set …`` gives for it alone. The
 files run on :func:`fswlog.parallel.map_files`.
+
+A combination that sets ``controller.*`` keys on a closed-loop weld that fswlog's
+simulator wrote (``[experiment] simulated`` with a ``[plant]`` section) is simulated
+again in closed loop with the plant (:func:`fswlog.simulate.simulate`, same seed) and the
+new log reported: a replay of the logged inputs could not show how the plant responds to
+another controller. Each row says which (``method``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import math
+import os
+import tempfile
 from dataclasses import dataclass
 from typing import Any
 
@@ -24,6 +33,10 @@ from .report.compute import report_file
 from .report.records import FileError, FileReport, ReportOptions, Skipped
 
 FORMATS = ("table", "csv", "json")
+#: Report kinds a sweep evaluates.
+KINDS = ("rmspe", "control")
+#: How a row was computed.
+METHODS = ("replay", "closed-loop simulation")
 
 
 def parse_grid(specs: tuple[str, ...] | list[str]) -> list[tuple[str, list[Any]]]:
@@ -68,23 +81,29 @@ def assignments(combo: dict[str, Any]) -> tuple[str, ...]:
 
 @dataclass(frozen=True, slots=True)
 class SweepRow:
-    """One (combination, weld): the overrides and the ``report rmspe`` figures (NaN and
-    *error* set when the weld could not be reported)."""
+    """One (combination, weld): the overrides, how it was computed (:data:`METHODS`),
+    the ``report rmspe`` figures [%], [K] or, for kind ``control``, the deviation
+    T − T_set after settling [K] (NaN and *error* set when the weld could not be
+    reported)."""
 
     overrides: dict[str, Any]
     id: str
     path: str
+    method: str
     rmspe_percent: float
     bias_k: float
     std_k: float
     mae_k: float
     n_used: int
+    deviation_T_mean_k: float = math.nan
+    deviation_T_max_abs_k: float = math.nan
     error: str | None = None
 
 
 @dataclass(frozen=True, slots=True)
 class SweepSummary:
-    """One combination over every weld: mean and worst RMSPE [%], mean bias [K]."""
+    """One combination over every weld: mean and worst RMSPE [%], mean bias [K] (kind
+    ``control``: mean and worst |T − T_set| mean deviation [K] in the RMSPE fields)."""
 
     overrides: dict[str, Any]
     mean_rmspe_percent: float
@@ -104,21 +123,63 @@ class SweepResult:
     axes: list[tuple[str, list[Any]]]
 
 
-def _job(item: tuple[str, tuple[str, ...], dict[str, Any]]) -> SweepRow:
-    path, sets, combo = item
-    r = report_file(path, ReportOptions(kind="rmspe", overrides=sets))
-    if isinstance(r, FileReport) and r.error_stats is not None:
-        es = r.error_stats
-        return SweepRow(combo, r.id, path, float(es.rmspe_percent), float(es.bias_k),
-                        float(es.std_k), float(es.mae_k), int(es.n_used))
+def _simulated_closed_loop(path: str, sets: tuple[str, ...],
+                           combo: dict[str, Any]) -> params_mod.Experiment | None:
+    """The weld's experiment with *sets* applied, if the combination sets controller keys
+    and the weld is a closed-loop weld fswlog's simulator wrote; else None."""
+    if not any(k.startswith("controller.") for k in combo):
+        return None
+    from .dataset import load
+
+    exp = load(path).experiment
+    if exp is None or not (exp.controller.enabled and exp.experiment.simulated and exp.plant):
+        return None
+    return params_mod.with_overrides(exp, list(sets))
+
+
+def _figures(path: str, kind: str, sets: tuple[str, ...]) -> FileReport | FileError | Skipped:
+    return report_file(path, ReportOptions(kind=kind, overrides=sets))
+
+
+def _job(item: tuple[str, tuple[str, ...], dict[str, Any], str]) -> SweepRow:
+    path, sets, combo, kind = item
+    method = "replay"
+    exp = _simulated_closed_loop(path, sets, combo)
+    if exp is None:
+        r = _figures(path, kind, sets)
+    else:
+        from . import simulate
+
+        method = "closed-loop simulation"
+        res = simulate.simulate(exp, sample_period_s=exp.experiment.sample_period_s
+                                or simulate.DEFAULT_SAMPLE_PERIOD_S)
+        with tempfile.TemporaryDirectory(prefix="fswlog-sweep-") as tmp:
+            csv, _toml = simulate.write_raw(res, tmp, stem="weld")
+            r = _figures(os.fspath(csv), kind, ())
+            if isinstance(r, FileReport):
+                r = dataclasses.replace(r, path=path)
+    nan = math.nan
+    if isinstance(r, FileReport) and (r.error_stats is not None or r.control is not None):
+        es, cs = r.error_stats, r.control
+        return SweepRow(combo, r.id, path, method,
+                        nan if es is None else float(es.rmspe_percent),
+                        nan if es is None else float(es.bias_k),
+                        nan if es is None else float(es.std_k),
+                        nan if es is None else float(es.mae_k),
+                        int(es.n_used) if es is not None else int(cs.n_used_T if cs else 0),
+                        nan if cs is None else float(cs.deviation_T_mean_k),
+                        nan if cs is None else float(cs.deviation_T_max_abs_k))
     msg = r.message if isinstance(r, FileError) else (
         r.reason if isinstance(r, Skipped) else "no statistics")
-    nan = math.nan
-    return SweepRow(combo, path, path, nan, nan, nan, nan, 0, msg)
+    return SweepRow(combo, path, path, method, nan, nan, nan, nan, 0, error=msg)
+
+
+def _score(row: SweepRow, kind: str) -> float:
+    return row.rmspe_percent if kind == "rmspe" else abs(row.deviation_T_mean_k)
 
 
 def sweep(paths: list[str], grid: tuple[str, ...] | list[str], *,
-          base: tuple[str, ...] = (), jobs: int | None = None,
+          base: tuple[str, ...] = (), jobs: int | None = None, kind: str = "rmspe",
           progress: Progress | None = None) -> SweepResult:
     """Run ``report rmspe`` for every combination of *grid* over every weld of *paths*.
 
@@ -132,15 +193,19 @@ def sweep(paths: list[str], grid: tuple[str, ...] | list[str], *,
         Assignments applied before each combination (a calibration, other ``--set``).
     jobs
         Processes (:func:`fswlog.parallel.map_files`; 0 or None: one per core).
+    kind
+        ``rmspe`` (the soft sensor) or ``control`` (closed-loop welds: T − T_set).
     """
+    if kind not in KINDS:
+        raise ParameterError(f"unknown sweep kind {kind!r}; expected one of {', '.join(KINDS)}")
     axes = parse_grid(grid)
     combos = combinations(axes)
-    items = [(p, tuple(base) + assignments(c), c) for c in combos for p in paths]
-    rows = map_files(_job, items, jobs, progress)
+    items = [(p, tuple(base) + assignments(c), c, kind) for c in combos for p in paths]
+    rows = map_files(_job, items, jobs, progress, name=lambda item, _r: item[0])
     summaries = []
     for c in combos:
-        mine = [r for r in rows if r.overrides == c and math.isfinite(r.rmspe_percent)]
-        rm = [r.rmspe_percent for r in mine]
+        mine = [r for r in rows if r.overrides == c and math.isfinite(_score(r, kind))]
+        rm = [_score(r, kind) for r in mine]
         summaries.append(SweepSummary(
             c, float(np.mean(rm)) if rm else math.nan, float(np.max(rm)) if rm else math.nan,
             float(np.mean([r.bias_k for r in mine])) if mine else math.nan, len(mine)))
@@ -153,7 +218,7 @@ def _num(v: float, spec: str = ".2f") -> str:
     return "-" if not math.isfinite(v) else format(v, spec)
 
 
-def format_sweep(result: SweepResult, fmt: str = "table") -> str:
+def format_sweep(result: SweepResult, fmt: str = "table", kind: str = "rmspe") -> str:
     """The sweep as ``table`` (rows, summaries, best), ``csv`` (rows) or ``json``."""
     if fmt == "json":
         def clean(d: dict[str, Any]) -> dict[str, Any]:
@@ -169,21 +234,25 @@ def format_sweep(result: SweepResult, fmt: str = "table") -> str:
         return json.dumps(doc, indent=2, ensure_ascii=False)
     names = [n for n, _ in result.axes]
     if fmt == "csv":
-        lines = [",".join(names + ["id", "rmspe_percent", "bias_k", "std_k", "mae_k",
-                                   "n_used", "error"])]
+        lines = [",".join(names + ["id", "method", "rmspe_percent", "bias_k", "std_k",
+                                   "mae_k", "n_used", "deviation_T_mean_k",
+                                   "deviation_T_max_abs_k", "error"])]
         for r in result.rows:
             lines.append(",".join([repr(r.overrides[n]) for n in names] + [
-                r.id, repr(r.rmspe_percent), repr(r.bias_k), repr(r.std_k), repr(r.mae_k),
-                str(r.n_used), json.dumps(r.error or "")]))
+                r.id, r.method, repr(r.rmspe_percent), repr(r.bias_k), repr(r.std_k),
+                repr(r.mae_k), str(r.n_used), repr(r.deviation_T_mean_k),
+                repr(r.deviation_T_max_abs_k), json.dumps(r.error or "")]))
         return "\n".join(lines)
     if fmt != "table":
         raise ParameterError(f"unknown format {fmt!r}; expected one of {', '.join(FORMATS)}")
-    out = ["| " + " | ".join(names) + " | weld | RMSPE [%] | mean error [K] |",
-           "|" + "---|" * (len(names) + 3)]
+    out = ["| " + " | ".join(names) + " | weld | method | RMSPE [%] | mean error [K] | "
+           "T − T_set mean [K] |", "|" + "---|" * (len(names) + 5)]
     for r in result.rows:
         out.append("| " + " | ".join(str(r.overrides[n]) for n in names)
-                   + f" | {r.id} | {_num(r.rmspe_percent)} | {_num(r.bias_k, '+.1f')} |")
-    out += ["", "| " + " | ".join(names) + " | mean RMSPE [%] | worst RMSPE [%] | "
+                   + f" | {r.id} | {r.method} | {_num(r.rmspe_percent)} | "
+                     f"{_num(r.bias_k, '+.1f')} | {_num(r.deviation_T_mean_k, '+.1f')} |")
+    score = "RMSPE [%]" if kind == "rmspe" else "|T − T_set| [K]"
+    out += ["", "| " + " | ".join(names) + f" | mean {score} | worst {score} | "
             "mean error [K] | welds |", "|" + "---|" * (len(names) + 4)]
     for s in result.summaries:
         out.append("| " + " | ".join(str(s.overrides[n]) for n in names)
@@ -192,9 +261,9 @@ def format_sweep(result: SweepResult, fmt: str = "table") -> str:
     if result.best is not None:
         b = result.best
         out += ["", "best: " + ", ".join(f"{k} = {v}" for k, v in b.overrides.items())
-                + f" (mean RMSPE {_num(b.mean_rmspe_percent)} %)"]
+                + f" (mean {score} {_num(b.mean_rmspe_percent)})"]
     return "\n".join(out)
 
 
-__all__ = ["FORMATS", "parse_grid", "combinations", "assignments", "SweepRow",
+__all__ = ["FORMATS", "KINDS", "METHODS", "parse_grid", "combinations", "assignments", "SweepRow",
            "SweepSummary", "SweepResult", "sweep", "format_sweep"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from fswlog import sweep
@@ -35,3 +36,20 @@ def test_bad_grid_is_a_parameter_error():
         sweep.parse_grid(["twin.nope=1,2"])
     with pytest.raises(ParameterError, match="expected"):
         sweep.parse_grid(["twin.K_i"])
+
+
+def test_controller_sweep_of_a_simulated_closed_loop_weld_resimulates(tmp_path):
+    from fswlog import params, simulate
+
+    exp = params.with_overrides(simulate.paper_experiment(11),
+                                ["plant.weld_s=8.0", "plant.plunge_s=3.0", "plant.dwell_s=2.0"])
+    csv, _ = simulate.write_raw(simulate.simulate(exp), tmp_path, stem="exp11")
+    res = sweep.sweep([str(csv)], ["controller.omega_c_rad_s=1.5,3.0"], kind="control", jobs=1)
+    assert [r.method for r in res.rows] == ["closed-loop simulation"] * 2
+    assert all(r.error is None for r in res.rows)
+    a, b = res.rows
+    assert a.deviation_T_mean_k != b.deviation_T_mean_k
+    # the default ω_c re-simulated is the logged weld itself
+    again = simulate.simulate(params.with_overrides(exp, ["controller.omega_c_rad_s=3.0"]))
+    assert np.array_equal(again.columns["spindle_speed_set_rpm"],
+                          simulate.simulate(exp).columns["spindle_speed_set_rpm"])
