@@ -10,8 +10,16 @@ import click
 from fswlog import calibrate as lib
 from fswlog.params import CORRECTION_MODELS
 
-from ._common import (calibration_option, echo, force_option, handle_errors, jobs_option,
-                      note, set_option, with_calibration)
+from ._common import (
+    calibration_option,
+    echo,
+    force_option,
+    handle_errors,
+    jobs_option,
+    note,
+    set_option,
+    with_calibration,
+)
 
 
 def _f(v: float, spec: str) -> str:

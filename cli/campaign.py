@@ -6,8 +6,15 @@ import sys
 
 import click
 
-from ._common import (calibration_option, echo, handle_errors, jobs_option, note, set_option,
-                      with_calibration)
+from ._common import (
+    calibration_option,
+    echo,
+    handle_errors,
+    jobs_option,
+    note,
+    set_option,
+    with_calibration,
+)
 
 
 @click.command()

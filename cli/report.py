@@ -8,8 +8,16 @@ from typing import TYPE_CHECKING, Any
 
 import click
 
-from ._common import (ProgressBar, calibration_option, echo, handle_errors, jobs_option, note,
-                      set_option, with_calibration)
+from ._common import (
+    ProgressBar,
+    calibration_option,
+    echo,
+    handle_errors,
+    jobs_option,
+    note,
+    set_option,
+    with_calibration,
+)
 
 if TYPE_CHECKING:
     from fswlog.report import CampaignReport, FileError, FileReport, OnResult, Skipped

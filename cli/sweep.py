@@ -6,8 +6,16 @@ import click
 
 from fswlog import sweep as lib
 
-from ._common import (ProgressBar, calibration_option, echo, handle_errors, jobs_option, note,
-                      set_option, with_calibration)
+from ._common import (
+    ProgressBar,
+    calibration_option,
+    echo,
+    handle_errors,
+    jobs_option,
+    note,
+    set_option,
+    with_calibration,
+)
 
 
 @click.command()

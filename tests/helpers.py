@@ -133,7 +133,8 @@ def short_welds(out_dir: Path, numbers=(1, 2, 9), mismatch: str = "smooth") -> l
     paths = []
     for n in numbers:
         exp = simulate.paper_experiment(n, mismatch)
-        exp = params.with_overrides(exp, [*SHORT_WELD, f"plant.n_last_rpm={exp.plant['n_first_rpm']}"])
+        one_level = f"plant.n_last_rpm={exp.plant['n_first_rpm']}"
+        exp = params.with_overrides(exp, [*SHORT_WELD, one_level])
         res = simulate.simulate(exp)
         csv, _toml = simulate.write_raw(res, out_dir, stem=f"exp{n:02d}", force=True)
         paths.append(str(csv))

@@ -160,7 +160,8 @@ class TestLoadFull:
 
 # (file content, "[section] key" named in the message, regex for the rest of the message)
 FILE_ERRORS = [
-    ("[foo]\nx = 1\n", "[foo]", r"unknown section; known sections are calibration, controller, experiment"),
+    ("[foo]\nx = 1\n", "[foo]",
+     r"unknown section; known sections are calibration, controller, experiment"),
     ("[twin]\nK_x = 1.0\n", "[twin] K_x", r"unknown key; known keys are friction, K_p, K_i"),
     ("[material]\nrho = 2.7\n", "[material] rho", r"unknown key"),
     ('[twin]\nK_i = "1000"\n', "[twin] K_i", r"expected a number, got str '1000'$"),

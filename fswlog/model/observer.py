@@ -23,8 +23,14 @@ from typing import Any
 from ..params import Experiment
 from .jit import scalar
 from .parameters import ReplayParameters
-from .spindle import (acceleration_torque_at, filtered_speed_rpm, idle_table_arrays,
-                      idle_table_slopes, idle_torque_at, speed_derivative_rpm_per_s)
+from .spindle import (
+    acceleration_torque_at,
+    filtered_speed_rpm,
+    idle_table_arrays,
+    idle_table_slopes,
+    idle_torque_at,
+    speed_derivative_rpm_per_s,
+)
 from .state import ReplayState
 from .torque import process_torque_at
 

@@ -163,5 +163,6 @@ def stability_warning(max_gain: float, sample_period_s: float, substeps: int) ->
             "sub-step(s): set twin.substeps (\"auto\" or larger) or lower twin.K_i")
 
 
-__all__ = ["LoopGain", "replay_loop_gain", "AUTO_TARGET", "WARN_GAIN", "LIMIT_GAIN", "MAX_SUBSTEPS", "THETA_MIN",
-           "sensitivity_bound", "loop_gain", "resolve_substeps", "stability_warning"]
+__all__ = ["LoopGain", "replay_loop_gain", "AUTO_TARGET", "WARN_GAIN", "LIMIT_GAIN",
+           "MAX_SUBSTEPS", "THETA_MIN", "sensitivity_bound", "loop_gain", "resolve_substeps",
+           "stability_warning"]
