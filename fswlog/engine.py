@@ -40,6 +40,12 @@ numba is imported on the first compiled run only, so ``import fswlog.engine`` st
 cheap. The state crosses calls as :class:`~fswlog.model.state.ReplayState` (re-exported
 here), the per-run constants as :class:`~fswlog.model.parameters.ReplayParameters`.
 
+Extensions (spec §9). ``exp.twin.substeps`` integrates the observer N times per sample
+with the inputs held (``"auto"``: :func:`fswlog.model.stability.resolve_substeps`, N = 1
+at 1 kHz with the paper's gains); a ``[calibration]`` adds its torque correction ΔM to
+eq. (9) (:mod:`fswlog.model.correction`). Both enter through
+:class:`~fswlog.model.parameters.ReplayParameters`; without them the arithmetic is §4.
+
 Outputs. Every output is a float64 array of the input length; flags are 0.0/1.0.
 The arrays of one call are rows of one block (views): copy one before mutating it if
 the others must stay untouched.
