@@ -16,6 +16,7 @@ from typing import Any, TextIO, TypeVar
 import click
 
 from fswlog.errors import FswlogError, FswlogWarning
+from fswlog.params import calibration_assignments
 
 #: Exit codes: 0 ok, 1 bad input or parameters (or the system refused a read or write:
 #: disk full, read-only folder), 2 usage error (click), 3 verification failed,
@@ -89,8 +90,6 @@ def with_calibration(calibration: str | None, overrides: tuple[str, ...]) -> tup
     file raises ParameterError, mapped by :func:`handle_errors`)."""
     if not calibration:
         return tuple(overrides)
-    from fswlog.params import calibration_assignments
-
     return calibration_assignments(calibration) + tuple(overrides)
 
 

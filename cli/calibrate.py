@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -95,8 +96,6 @@ def correction(welds, output, model, cross_validate, fmt, calibration, overrides
 
 
 def vars_of(obj: object) -> dict[str, object]:
-    import dataclasses
-
     return {f.name: _nan_none(getattr(obj, f.name)) for f in dataclasses.fields(obj)}  # type: ignore[arg-type]
 
 

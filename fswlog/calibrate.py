@@ -17,6 +17,7 @@ import dataclasses
 import math
 import os
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -28,9 +29,10 @@ from . import analysis, stats
 from . import params as params_mod
 from .dataset import WeldLog, load
 from .errors import InputError, ParameterError
-from .mcapio import atomic_output
-from .model.correction import process_point
+from .model.correction import correction_row, process_point, torque_correction_at
 from .model.spindle import idle_table_arrays
+from .outputs import atomic_output
+from .parallel import map_files
 from .replay import nominal_period, replay_log
 from .report.compute import report_file, thermocouple_samples
 from .report.records import FileReport, ReportOptions
@@ -105,7 +107,10 @@ def weld_offset(path: str, overrides: tuple[str, ...] = ()) -> WeldPoint:
     """
     log = load(path, overrides=overrides)
     exp = log.experiment or params_mod.Experiment()
-    v, F = process_point(exp)
+    try:
+        v, F = process_point(exp)
+    except ParameterError as err:
+        raise ParameterError(err.message, path=path, where=err.where) from None
     tc = thermocouple_samples(log)
     found = analysis.phases(log)
     window = (float(found.weld[0]), float(found.weld[1]))
@@ -288,8 +293,6 @@ def _inside(p: WeldPoint, others: list[WeldPoint]) -> bool:
 
 
 def _predicted(cal: params_mod.Calibration, p: WeldPoint) -> float:
-    from .model.correction import correction_row, torque_correction_at
-
     return torque_correction_at(correction_row(cal, p.alloy), p.v_mm_min, p.F_z_n,
                                 cal.v_ref_mm_min, cal.F_ref_n)
 
@@ -312,10 +315,6 @@ def fit_correction(paths: list[str], *, model: str = "linear", cross_validate: b
     jobs
         Welds processed in parallel (:func:`fswlog.parallel.map_files`).
     """
-    from functools import partial
-
-    from .parallel import map_files
-
     if cross_validate and len(paths) < 2:
         raise ParameterError("--cross-validate needs at least two welds")
     points = map_files(partial(weld_offset, overrides=overrides), list(paths), jobs)

@@ -13,6 +13,7 @@ values are TOML literals (see :func:`to_metadata` / :func:`from_metadata`).
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import tomllib
@@ -612,8 +613,6 @@ def calibration_assignments(path: str | os.PathLike[str]) -> tuple[str, ...]:
     ParameterError
         If the file cannot be read, is not TOML, or is not a valid fragment.
     """
-    import hashlib
-
     p = os.fspath(path)
     data = read_toml_file(p, kind="calibration file")
     from_dict(data, path=p)  # validate the fragment on its own

@@ -27,6 +27,8 @@ from typing import Any
 import numpy as np
 
 from . import params as params_mod
+from . import simulate
+from .dataset import load
 from .errors import ParameterError
 from .parallel import Progress, map_files
 from .report.compute import report_file
@@ -129,8 +131,6 @@ def _simulated_closed_loop(path: str, sets: tuple[str, ...],
     and the weld is a closed-loop weld fswlog's simulator wrote; else None."""
     if not any(k.startswith("controller.") for k in combo):
         return None
-    from .dataset import load
-
     exp = load(path).experiment
     if exp is None or not (exp.controller.enabled and exp.experiment.simulated and exp.plant):
         return None
@@ -148,8 +148,6 @@ def _job(item: tuple[str, tuple[str, ...], dict[str, Any], str]) -> SweepRow:
     if exp is None:
         r = _figures(path, kind, sets)
     else:
-        from . import simulate
-
         method = "closed-loop simulation"
         res = simulate.simulate(exp, sample_period_s=exp.experiment.sample_period_s
                                 or simulate.DEFAULT_SAMPLE_PERIOD_S)

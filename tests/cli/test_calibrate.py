@@ -50,3 +50,15 @@ def test_campaign_with_calibration_records_it_in_the_replay(tmp_path):
     assert log.experiment.calibration is not None
     assert log.experiment.calibration.source.startswith("cal.toml sha256:")
     shutil.rmtree(out)
+
+
+def test_correction_without_nominal_speed_names_file_and_key(tmp_path):
+    from tests.helpers import write_canonical_csv
+
+    csv = tmp_path / "plain.csv"
+    write_canonical_csv(csv, n=3000)
+    r = cli("calibrate", "correction", csv, csv, "-o", tmp_path / "cal.toml", "-j", "1")
+    assert r.exit_code == 1
+    line = one_error_line(r)
+    assert "plain.csv" in line and "welding_speed_mm_min" in line
+    assert not (tmp_path / "cal.toml").exists()
