@@ -11,12 +11,14 @@ import click
 
 from ._common import (
     ProgressBar,
+    calibration_option,
     echo,
     force_option,
     handle_errors,
     jobs_option,
     meta_option,
     set_option,
+    with_calibration,
 )
 
 if TYPE_CHECKING:
@@ -29,6 +31,7 @@ if TYPE_CHECKING:
               help="MCAP file to write (the input channels plus /replay); with several "
                    "FILES a folder for <stem>.replay.mcap. Optional with --verify.")
 @meta_option
+@calibration_option
 @set_option
 @click.option("--resample", is_flag=True,
               help="Put a log with non-uniform timestamps on a uniform clock at its nominal "
@@ -50,8 +53,8 @@ if TYPE_CHECKING:
 @jobs_option
 @force_option
 @handle_errors
-def replay(files, output, meta, overrides, resample, mode, do_verify, tolerance, engine, fmt,
-           jobs, force):
+def replay(files, output, meta, calibration, overrides, resample, mode, do_verify, tolerance,
+           engine, fmt, jobs, force):
     """Replay the digital twin (and the L1 controller) step-exact over FILES.
 
     Each FILE is an MCAP weld log (or a raw log with its experiment file). Parameters
@@ -66,7 +69,7 @@ def replay(files, output, meta, overrides, resample, mode, do_verify, tolerance,
 
     if not output and not do_verify:
         raise click.UsageError("give -o OUT.mcap (or --verify to only compare)")
-    kwargs = dict(meta=meta, overrides=tuple(overrides), engine=engine,
+    kwargs = dict(meta=meta, overrides=with_calibration(calibration, overrides), engine=engine,
                   mode=None if mode == "auto" else mode, resample=resample,
                   do_verify=do_verify, tolerance=tolerance, force=force)
     outcomes: list[ReplayOutcome | FswlogError]
@@ -118,6 +121,9 @@ def _print(o: ReplayOutcome) -> None:
     if rep.online_max_abs_diff_c is not None:
         echo(f"  online temperature_hat_c vs replay: largest difference "
              f"{rep.online_max_abs_diff_c:.6g} K")
+    if rep.loop_gain_max is not None:
+        echo(f"  observer: {rep.substeps} sub-step(s) per sample, largest loop gain "
+             f"{rep.loop_gain_max:.3g} over the weld phase (limit 2)")
     for w in rep.warnings:
         echo(f"  note: {w}")
     if o.verify:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -35,6 +36,7 @@ from .dataset import (
 from .errors import FswlogError, InputError, VerificationError
 from .io.suffixes import is_mcap, log_stem
 from .mcap import FSWLOG_SCHEMAS, ChannelInfo, McapContents, ScanHooks, Writer, scan
+from .model import stability
 from .outputs import atomic_output
 from .parallel import map_ordered
 from .signals import (
@@ -83,6 +85,9 @@ class ReplayReport:
     zoh_held: dict[str, int] = field(default_factory=dict)
     online_max_abs_diff_c: float | None = None
     warnings: list[str] = field(default_factory=list)
+    #: observer sub-steps N per sample and the largest loop gain (spec §9)
+    substeps: int = 1
+    loop_gain_max: float | None = None
 
     def record(self) -> dict[str, str]:
         """The ``replay`` metadata record (str → str)."""
@@ -105,6 +110,11 @@ class ReplayReport:
             rec["zero_order_hold_rows"] = ",".join(f"{k}={v}" for k, v in self.zoh_held.items())
         if self.online_max_abs_diff_c is not None:
             rec["online_temperature_hat_max_abs_diff_c"] = repr(self.online_max_abs_diff_c)
+        g = self.loop_gain_max
+        if self.substeps != 1 or (g is not None and g >= stability.WARN_GAIN):
+            # spec §9; left out where §4 ran unchanged and stable (records stay as before)
+            rec["observer_substeps"] = str(self.substeps)
+            rec["observer_loop_gain_max"] = repr(g)
         return rec
 
 
@@ -383,6 +393,12 @@ class _Session:
         self.skipped = 0
         self.online_max: float | None = None
         self.verifier = verifier
+        info = exp.experiment
+        self.gain_window = ((info.weld_start_s, info.weld_end_s)
+                            if info.weld_start_s is not None and info.weld_end_s is not None
+                            else None)
+        self.sens_max = math.nan
+        self.saturated = False
 
     def block(self, cols: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         n = len(cols["time_s"])
@@ -417,8 +433,28 @@ class _Session:
                 self.online_max = m if self.online_max is None else max(self.online_max, m)
         if self.verifier is not None:
             self.verifier.feed(self.k, cols["time_s"], cols, out)
+        self._track_gain(cols["time_s"], out)
         self.k += n
         return out
+
+    def _track_gain(self, t: np.ndarray, out: Mapping[str, np.ndarray]) -> None:
+        """Largest |∂M_p/∂T| and any clamp over the weld phase (the experiment's
+        weld_start_s–weld_end_s; the whole log without them), for the loop gain."""
+        rows = (np.ones(len(t), dtype=bool) if self.gain_window is None
+                else (t >= self.gain_window[0]) & (t <= self.gain_window[1]))
+        s = out["torque_sensitivity_nm_per_k"][rows]
+        s = s[np.isfinite(s)]
+        if s.size:
+            top = float(s.max())
+            self.sens_max = top if math.isnan(self.sens_max) else max(self.sens_max, top)
+        self.saturated = self.saturated or bool(np.any(out["observer_saturated"][rows] == 1.0))
+
+    def stability(self) -> stability.LoopGain:
+        """The observer's loop gain over the weld phase; its warning joins the replay's."""
+        lg = stability.loop_gain_of(self.exp, self.ts, self.sens_max, self.saturated)
+        if lg.warning and lg.warning not in self.warnings:
+            self.warnings.append(lg.warning)
+        return lg
 
 
 def replay_log(log: WeldLog, *, engine: str = "compiled", resample: bool = False,
@@ -437,10 +473,12 @@ def replay_log(log: WeldLog, *, engine: str = "compiled", resample: bool = False
     zoh_held = {k: v for k, v in zoh_all.items() if k in used}
     sess = _Session(exp, tb.sample_period_s, mode, engine, set(cols), log.path)
     log.replay = sess.block(cols)
+    lg = sess.stability()
     rep = ReplayReport(mode=mode, timebase=tb, engine=engine, n_steps=log.n_rows,
                        held_steps=sess.held, skipped_steps=sess.skipped,
                        zoh_held=zoh_held, warnings=sess.warnings,
-                       online_max_abs_diff_c=sess.online_max)
+                       online_max_abs_diff_c=sess.online_max, substeps=lg.substeps,
+                       loop_gain_max=None if math.isnan(lg.max_gain) else lg.max_gain)
     return log, rep
 
 
@@ -666,9 +704,12 @@ class _ReplayStream(ScanHooks):
         if st is None:
             raise InputError(f"has no {BASE_TOPIC} samples to replay", path=self.in_path)
         sess = st.session
+        lg = sess.stability()
         rep = ReplayReport(mode=st.mode, timebase=st.timebase, engine=self.engine,
                            n_steps=sess.k, held_steps=sess.held, skipped_steps=sess.skipped,
-                           warnings=sess.warnings, online_max_abs_diff_c=sess.online_max)
+                           warnings=sess.warnings, online_max_abs_diff_c=sess.online_max,
+                           substeps=lg.substeps,
+                           loop_gain_max=None if math.isnan(lg.max_gain) else lg.max_gain)
         if contents.truncated_at is not None:
             rep.warnings.append(f"input truncated at byte {contents.truncated_at}: replayed "
                                 "the complete chunks")
@@ -751,6 +792,7 @@ class ReplayOutcome:
             "held_input_steps": rep.held_steps, "skipped_steps": rep.skipped_steps,
             "zero_order_hold_rows": rep.zoh_held,
             "online_temperature_hat_max_abs_diff_c": rep.online_max_abs_diff_c,
+            "observer_substeps": rep.substeps, "observer_loop_gain_max": rep.loop_gain_max,
             "verify": None if self.verify is None else self.verify.as_dict(),
             "warnings": rep.warnings, "parameters": self.parameters,
         }

@@ -139,13 +139,22 @@ def replay_loop_gain(exp: Experiment, sample_period_s: float, sensitivity_nm_per
     saturated
         The replay's ``observer_saturated`` flag per row (1.0 at a clamp), or None.
     """
-    n_sub = resolve_substeps(exp, sample_period_s)
     s = np.asarray(sensitivity_nm_per_k, dtype=np.float64)
     rows = np.ones(s.shape, dtype=bool) if window is None else np.asarray(window, dtype=bool)
     s = s[rows]
     s = s[np.isfinite(s)]
-    top = float(s.max()) if s.size else math.nan
-    if saturated is not None and bool(np.any(np.asarray(saturated)[rows] == 1.0)):
+    sat = saturated is not None and bool(np.any(np.asarray(saturated)[rows] == 1.0))
+    return loop_gain_of(exp, sample_period_s, float(s.max()) if s.size else math.nan, sat)
+
+
+def loop_gain_of(exp: Experiment, sample_period_s: float, max_sensitivity_nm_per_k: float,
+                 saturated: bool = False) -> LoopGain:
+    """The :class:`LoopGain` of a replay whose largest finite |∂M_p/∂T| was
+    *max_sensitivity_nm_per_k* [N·m/K] (NaN: none) and whose estimate reached a clamp
+    (*saturated*: counts with :func:`sensitivity_bound`)."""
+    n_sub = resolve_substeps(exp, sample_period_s)
+    top = max_sensitivity_nm_per_k
+    if saturated:
         top = max(_cached_bound(exp), 0.0 if math.isnan(top) else top)
     g = loop_gain(exp.twin.K_i, sample_period_s / n_sub, top) if math.isfinite(top) else math.nan
     return LoopGain(g, float(sample_period_s), n_sub,
@@ -163,6 +172,6 @@ def stability_warning(max_gain: float, sample_period_s: float, substeps: int) ->
             "sub-step(s): set twin.substeps (\"auto\" or larger) or lower twin.K_i")
 
 
-__all__ = ["LoopGain", "replay_loop_gain", "AUTO_TARGET", "WARN_GAIN", "LIMIT_GAIN",
+__all__ = ["LoopGain", "replay_loop_gain", "loop_gain_of", "AUTO_TARGET", "WARN_GAIN", "LIMIT_GAIN",
            "MAX_SUBSTEPS", "THETA_MIN", "sensitivity_bound", "loop_gain", "resolve_substeps",
            "stability_warning"]

@@ -81,3 +81,18 @@ def test_decimated_exp01_replays_like_1_khz(tmp_path):
         assert abs(r.error_stats.rmspe_percent - ref) < 1.5
         one = report_file(path, ReportOptions(overrides=("twin.substeps=1",)))
         assert any("loop gain" in n and f"{0.001 * every:g} s" in n for n in one.notes)
+
+
+def test_replay_reports_substeps_and_loop_gain(tmp_path):
+    from fswlog.dataset import load
+    from fswlog.replay import replay_log
+
+    path = _decimated(tmp_path, 100)
+    _, rep = replay_log(load(path))
+    assert rep.substeps > 1 and rep.loop_gain_max <= stability.AUTO_TARGET
+    assert rep.record()["observer_substeps"] == str(rep.substeps)
+    _, rep1 = replay_log(load(path, overrides=("twin.substeps=1",)))
+    assert rep1.loop_gain_max > stability.LIMIT_GAIN
+    assert any("0.1 s" in w and "loop gain" in w for w in rep1.warnings)
+    full, rep_k = replay_log(load(str(SAMPLE / "exp01_simulated.csv.gz")))
+    assert rep_k.substeps == 1 and "observer_substeps" not in rep_k.record()
