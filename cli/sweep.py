@@ -32,7 +32,8 @@ from ._common import (
 @click.option("--format", "fmt", type=click.Choice(list(lib.FORMATS)), default="table",
               show_default=True, help="Output on stdout.")
 @click.option("--plot", "plot_dir", type=click.Path(file_okay=False), metavar="DIR",
-              help="Figures of the sweep (not drawn yet: see the note).")
+              help="Write DIR/sweep.png: the mean score per combination as a line (one "
+                   "parameter) or a heat map (two), the best one marked.")
 @handle_errors
 def sweep(paths, grid, calibration, overrides, jobs, kind, fmt, plot_dir):
     """RMSPE and mean error of every combination of the --grid values over every weld
@@ -41,10 +42,10 @@ def sweep(paths, grid, calibration, overrides, jobs, kind, fmt, plot_dir):
     base = with_calibration(calibration, overrides)
     result = lib.sweep(list(paths), grid, base=base, jobs=jobs, kind=kind,
                        progress=ProgressBar())
-    if plot_dir:
-        # TODO(lead): draw with plots.sweep_figure (issue 16) once it is merged
-        note("note: --plot: the sweep figure is not drawn yet (it needs plots.sweep_figure)")
     for r in result.rows:
         if r.error:
             click.echo(f"error: {r.error}", err=True)
     echo(lib.format_sweep(result, fmt, kind))
+    if plot_dir:
+        for path in lib.write_figure(result, plot_dir, kind=kind):
+            note(f"wrote {path}")

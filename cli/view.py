@@ -8,6 +8,7 @@ import click
 
 from ._common import (
     ProgressBar,
+    calibration_option,
     echo,
     force_option,
     handle_errors,
@@ -15,6 +16,7 @@ from ._common import (
     meta_option,
     note,
     set_option,
+    with_calibration,
 )
 
 
@@ -32,6 +34,7 @@ from ._common import (
               help="gRPC port for --serve or --spawn (default 9876).")
 @click.option("--web-port", type=int, default=None, help="HTTP port of --web (default 9090).")
 @meta_option
+@calibration_option
 @set_option
 @click.option("--compare", multiple=True, metavar="SECTION.KEY=V1,V2,...",
               help="Overlay replays with these values of one parameter, e.g. "
@@ -44,8 +47,9 @@ from ._common import (
 @force_option
 @handle_errors
 def view(paths: tuple[str, ...], save_path: str | None, spawn: bool, serve: bool, web: bool,
-         port: int | None, web_port: int | None, meta: str | None, overrides: tuple[str, ...],
-         compare: tuple[str, ...], mode: str, jobs: int, force: bool) -> None:
+         port: int | None, web_port: int | None, meta: str | None, calibration: str | None,
+         overrides: tuple[str, ...], compare: tuple[str, ...], mode: str, jobs: int,
+         force: bool) -> None:
     """Show weld logs and their replays on Rerun timelines with a ready layout.
 
     FILE... are MCAP weld logs (replayed or not) or raw logs. A log without replay
@@ -66,6 +70,7 @@ def view(paths: tuple[str, ...], save_path: str | None, spawn: bool, serve: bool
 
     from fswlog import view as lib
 
+    overrides = with_calibration(calibration, overrides)
     replay_mode = None if mode == "auto" else mode
     if save_path:
         prepared = lib.save(paths, save_path, meta=meta, overrides=overrides,

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from . import params as params_mod
-from . import simulate
+from . import plots, simulate
 from .dataset import load
 from .errors import ParameterError
 from .parallel import Progress, map_files
@@ -263,5 +263,48 @@ def format_sweep(result: SweepResult, fmt: str = "table", kind: str = "rmspe") -
     return "\n".join(out)
 
 
-__all__ = ["FORMATS", "KINDS", "METHODS", "parse_grid", "combinations", "assignments", "SweepRow",
-           "SweepSummary", "SweepResult", "sweep", "format_sweep"]
+#: The paper's RMSPE bound, drawn on a line sweep of RMSPE. [%]
+RMSPE_BOUND_PERCENT = 8.0
+
+
+def write_figure(result: SweepResult, out_dir: str | os.PathLike[str], *, kind: str = "rmspe",
+                 formats: tuple[str, ...] = ("png",)) -> list[str]:
+    """The sweep's figure (:func:`fswlog.plots.sweep_figure`) in *out_dir*: the mean
+    score per combination as a line (one parameter) or a heat map (two), the best one
+    marked; ``sweep.<format>``.
+
+    Raises
+    ------
+    ParameterError
+        More than two parameters, or a parameter with non-numeric values.
+    """
+    axes = result.axes
+    if len(axes) > 2:
+        raise ParameterError("--plot draws one or two swept parameters, not "
+                             f"{len(axes)}")
+    for name, values in axes:
+        if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in values):
+            raise ParameterError(f"--plot needs numeric values of {name}")
+    score = {tuple(s.overrides.values()): s.mean_rmspe_percent for s in result.summaries}
+    label = "mean RMSPE [%]" if kind == "rmspe" else "mean |T − T_set| [K]"
+    (x_name, xs) = axes[0]
+    os.makedirs(out_dir, exist_ok=True)
+    base = os.path.join(os.fspath(out_dir), "sweep")
+    best = None if result.best is None else tuple(result.best.overrides.values())
+    if len(axes) == 1:
+        vals = [score[(x,)] for x in xs]
+        return list(plots.sweep_figure(
+            base, xs, vals, x_label=x_name, value_label=label, formats=formats,
+            best=None if best is None else float(best[0]),
+            bound=RMSPE_BOUND_PERCENT if kind == "rmspe" else None, title="fswlog sweep"))
+    (y_name, ys) = axes[1]
+    grid = [[score[(x, y)] for x in xs] for y in ys]
+    return list(plots.sweep_figure(
+        base, xs, grid, x_label=x_name, y_values=ys, y_label=y_name, value_label=label,
+        formats=formats, best=None if best is None else (float(best[0]), float(best[1])),
+        title="fswlog sweep", value_format="{:.2f}"))
+
+
+__all__ = ["FORMATS", "KINDS", "METHODS", "RMSPE_BOUND_PERCENT", "write_figure", "parse_grid",
+           "combinations", "assignments", "SweepRow", "SweepSummary", "SweepResult", "sweep",
+           "format_sweep"]

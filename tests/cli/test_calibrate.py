@@ -62,3 +62,16 @@ def test_correction_without_nominal_speed_names_file_and_key(tmp_path):
     line = one_error_line(r)
     assert "plain.csv" in line and "welding_speed_mm_min" in line
     assert not (tmp_path / "cal.toml").exists()
+
+
+def test_view_and_replay_take_a_calibration(tmp_path):
+    from fswlog.dataset import read_mcap
+
+    paths = short_welds(tmp_path, (1, 2))
+    cal = tmp_path / "cal.toml"
+    cli_ok("calibrate", "correction", *paths, "-o", cal, "--model", "constant", "-j", "1")
+    out = tmp_path / "r.mcap"
+    cli_ok("replay", paths[0], "-o", out, "--calibration", cal)
+    assert read_mcap(out).experiment.calibration.source.startswith("cal.toml sha256:")
+    cli_ok("view", out, "--save", tmp_path / "v.rrd", "--calibration", cal)
+    assert (tmp_path / "v.rrd").stat().st_size > 0

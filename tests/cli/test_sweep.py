@@ -15,6 +15,13 @@ def test_sweep_json(tmp_path):
     assert doc["best"]["overrides"]["twin.K_i"] in (800, 1000)
 
 
+def test_sweep_plot_heat_map(tmp_path):
+    paths = short_welds(tmp_path, (1,))
+    cli_ok("sweep", *paths, "--grid", "twin.K_i=800,1000", "--grid", "twin.K_p=0.1,0.15",
+           "-j", "1", "--plot", tmp_path / "fig")
+    assert (tmp_path / "fig" / "sweep.png").stat().st_size > 0
+
+
 def test_sweep_bad_key_is_one_line(tmp_path):
     r = cli("sweep", str(tmp_path / "x.csv"), "--grid", "twin.nope=1")
     assert r.exit_code == 1
