@@ -75,3 +75,14 @@ def test_view_and_replay_take_a_calibration(tmp_path):
     assert read_mcap(out).experiment.calibration.source.startswith("cal.toml sha256:")
     cli_ok("view", out, "--save", tmp_path / "v.rrd", "--calibration", cal)
     assert (tmp_path / "v.rrd").stat().st_size > 0
+
+
+def test_correction_json(tmp_path):
+    paths = short_welds(tmp_path, (1, 2))
+    r = cli_ok("calibrate", "correction", *paths, "-o", tmp_path / "c.toml", "--model",
+               "constant", "--cross-validate", "--format", "json", "-j", "1")
+    doc = json.loads(r.stdout)
+    assert doc["calibration"]["model"] == "constant"
+    assert [row["id"] for row in doc["rows"]] == ["paper-exp-01-simulated",
+                                                  "paper-exp-02-simulated"]
+    assert all(row["bias_held_out_k"] is not None for row in doc["rows"])
