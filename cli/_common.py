@@ -18,6 +18,7 @@ from typing import Any, TextIO, TypeVar
 import click
 
 from fswlog.errors import FswlogError, FswlogWarning
+from fswlog.params import calibration_assignments
 
 #: Exit codes: 0 ok, 1 bad input or parameters (or the system refused a read or write:
 #: disk full, read-only folder), 2 usage error (click), 3 verification failed,
@@ -92,6 +93,21 @@ def set_option(func: F) -> F:
         help="Override one parameter of the experiment file, e.g. --set twin.K_i=800 or "
              "--set material.A_mpa=300 (repeatable). A parameter without effect under the "
              "chosen model (material.mu under twin.friction = seed) is warned about.")(func)
+
+
+def calibration_option(func: F) -> F:
+    return click.option(
+        "--calibration", type=click.Path(dir_okay=False), metavar="CAL.toml",
+        help="Apply a calibration (an experiment-file fragment from `fswlog calibrate`) "
+             "before any --set; recorded with the results.")(func)
+
+
+def with_calibration(calibration: str | None, overrides: tuple[str, ...]) -> tuple[str, ...]:
+    """*overrides* preceded by the ``--set`` assignments of the calibration file (a bad
+    file raises ParameterError, mapped by :func:`handle_errors`)."""
+    if not calibration:
+        return tuple(overrides)
+    return calibration_assignments(calibration) + tuple(overrides)
 
 
 def meta_option(func: F) -> F:

@@ -11,12 +11,14 @@ import click
 
 from ._common import (
     ProgressBar,
+    calibration_option,
     echo,
     handle_errors,
     jobs_option,
     map_option,
     note,
     set_option,
+    with_calibration,
 )
 
 if TYPE_CHECKING:
@@ -70,6 +72,7 @@ def _common_options(func: Callable[..., Any]) -> Callable[..., Any]:
              "if needed; files of the same name are overwritten).")(func)
     func = set_option(func)
     func = map_option(func)
+    func = calibration_option(func)
     func = jobs_option(func)
     func = click.option(
         "--window", callback=_window, metavar="START:END",
@@ -135,11 +138,12 @@ def report() -> None:
 @click.option("--kelvin", is_flag=True,
               help="RMSPE relative to T + 273.15 K instead of T in °C (eq. A1, the paper).")
 @handle_errors
-def rmspe_cmd(paths, fmt, window, jobs, mapping, overrides, plot_dir, kelvin, **text):
+def rmspe_cmd(paths, fmt, window, jobs, mapping, calibration, overrides, plot_dir, kelvin, **text):
     """RMSPE (eq. A1) and the error statistics of T̂ − T per experiment, over the weld
     phase at the thermocouple's native samples, with a campaign summary."""
     from fswlog import report as lib
 
+    overrides = with_calibration(calibration, overrides)
     rep = lib.rmspe(paths, window=window, overrides=overrides, kelvin=kelvin,
                     plot=bool(plot_dir), progress=ProgressBar(),
                     on_result=_on_result(fmt), jobs=jobs, mapping=mapping)
@@ -149,12 +153,13 @@ def rmspe_cmd(paths, fmt, window, jobs, mapping, overrides, plot_dir, kelvin, **
 @report.command("steps")
 @_common_options
 @handle_errors
-def steps_cmd(paths, fmt, window, jobs, mapping, overrides, plot_dir, **text):
+def steps_cmd(paths, fmt, window, jobs, mapping, calibration, overrides, plot_dir, **text):
     """Step responses of the step-response welds: per n_set step the steady states of T
     and T̂, the steady-state error, settling times and delays. In a folder,
     closed-loop welds are skipped."""
     from fswlog import report as lib
 
+    overrides = with_calibration(calibration, overrides)
     rep = lib.steps(paths, window=window, overrides=overrides, plot=bool(plot_dir),
                     progress=ProgressBar(),
                     on_result=_on_result(fmt), jobs=jobs, mapping=mapping)
@@ -167,7 +172,7 @@ def steps_cmd(paths, fmt, window, jobs, mapping, overrides, plot_dir, **text):
               show_default=True, metavar="SECONDS",
               help="Time after the controller switches on that the deviations leave out.")
 @handle_errors
-def control_cmd(paths, fmt, window, jobs, mapping, overrides, plot_dir, settle_s, **text):
+def control_cmd(paths, fmt, window, jobs, mapping, calibration, overrides, plot_dir, settle_s, **text):
     """Control performance of the closed-loop welds: T − T_set and T̂ − T_set after
     activation and settling, n_set undershoot, saturation, oscillation, T_corr. Uses the
     logged n_set and T̂ where logged, else the replay's; an open-loop log with a set
@@ -175,6 +180,7 @@ def control_cmd(paths, fmt, window, jobs, mapping, overrides, plot_dir, settle_s
     controller are skipped."""
     from fswlog import report as lib
 
+    overrides = with_calibration(calibration, overrides)
     rep = lib.control(paths, window=window, overrides=overrides, settle_s=settle_s,
                       plot=bool(plot_dir), progress=ProgressBar(),
                       on_result=_on_result(fmt), jobs=jobs, mapping=mapping)

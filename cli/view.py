@@ -8,6 +8,7 @@ import click
 
 from ._common import (
     ProgressBar,
+    calibration_option,
     echo,
     force_option,
     handle_errors,
@@ -16,6 +17,7 @@ from ._common import (
     meta_option,
     note,
     set_option,
+    with_calibration,
 )
 
 
@@ -34,6 +36,7 @@ from ._common import (
 @click.option("--web-port", type=int, default=None, help="HTTP port of --web (default 9090).")
 @meta_option
 @map_option
+@calibration_option
 @set_option
 @click.option("--compare", multiple=True, metavar="SECTION.KEY=V1,V2,...",
               help="Overlay replays with these values of one parameter, e.g. "
@@ -47,6 +50,7 @@ from ._common import (
 @handle_errors
 def view(paths: tuple[str, ...], save_path: str | None, spawn: bool, serve: bool, web: bool,
          port: int | None, web_port: int | None, meta: str | None, mapping: str | None,
+         calibration: str | None,
          overrides: tuple[str, ...], compare: tuple[str, ...], mode: str, jobs: int,
          force: bool) -> None:
     """Show weld logs and their replays on Rerun timelines with a ready layout.
@@ -69,6 +73,7 @@ def view(paths: tuple[str, ...], save_path: str | None, spawn: bool, serve: bool
 
     from fswlog import view as lib
 
+    overrides = with_calibration(calibration, overrides)
     replay_mode = None if mode == "auto" else mode
     if save_path:
         prepared = lib.save(paths, save_path, meta=meta, overrides=overrides,

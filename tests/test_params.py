@@ -160,7 +160,8 @@ class TestLoadFull:
 
 # (file content, "[section] key" named in the message, regex for the rest of the message)
 FILE_ERRORS = [
-    ("[foo]\nx = 1\n", "[foo]", r"unknown section; known sections are controller, experiment"),
+    ("[foo]\nx = 1\n", "[foo]",
+     r"unknown section; known sections are calibration, controller, experiment"),
     ("[twin]\nK_x = 1.0\n", "[twin] K_x", r"unknown key; known keys are friction, K_p, K_i"),
     ("[material]\nrho = 2.7\n", "[material] rho", r"unknown key"),
     ('[twin]\nK_i = "1000"\n', "[twin] K_i", r"expected a number, got str '1000'$"),
@@ -533,7 +534,9 @@ def test_flat():
     assert "twin.T_init_c" not in f
     assert "experiment.id" not in f
     assert len(f["twin.idle_torque_table"]) == 35
-    expected = {f"{s}.{k}" for s, kinds in P._TYPES.items() for k in kinds}
+    # the spec §9 extensions are written only when set: none by default
+    expected = {f"{s}.{k}" for s, kinds in P._TYPES.items() for k in kinds
+                if s != "calibration" and f"{s}.{k}" != "twin.substeps"}
     assert set(f) == expected - {"twin.T_init_c", "experiment.id", "experiment.joint_type",
                                  "experiment.welding_speed_mm_min", "experiment.axial_force_n",
                                  "experiment.sample_period_s", "experiment.weld_start_s",
@@ -632,3 +635,47 @@ def test_mu_under_seed_friction_warns_and_indeed_changes_nothing():
 
     assert M_p(exp) == M_p(base)  # bit for bit: full sticking
     assert M_p(coul) != M_p(P.with_overrides(base, ["twin.friction=coulomb"]))
+
+
+# --- spec §9 extensions: twin.substeps and [calibration] ---------------------------------
+
+
+def test_substeps_accepts_integers_and_auto():
+    assert P.Experiment().twin.substeps == "auto"
+    assert P.with_overrides(P.Experiment(), ["twin.substeps=8"]).twin.substeps == 8
+    for bad in ("0", "2.5", '"fast"', "true"):
+        with pytest.raises(ParameterError, match=r"\[twin\] substeps"):
+            P.with_overrides(P.Experiment(), [f"twin.substeps={bad}"])
+
+
+def test_extensions_are_written_only_when_set():
+    assert "substeps" not in P.to_metadata(P.Experiment())["twin"]
+    assert "calibration" not in P.to_metadata(P.Experiment())
+    exp = P.with_overrides(P.Experiment(), ["twin.substeps=3", 'calibration.model="constant"',
+                                            "calibration.coefficients_nm=[[2.5]]"])
+    meta = P.to_metadata(exp)
+    assert meta["twin"]["substeps"] == "3"
+    assert P.from_metadata(meta) == exp
+
+
+def test_calibration_rows_must_fit_the_model():
+    with pytest.raises(ParameterError, match=r"\[calibration\] coefficients_nm"):
+        P.with_overrides(P.Experiment(), ['calibration.model="linear"',
+                                          "calibration.coefficients_nm=[[1.0]]"])
+    with pytest.raises(ParameterError, match=r"\[calibration\] model"):
+        P.with_overrides(P.Experiment(), ['calibration.model="cubic"'])
+
+
+def test_calibration_assignments_record_the_source(tmp_path):
+    cal = tmp_path / "cal.toml"
+    cal.write_text('[calibration]\nmodel = "constant"\ncoefficients_nm = [[3.0]]\n'
+                   "[twin]\ninertia_kg_m2 = 0.03\n")
+    sets = P.calibration_assignments(cal)
+    exp = P.with_overrides(P.Experiment(), sets)
+    assert exp.calibration.coefficients_nm == ((3.0,),)
+    assert exp.twin.inertia_kg_m2 == 0.03
+    assert exp.calibration.source.startswith("cal.toml sha256:")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[calibration]\nmodel = 3\n")
+    with pytest.raises(ParameterError, match="bad.toml"):
+        P.calibration_assignments(bad)
