@@ -105,6 +105,15 @@ def jobs_option(func: F) -> F:
                           "The results are the same either way.")(func)
 
 
+def scheduler_option(func: F) -> F:
+    return click.option(
+        "--scheduler", metavar="ADDRESS", envvar="FSWLOG_SCHEDULER", default=None,
+        help="Run the per-file work on the Dask cluster whose scheduler listens at ADDRESS "
+             "(e.g. tcp://10.0.0.5:8786; default: $FSWLOG_SCHEDULER) instead of --jobs "
+             "local processes. Inputs and outputs must be on storage the workers share. "
+             "Needs the dask extra.")(func)
+
+
 class ProgressBar:
     """Progress on stderr: a bar redrawn in place on a terminal, one line per file
     otherwise (logs, CI)."""

@@ -6,7 +6,7 @@ import sys
 
 import click
 
-from ._common import echo, handle_errors, jobs_option, note, set_option
+from ._common import echo, handle_errors, jobs_option, note, scheduler_option, set_option
 
 
 @click.command()
@@ -16,9 +16,10 @@ from ._common import echo, handle_errors, jobs_option, note, set_option
 @set_option
 @click.option("--no-view", is_flag=True, help="Skip the Rerun recording.")
 @jobs_option
+@scheduler_option
 @click.option("--force", is_flag=True, help="Overwrite files from an earlier run in OUT_DIR.")
 @handle_errors
-def campaign(folder, out_dir, overrides, no_view, jobs, force):
+def campaign(folder, out_dir, overrides, no_view, jobs, scheduler, force):
     """Run the whole pipeline over FOLDER (e.g. sample_logs): ingest every raw log with
     its experiment file, replay the twin (and the controller on closed-loop welds), print
     the RMSPE report and write OUT_DIR/rmspe.{json,md,csv} and OUT_DIR/campaign.rrd."""
@@ -26,7 +27,7 @@ def campaign(folder, out_dir, overrides, no_view, jobs, force):
     from fswlog import report
 
     res = lib.run(folder, out_dir, overrides=tuple(overrides), force=force, view=not no_view,
-                  progress=note, jobs=jobs)
+                  progress=note, jobs=jobs, scheduler=scheduler)
     for e in res.errors:
         click.echo(f"error: {e}", err=True)
     if res.report is not None:

@@ -8,7 +8,15 @@ from typing import TYPE_CHECKING, Any
 
 import click
 
-from ._common import ProgressBar, echo, handle_errors, jobs_option, note, set_option
+from ._common import (
+    ProgressBar,
+    echo,
+    handle_errors,
+    jobs_option,
+    note,
+    scheduler_option,
+    set_option,
+)
 
 if TYPE_CHECKING:
     from fswlog.report import CampaignReport, FileError, FileReport, OnResult, Skipped
@@ -33,6 +41,7 @@ def _common_options(func: Callable[..., Any]) -> Callable[..., Any]:
         help="Write a PNG per experiment (<id>.png: T, T̂, error, n_set, phases) into DIR "
              "(created if needed; files of the same name are overwritten).")(func)
     func = set_option(func)
+    func = scheduler_option(func)
     func = jobs_option(func)
     func = click.option(
         "--window", callback=_window, metavar="START:END",
@@ -94,29 +103,32 @@ def report() -> None:
 @click.option("--kelvin", is_flag=True,
               help="RMSPE relative to T + 273.15 K instead of T in °C (eq. A1, the paper).")
 @handle_errors
-def rmspe_cmd(paths, fmt, window, jobs, overrides, plot_dir, kelvin):
+def rmspe_cmd(paths, fmt, window, jobs, scheduler, overrides, plot_dir, kelvin):
     """RMSPE (eq. A1) and the error statistics of T̂ − T per experiment, over the weld
     phase at the thermocouple's native samples, with a campaign summary."""
     from fswlog import report as lib
+    from fswlog.parallel import open_workers
 
-    rep = lib.rmspe(paths, window=window, overrides=overrides, kelvin=kelvin,
-                    plot=bool(plot_dir), progress=ProgressBar(),
-                    on_result=_on_result(fmt), jobs=jobs)
+    with open_workers(jobs, scheduler=scheduler) as workers:
+        rep = lib.rmspe(paths, window=window, overrides=overrides, kelvin=kelvin,
+                        plot=bool(plot_dir), progress=ProgressBar(),
+                        on_result=_on_result(fmt), jobs=workers)
     _finish(rep, fmt, plot_dir)
 
 
 @report.command("steps")
 @_common_options
 @handle_errors
-def steps_cmd(paths, fmt, window, jobs, overrides, plot_dir):
+def steps_cmd(paths, fmt, window, jobs, scheduler, overrides, plot_dir):
     """Step responses of the step-response welds: per n_set step the steady states of T
     and T̂, the steady-state error, settling times and delays. In a folder,
     closed-loop welds are skipped."""
     from fswlog import report as lib
+    from fswlog.parallel import open_workers
 
-    rep = lib.steps(paths, window=window, overrides=overrides, plot=bool(plot_dir),
-                    progress=ProgressBar(),
-                    on_result=_on_result(fmt), jobs=jobs)
+    with open_workers(jobs, scheduler=scheduler) as workers:
+        rep = lib.steps(paths, window=window, overrides=overrides, plot=bool(plot_dir),
+                        progress=ProgressBar(), on_result=_on_result(fmt), jobs=workers)
     _finish(rep, fmt, plot_dir)
 
 
@@ -126,15 +138,17 @@ def steps_cmd(paths, fmt, window, jobs, overrides, plot_dir):
               show_default=True, metavar="SECONDS",
               help="Time after the controller switches on that the deviations leave out.")
 @handle_errors
-def control_cmd(paths, fmt, window, jobs, overrides, plot_dir, settle_s):
+def control_cmd(paths, fmt, window, jobs, scheduler, overrides, plot_dir, settle_s):
     """Control performance of the closed-loop welds: T − T_set and T̂ − T_set after
     activation and settling, n_set undershoot, saturation, oscillation, T_corr. Uses the
     logged n_set and T̂ where logged, else the replay's; an open-loop log with a set
     point is a shadow replay ("shadow: not applied"). In a folder, welds without a
     controller are skipped."""
     from fswlog import report as lib
+    from fswlog.parallel import open_workers
 
-    rep = lib.control(paths, window=window, overrides=overrides, settle_s=settle_s,
-                      plot=bool(plot_dir), progress=ProgressBar(),
-                      on_result=_on_result(fmt), jobs=jobs)
+    with open_workers(jobs, scheduler=scheduler) as workers:
+        rep = lib.control(paths, window=window, overrides=overrides, settle_s=settle_s,
+                          plot=bool(plot_dir), progress=ProgressBar(),
+                          on_result=_on_result(fmt), jobs=workers)
     _finish(rep, fmt, plot_dir)

@@ -15,7 +15,7 @@ from .errors import FswlogError, InputError, OutputExistsError
 from .ingest import ingest
 from .io.suffixes import is_mcap, log_stem
 from .mcapio import atomic_output
-from .parallel import map_files
+from .parallel import Jobs, map_files, open_workers
 from .replay import replay_file
 
 
@@ -74,13 +74,31 @@ def _outcome_text(src: str, outcome: tuple[str | None, str | None]) -> str:
     return f"{what} {os.path.basename(src)}"
 
 
+def warm_up() -> None:
+    """Load the compiled replay kernel (from numba's cache) in this process, so worker
+    processes forked from it start with it (see :class:`fswlog.parallel.LocalWorkers`)."""
+    import numpy as np
+
+    from .engine import ReplayInputs
+    from .engine import run as run_engine
+    from .params import Experiment
+
+    z = np.zeros(2)
+    run_engine(ReplayInputs(z, z, z), Experiment(), 1e-3)
+
+
 def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bool = False,
         view: bool = True, progress: Callable[[str], None] | None = None,
-        jobs: int | None = 0) -> CampaignResult:
+        jobs: Jobs = 0, scheduler: str | None = None) -> CampaignResult:
     """Run the pipeline over every weld log of *folder* (see
     :func:`fswlog.report.folder_logs`) and write into *out_dir*: ``<stem>.mcap``,
     ``<stem>.replay.mcap``, ``rmspe.json``, ``rmspe.md``, ``rmspe.csv`` and
-    ``campaign.rrd``."""
+    ``campaign.rrd``.
+
+    Every stage runs its files on the same workers: *jobs* (a count, 0 = one per core, or
+    a running :class:`fswlog.parallel.Workers`), or the Dask cluster at *scheduler*. The
+    workers are started once for the whole run; the outputs are the same bytes either
+    way."""
     if not os.path.isdir(folder):
         raise InputError("is not a folder of weld logs", path=folder)
     sources = report_mod.folder_logs(folder)
@@ -97,10 +115,20 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
             more = f" (and {len(there) - 1} more of an earlier run)" if len(there) > 1 else ""
             raise OutputExistsError(f"exists{more}; use --force to overwrite", path=there[0])
     os.makedirs(out_dir, exist_ok=True)  # only once the run can start
+    if isinstance(jobs, int) or jobs is None or scheduler:
+        count = jobs if isinstance(jobs, int) else 0
+        with open_workers(count, scheduler=scheduler, warm=warm_up) as workers:
+            return _stages(sources, out_dir, overrides, force, view, progress, workers)
+    return _stages(sources, out_dir, overrides, force, view, progress, jobs)
+
+
+def _stages(sources: list[str], out_dir: str, overrides: tuple[str, ...], force: bool,
+            view: bool, progress: Callable[[str], None] | None,
+            workers: Jobs) -> CampaignResult:
     res = CampaignResult(out_dir=out_dir)
     say = progress or (lambda _msg: None)
     prepared = map_files(partial(_prepare_safe, out_dir=out_dir, overrides=overrides,
-                                 force=force), sources, jobs,
+                                 force=force), sources, workers,
                          lambda done, total, text: say(f"[{done}/{total}] {text}"),
                          name=_outcome_text)
     for out, err in prepared:
@@ -111,7 +139,7 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
     if not res.replayed:
         return res
     say("report rmspe …")
-    rep = report_mod.rmspe(res.replayed, jobs=jobs)
+    rep = report_mod.rmspe(res.replayed, jobs=workers)
     res.report = rep
     for fmt, name in zip(("json", "markdown", "csv"), REPORT_FILES, strict=True):
         path = os.path.join(out_dir, name)
@@ -122,7 +150,7 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
     if view:
         say("Rerun recording …")
         rrd = os.path.join(out_dir, RECORDING_FILE)
-        view_mod.save(res.replayed, rrd, force=force, jobs=jobs)
+        view_mod.save(res.replayed, rrd, force=force, jobs=workers)
         res.outputs.append(rrd)
     return res
 

@@ -14,7 +14,7 @@ from .. import params as params_mod
 from .. import stats
 from ..errors import ParameterError
 from ..io.suffixes import FOLDER_RAW_SUFFIXES, folder_raw_stem, is_mcap
-from ..parallel import Progress, map_files
+from ..parallel import Jobs, Progress, map_files
 from ..plots import require_matplotlib
 from .compute import report_file
 from .records import (
@@ -147,14 +147,15 @@ def collect_paths(paths: Iterable[str | os.PathLike[str]]) -> tuple[list[Source]
 
 def run(paths: Iterable[str | os.PathLike[str]], options: ReportOptions, *,
         progress: Progress | None = None,
-        on_result: OnResult | None = None, jobs: int | None = 1) -> CampaignReport:
+        on_result: OnResult | None = None, jobs: Jobs = 1) -> CampaignReport:
     """Report every file of *paths* (see :func:`collect_paths`) with *options*; a file
     that fails is recorded in ``errors`` and the others are still reported.
 
     *progress* is called as ``progress(i, n, path)`` as file *i* of *n* finishes (see
-    :data:`fswlog.parallel.Progress`; files run on *jobs* workers, 0 = one per core),
-    then *on_result* with its result (and first with each collection error). Results
-    are in input order whatever *jobs* is.
+    :data:`fswlog.parallel.Progress`; files run on *jobs*: a worker count, 0 = one per
+    core, or a running :class:`fswlog.parallel.Workers` such as a Dask cluster), and
+    *on_result* with each result in input order (first with each collection error).
+    Results are in input order whatever *jobs* is.
     """
     if options.kind not in KINDS:
         raise ParameterError(f"unknown report kind {options.kind!r}; expected one of "
@@ -187,7 +188,7 @@ def run(paths: Iterable[str | os.PathLike[str]], options: ReportOptions, *,
 def rmspe(paths: Iterable[str | os.PathLike[str]], *, window: Window | None = None,
           overrides: Sequence[str] = (), kelvin: bool = False, plot: bool = False,
           progress: Progress | None = None, on_result: OnResult | None = None,
-          jobs: int | None = 1) -> CampaignReport:
+          jobs: Jobs = 1) -> CampaignReport:
     """RMSPE and error statistics of T̂ against the thermocouple, one row per file,
     with the campaign summary (pooled and mean of experiments)."""
     return run(paths, ReportOptions("rmspe", window, tuple(overrides), kelvin, plot=plot),
@@ -197,7 +198,7 @@ def rmspe(paths: Iterable[str | os.PathLike[str]], *, window: Window | None = No
 def steps(paths: Iterable[str | os.PathLike[str]], *, window: Window | None = None,
           overrides: Sequence[str] = (), plot: bool = False,
           progress: Progress | None = None, on_result: OnResult | None = None,
-          jobs: int | None = 1) -> CampaignReport:
+          jobs: Jobs = 1) -> CampaignReport:
     """Step responses of T and T̂ to the n_set steps of the step-response welds."""
     return run(paths, ReportOptions("steps", window, tuple(overrides), plot=plot),
                progress=progress, on_result=on_result, jobs=jobs)
@@ -206,7 +207,7 @@ def steps(paths: Iterable[str | os.PathLike[str]], *, window: Window | None = No
 def control(paths: Iterable[str | os.PathLike[str]], *, window: Window | None = None,
             overrides: Sequence[str] = (), settle_s: float = 10.0, plot: bool = False,
             progress: Progress | None = None, on_result: OnResult | None = None,
-            jobs: int | None = 1) -> CampaignReport:
+            jobs: Jobs = 1) -> CampaignReport:
     """Control performance of the closed-loop welds (shadow replays labelled)."""
     if not (isinstance(settle_s, (int, float)) and math.isfinite(settle_s) and settle_s >= 0):
         raise ParameterError(f"settle_s must be a finite number ≥ 0, got {settle_s!r}")
