@@ -32,7 +32,7 @@ from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 
-from . import mcapio, schema
+from . import mcap, schema
 from . import params as params_mod
 from .errors import InputError, McapError, warn
 from .io import RawTable, load_mapping, read_table
@@ -330,7 +330,7 @@ def write_mcap(log: WeldLog, stream: IO[bytes], *,
     the data, then the ``replay`` record — so a reader meets everything it needs to
     interpret the data before the data (the streaming replay relies on it).
     """
-    w = mcapio.Writer(stream, library=f"fswlog {__version__}")
+    w = mcap.Writer(stream, library=f"fswlog {__version__}")
     fds = schema.file_descriptor_set()
     sid = w.add_schema(schema.WELD, fds)
     origin = log_time_origin(log)
@@ -445,8 +445,8 @@ def read_mcap(path: str | os.PathLike[str], *,
         increasing.
     """
     p = os.fspath(path)
-    c = mcapio.read(p, drop=drop)
-    by_topic: dict[str, mcapio.ChannelInfo] = {}
+    c = mcap.read(p, drop=drop)
+    by_topic: dict[str, mcap.ChannelInfo] = {}
     for ch in sorted(c.channels.values(), key=lambda ch: ch.id):
         by_topic.setdefault(ch.topic, ch)
     base_info = by_topic.get(BASE_TOPIC)
@@ -560,7 +560,7 @@ def _skipped_topics(skipped: list[str]) -> set[str]:
     return {s.split(" ", 1)[0] for s in skipped}
 
 
-def _no_base_channel(info: mcapio.ChannelInfo | None, c: mcapio.McapContents) -> str:
+def _no_base_channel(info: mcap.ChannelInfo | None, c: mcap.McapContents) -> str:
     found = ", ".join(sorted({ch.topic for ch in c.channels.values()})) or "none"
     if info is None:
         return (f"has no {BASE_TOPIC} channel: not an fswlog weld log (channels found: "
