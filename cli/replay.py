@@ -16,6 +16,7 @@ from ._common import (
     handle_errors,
     jobs_option,
     meta_option,
+    scheduler_option,
     set_option,
 )
 
@@ -48,10 +49,11 @@ if TYPE_CHECKING:
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
               show_default=True, help="Report format on stdout.")
 @jobs_option
+@scheduler_option
 @force_option
 @handle_errors
 def replay(files, output, meta, overrides, resample, mode, do_verify, tolerance, engine, fmt,
-           jobs, force):
+           jobs, scheduler, force):
     """Replay the digital twin (and the L1 controller) step-exact over FILES.
 
     Each FILE is an MCAP weld log (or a raw log with its experiment file). Parameters
@@ -62,6 +64,7 @@ def replay(files, output, meta, overrides, resample, mode, do_verify, tolerance,
     replayed block by block, so memory does not grow with the log.
     """
     from fswlog.errors import FswlogError
+    from fswlog.parallel import open_workers
     from fswlog.replay import replay_file, replay_files
 
     if not output and not do_verify:
@@ -75,8 +78,9 @@ def replay(files, output, meta, overrides, resample, mode, do_verify, tolerance,
     else:
         if output:
             os.makedirs(output, exist_ok=True)
-        outcomes = replay_files(list(files), output, jobs=jobs, progress=ProgressBar(),
-                                **kwargs)
+        with open_workers(jobs, scheduler=scheduler) as workers:
+            outcomes = replay_files(list(files), output, jobs=workers,
+                                    progress=ProgressBar(), **kwargs)
     failed = 0
     verify_failed = None
     infos = []

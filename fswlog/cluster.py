@@ -107,7 +107,9 @@ class DaskWorkers:
         index = {f.key: i for i, f in enumerate(futures)}
         lost: list[int] = []
         try:
-            for fut in as_completed(futures):
+            with self.client.as_current():
+                finished = as_completed(futures)
+            for fut in finished:
                 i = index[fut.key]
                 try:
                     yield i, fut.result()

@@ -36,7 +36,7 @@ from .errors import FswlogError, InputError, VerificationError
 from .io.suffixes import is_mcap, log_stem
 from .mcap import FSWLOG_SCHEMAS, ChannelInfo, McapContents, ScanHooks, Writer, scan
 from .outputs import atomic_output
-from .parallel import map_ordered
+from .parallel import Jobs, Progress, map_files
 from .signals import (
     CONTROLLER_REQUIRED,
     LOG_SIGNALS,
@@ -788,10 +788,13 @@ def _replay_one(item: tuple[str, str | None], **kwargs: Any) -> ReplayOutcome | 
         return err
 
 
-def replay_files(files: list[str], out_dir: str | None, *, jobs: int | None = 0,
-                 progress: Any = None, **kwargs: Any) -> list[ReplayOutcome | FswlogError]:
-    """Replay several files on *jobs* processes (0 = one per core) into *out_dir* as
-    ``<stem>.replay.mcap``; results (or each file's error) in input order."""
+def replay_files(files: list[str], out_dir: str | None, *, jobs: Jobs = 0,
+                 progress: Progress | None = None,
+                 **kwargs: Any) -> list[ReplayOutcome | FswlogError]:
+    """Replay several files on *jobs* (a worker count, 0 = one per core, or a running
+    :class:`fswlog.parallel.Workers` such as a Dask cluster) into *out_dir* as
+    ``<stem>.replay.mcap``; results (or each file's error) in input order. *progress*
+    is called as each file finishes (:data:`fswlog.parallel.Progress`)."""
     items: list[tuple[str, str | None]] = [
         (f, None if out_dir is None else os.path.join(out_dir, log_stem(f) + ".replay.mcap"))
         for f in files]
@@ -799,14 +802,8 @@ def replay_files(files: list[str], out_dir: str | None, *, jobs: int | None = 0,
     if len(set(outs)) != len(outs):
         raise InputError("two inputs would write the same output name; replay them "
                          "separately", path=out_dir)
-    done = [0]
-
-    def finished(i: int, _r: Any) -> None:
-        done[0] += 1
-        if progress is not None:
-            progress(done[0], len(items), items[i][0])
-
-    return map_ordered(partial(_replay_one, **kwargs), items, jobs=jobs, on_done=finished)
+    return map_files(partial(_replay_one, **kwargs), items, jobs, progress,
+                     name=lambda item, _r: item[0])
 
 
 __all__ = [
