@@ -933,6 +933,8 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
 
 ANALYSIS_BEGIN = "<!-- analysis:begin -->"
 ANALYSIS_END = "<!-- analysis:end -->"
+#: The section benchmarks/parallel.py writes; kept as it is.
+PARALLEL_BEGIN, PARALLEL_END = "<!-- parallel:begin -->", "<!-- parallel:end -->"
 
 README_PARAGRAPH = """\
 `benchmarks/run.py` measures fswlog on generated, seeded logs of 100 k, 1 M and 3.6 M
@@ -1009,12 +1011,15 @@ def _profile_md(name: str, doc: dict[str, Any]) -> list[str]:
 
 
 def write_markdown(results: dict[str, Any], out: Path) -> None:
-    old_analysis = None
+    old_analysis = old_parallel = None
     if out.exists():
         text = out.read_text(encoding="utf-8")
         if ANALYSIS_BEGIN in text and ANALYSIS_END in text:
             old_analysis = text[text.index(ANALYSIS_BEGIN): text.index(ANALYSIS_END)
                                 + len(ANALYSIS_END)]
+        if PARALLEL_BEGIN in text and PARALLEL_END in text:
+            old_parallel = text[text.index(PARALLEL_BEGIN): text.index(PARALLEL_END)
+                                + len(PARALLEL_END)]
     meta, mach = results["meta"], results["meta"]["machine"]
     v = mach["versions"]
     L: list[str] = ["# Benchmarks", ""]
@@ -1156,6 +1161,8 @@ def write_markdown(results: dict[str, Any], out: Path) -> None:
     L += ["## Analysis", ""]
     L.append(old_analysis or f"{ANALYSIS_BEGIN}\n(no hand-written analysis yet)\n{ANALYSIS_END}")
     L.append("")
+    if old_parallel:
+        L += [old_parallel, ""]
     out.write_text("\n".join(L), encoding="utf-8")
 
 

@@ -50,7 +50,7 @@ def serial(welds, tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def local_cluster():
     with distributed.LocalCluster(processes=True, n_workers=2, threads_per_worker=1,
-                                  dashboard_address=None, host="127.0.0.1") as c:
+                                  dashboard_address=":0", host="127.0.0.1") as c:
         yield c
 
 
@@ -114,7 +114,7 @@ def test_a_worker_that_dies_mid_item_is_replaced_and_the_item_run_again(local_cl
 
 def test_an_item_that_kills_every_worker_is_reported(tmp_path):
     with distributed.LocalCluster(processes=True, n_workers=1, threads_per_worker=1,
-                                  dashboard_address=None, host="127.0.0.1") as c, \
+                                  dashboard_address=":0", host="127.0.0.1") as c, \
             DaskWorkers(c.scheduler_address) as w, \
             pytest.raises(WorkerLost, match="died on every attempt"):
         map_files(_always_die, [7], w)
