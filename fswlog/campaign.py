@@ -114,7 +114,6 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
         if there:
             more = f" (and {len(there) - 1} more of an earlier run)" if len(there) > 1 else ""
             raise OutputExistsError(f"exists{more}; use --force to overwrite", path=there[0])
-    os.makedirs(out_dir, exist_ok=True)  # only once the run can start
     if isinstance(jobs, int) or jobs is None or scheduler:
         count = jobs if isinstance(jobs, int) else 0
         with open_workers(count, scheduler=scheduler, warm=warm_up) as workers:
@@ -125,6 +124,7 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
 def _stages(sources: list[str], out_dir: str, overrides: tuple[str, ...], force: bool,
             view: bool, progress: Callable[[str], None] | None,
             workers: Jobs) -> CampaignResult:
+    os.makedirs(out_dir, exist_ok=True)  # only once the run can start
     res = CampaignResult(out_dir=out_dir)
     say = progress or (lambda _msg: None)
     prepared = map_files(partial(_prepare_safe, out_dir=out_dir, overrides=overrides,

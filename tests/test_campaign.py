@@ -66,3 +66,20 @@ def test_a_failing_weld_is_one_error_and_the_others_go_on(welds, tmp_path):
     assert not res.ok and len(res.errors) == 1 and "bad.csv" in res.errors[0]
     assert res.replayed == [str(tmp_path / "out" / "exp01.replay.mcap")]
     assert "[1/2] failed: bad.csv" in said
+
+
+def _files(out) -> dict[str, bytes]:
+    return {p.name: p.read_bytes().replace(str(out).encode() + b"/", b"OUT/")
+            for p in sorted(out.iterdir())}
+
+
+def test_two_local_workers_write_the_serial_bytes(welds, tmp_path):
+    from fswlog.parallel import LocalWorkers
+
+    a, b, c = tmp_path / "a", tmp_path / "b", tmp_path / "c"
+    assert campaign.run(str(welds), str(a), view=False, jobs=1).ok
+    assert campaign.run(str(welds), str(b), view=False, jobs=2).ok
+    with LocalWorkers(2) as workers:  # a pool the caller started, used by every stage
+        assert campaign.run(str(welds), str(c), view=False, jobs=workers).ok
+        assert workers._pool is not None
+    assert _files(a) == _files(b) == _files(c)

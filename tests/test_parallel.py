@@ -1,11 +1,21 @@
-"""All cores: a process pool gives the same results, in the same order, as a serial run."""
+"""All cores: a process pool gives the same results, in the same order, as a serial run;
+the pool is started once and reused, warmed before it forks."""
 
 from __future__ import annotations
+
+import os
 
 import pytest
 
 from fswlog import report, simulate
-from fswlog.parallel import map_files, map_ordered, resolve_jobs
+from fswlog.parallel import (
+    LocalWorkers,
+    SerialWorkers,
+    map_files,
+    map_ordered,
+    open_workers,
+    resolve_jobs,
+)
 
 
 def _square(x: int) -> int:
@@ -79,3 +89,64 @@ def test_replay_of_many_files_in_parallel_equals_serial(tmp_path, two_welds):
     for name in ("exp01_simulated.replay.mcap", "exp11_simulated.replay.mcap"):
         assert (tmp_path / "serial" / name).read_bytes() == \
             (tmp_path / "parallel" / name).read_bytes()
+
+
+def _pid(_x: object) -> int:
+    return os.getpid()
+
+
+def test_local_workers_start_once_and_are_reused_across_calls():
+    with LocalWorkers(2) as w:
+        first = set(map_files(_pid, list(range(6)), w))
+        second = set(map_files(_pid, list(range(6)), w))
+    assert os.getpid() not in first
+    assert second <= first and len(first) <= 2  # the same processes, no second start
+
+
+def test_a_single_item_runs_here_without_a_pool():
+    with LocalWorkers(2) as w:
+        assert map_files(_pid, ["a"], w) == [os.getpid()]
+        assert w._pool is None
+
+
+_WARMED: list[int] = []
+
+
+def _warm() -> None:
+    _WARMED.append(os.getpid())
+
+
+def _warmed_here(_x: object) -> list[int]:
+    return list(_WARMED)
+
+
+def test_warm_runs_once_in_the_parent_and_the_forked_workers_inherit_it():
+    _WARMED.clear()
+    with LocalWorkers(2, warm=_warm) as w:
+        seen = map_files(_warmed_here, [1, 2, 3], w)
+    assert _WARMED == [os.getpid()]
+    assert all(s == [os.getpid()] for s in seen)
+
+
+def _slow_first(x: int) -> int:
+    import time
+
+    if x == 0:
+        time.sleep(0.5)
+    return x
+
+
+def test_on_result_is_called_in_input_order_as_results_stream_in():
+    got: list[int] = []
+    with LocalWorkers(2) as w:
+        out = map_files(_slow_first, list(range(6)), w, on_result=lambda x, r: got.append(r))
+    assert out == got == list(range(6))
+
+
+def test_open_workers_picks_the_backend():
+    with open_workers(1) as w:
+        assert isinstance(w, SerialWorkers)
+    with open_workers(2) as w:
+        assert isinstance(w, LocalWorkers) and w.n == 2
+    with open_workers(0) as w:
+        assert isinstance(w, (SerialWorkers, LocalWorkers))

@@ -40,3 +40,20 @@ def test_a_failed_weld_is_an_error_line_and_exit_1(welds, tmp_path):
     errors = [ln for ln in r.stderr.splitlines() if ln.startswith("error:")]
     assert len(errors) == 1 and "bad.csv" in errors[0]
     assert "paper-exp-01-simulated" in r.stdout  # the good weld is still reported
+
+
+def test_an_unreachable_scheduler_is_one_error_line_and_no_output(welds, tmp_path,
+                                                                  monkeypatch):
+    import socket
+
+    from tests.helpers import one_error_line
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    monkeypatch.setenv("FSWLOG_SCHEDULER", f"tcp://127.0.0.1:{port}")  # the option's default
+    out = tmp_path / "out"
+    r = cli("campaign", welds, "-o", out, "--no-view")
+    assert r.exit_code == 1
+    assert "cannot reach the Dask scheduler at tcp://127.0.0.1:" in one_error_line(r)
+    assert not out.exists()
