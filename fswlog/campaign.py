@@ -3,20 +3,26 @@ Rerun recording. This is the Quick start's main job (``fswlog campaign``)."""
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import json
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
+from typing import TYPE_CHECKING
 
 from . import report as report_mod
 from . import view as view_mod
 from .errors import FswlogError, InputError, OutputExistsError
 from .ingest import ingest
 from .io.suffixes import is_mcap, log_stem
-from .outputs import atomic_output
+from .outputs import atomic_output, atomic_path
 from .parallel import Jobs, map_files, open_workers
 from .replay import replay_file
+
+if TYPE_CHECKING:  # pragma: no cover
+    import rerun as rr
 
 
 @dataclass
@@ -61,16 +67,29 @@ def prepare_one(src: str, out_dir: str, *, overrides: tuple[str, ...] = (),
     return out
 
 
-def _prepare_safe(src: str, *, out_dir: str, overrides: tuple[str, ...],
-                  force: bool) -> tuple[str | None, str | None]:
+@dataclass(frozen=True, slots=True)
+class _Weld:
+    """One weld's outcome of the first stage (from a worker): the replay file or the
+    error, and the weld prepared for the recording (with a view)."""
+
+    replay: str | None = None
+    error: str | None = None
+    prepared: view_mod.PreparedLog | None = None
+
+
+def _prepare_safe(src: str, *, out_dir: str, overrides: tuple[str, ...], force: bool,
+                  view: bool) -> _Weld:
+    """:func:`prepare_one`, then (with *view*) :func:`fswlog.view.prepare_file` of the
+    replay, on the worker; fswlog's errors of the replay are returned, not raised."""
     try:
-        return prepare_one(src, out_dir, overrides=overrides, force=force), None
+        out = prepare_one(src, out_dir, overrides=overrides, force=force)
     except FswlogError as err:
-        return None, str(err)
+        return _Weld(error=str(err))
+    return _Weld(out, prepared=view_mod.prepare_file(out) if view else None)
 
 
-def _outcome_text(src: str, outcome: tuple[str | None, str | None]) -> str:
-    what = "ingested + replayed" if outcome[0] is not None else "failed:"
+def _outcome_text(src: str, outcome: _Weld) -> str:
+    what = "ingested + replayed" if outcome.replay is not None else "failed:"
     return f"{what} {os.path.basename(src)}"
 
 
@@ -127,32 +146,82 @@ def _stages(sources: list[str], out_dir: str, overrides: tuple[str, ...], force:
     os.makedirs(out_dir, exist_ok=True)  # only once the run can start
     res = CampaignResult(out_dir=out_dir)
     say = progress or (lambda _msg: None)
-    prepared = map_files(partial(_prepare_safe, out_dir=out_dir, overrides=overrides,
-                                 force=force), sources, workers,
-                         lambda done, total, text: say(f"[{done}/{total}] {text}"),
-                         name=_outcome_text)
-    for out, err in prepared:
-        if out is not None:
-            res.replayed.append(out)
-        elif err is not None:
-            res.errors.append(err)
-    if not res.replayed:
-        return res
-    say("report rmspe …")
-    rep = report_mod.rmspe(res.replayed, jobs=workers)
-    res.report = rep
-    for fmt, name in zip(("json", "markdown", "csv"), REPORT_FILES, strict=True):
-        path = os.path.join(out_dir, name)
-        text = report_mod.format_rows(rep, fmt)
-        with atomic_output(path, force=force) as f:
-            f.write((text if text.endswith("\n") else text + "\n").encode("utf-8"))
-        res.outputs.append(path)
-    if view:
-        say("Rerun recording …")
-        rrd = os.path.join(out_dir, RECORDING_FILE)
-        view_mod.save(res.replayed, rrd, force=force, jobs=workers)
-        res.outputs.append(rrd)
+    with contextlib.ExitStack() as stack:
+        rec = _Recording(os.path.join(out_dir, RECORDING_FILE), stack, force=force)
+
+        def replayed(_src: str, outcome: _Weld) -> None:
+            if outcome.replay is not None:
+                res.replayed.append(outcome.replay)
+                if outcome.prepared is not None:
+                    rec.add(outcome.prepared)
+            elif outcome.error is not None:
+                res.errors.append(outcome.error)
+
+        map_files(partial(_prepare_safe, out_dir=out_dir, overrides=overrides, force=force,
+                          view=view),
+                  sources, workers, lambda done, total, text: say(f"[{done}/{total}] {text}"),
+                  name=_outcome_text, on_result=replayed)
+        if not res.replayed:
+            return res
+        say("report rmspe …")
+        rep = report_mod.rmspe(res.replayed, jobs=workers)
+        res.report = rep
+        for fmt, name in zip(("json", "markdown", "csv"), REPORT_FILES, strict=True):
+            path = os.path.join(out_dir, name)
+            text = report_mod.format_rows(rep, fmt)
+            with atomic_output(path, force=force) as f:
+                f.write((text if text.endswith("\n") else text + "\n").encode("utf-8"))
+            res.outputs.append(path)
+        if view:
+            say("Rerun recording …")
+            res.outputs.append(rec.finish())
     return res
+
+
+class _Recording:
+    """``campaign.rrd``, built while the welds are replayed: each weld, prepared on its
+    worker (:func:`fswlog.view.prepare_file`), is logged as soon as it and the welds
+    before it are done (input order), into a stream whose file sink is attached first,
+    so Rerun encodes and writes it while the workers go on; the blueprint comes last
+    (:func:`fswlog.view.blueprint`). The same recording as :func:`fswlog.view.save` of
+    the replayed files. The file is a temporary one until :meth:`finish` (atomic)."""
+
+    def __init__(self, path: str, stack: contextlib.ExitStack, *, force: bool) -> None:
+        self.path, self._stack, self._force = path, stack, force
+        self._rec: rr.RecordingStream | None = None
+        self._tmp = ""
+        self.prepared: list[view_mod.PreparedLog] = []
+
+    def add(self, p: view_mod.PreparedLog) -> None:
+        import rerun as rr
+
+        roots = {q.root for q in self.prepared}
+        root, k = p.root, 2
+        while root in roots:  # experiments of the same root: _2, _3 ... as view.save
+            root, k = f"{p.root}_{k}", k + 1
+        p = p if root == p.root else dataclasses.replace(p, root=root)
+        if self._rec is None:
+            self._tmp = self._stack.enter_context(atomic_path(self.path, force=self._force))
+            self._rec = rr.RecordingStream(view_mod.APPLICATION_ID)
+            self._rec.set_log_time_enabled(False)
+            self._rec.save(self._tmp)
+        view_mod.log_prepared(self._rec, p)
+        self.prepared.append(p)
+
+    def finish(self) -> str:
+        """Name the recording, send the blueprint, close the file; returns its path."""
+        if self._rec is None:
+            raise InputError("no weld log to show")
+        self._rec.send_recording_name("fswlog view: " + ", ".join(p.title
+                                                                 for p in self.prepared))
+        self._rec.send_blueprint(view_mod.blueprint(self.prepared), make_active=True,
+                                 make_default=True)
+        self._rec.flush()
+        self._rec.disconnect()
+        if not os.path.exists(self._tmp):
+            raise FswlogError("Rerun wrote nothing: logging is disabled (environment "
+                              "variable RERUN=off?)", path=self.path)
+        return self.path
 
 
 def summary_json(res: CampaignResult) -> str:

@@ -83,3 +83,45 @@ def test_two_local_workers_write_the_serial_bytes(welds, tmp_path):
         assert campaign.run(str(welds), str(c), view=False, jobs=workers).ok
         assert workers._pool is not None
     assert _files(a) == _files(b) == _files(c)
+
+
+def _recording(path) -> tuple[dict, list[str]]:
+    """(entity, static) → {column: repr of its values in stream order (NaN equal to NaN)}
+    of the recording store, and the blueprint's view names (its ids are random)."""
+    from rerun.chunk import RrdReader
+
+    r = RrdReader(str(path))
+    assert len(r.recordings()) == 1 and len(r.blueprints()) == 1
+    data: dict = {}
+    for ch in r.stream().to_chunks():
+        b = ch.to_record_batch()
+        cols = data.setdefault((ch.entity_path, ch.is_static), {})
+        for n in b.schema.names:
+            if ":" in n or n in ("weld_time", "sample"):
+                cols.setdefault(n, []).extend(b.column(n).to_pylist())
+    data = {k: {n: repr(v) for n, v in cols.items()} for k, cols in data.items()}
+    names = []
+    for ch in r.stream(store=r.blueprints()[0]).to_chunks():
+        b = ch.to_record_batch()
+        if "ViewBlueprint:display_name" in b.schema.names:
+            names += b.column("ViewBlueprint:display_name").to_pylist()
+    return data, sorted(str(n) for n in names)
+
+
+@pytest.mark.filterwarnings("ignore::fswlog.errors.FswlogWarning")  # short welds' phases
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_the_campaign_recording_holds_what_view_save_writes(welds, tmp_path, jobs):
+    from fswlog import view
+
+    out = tmp_path / "out"
+    res = campaign.run(str(welds), str(out), jobs=jobs)
+    assert res.ok and str(out / "campaign.rrd") in res.outputs
+    view.save(res.replayed, tmp_path / "view.rrd")
+    got, want = _recording(out / "campaign.rrd"), _recording(tmp_path / "view.rrd")
+    assert sorted(got[0]) == sorted(want[0])
+    for key, cols in want[0].items():  # the same data; only the start time differs
+        if key[0] == "/__properties":
+            cols = {n: v for n, v in cols.items() if n != "RecordingInfo:start_time"}
+        assert {n: got[0][key][n] for n in cols} == cols, key
+    assert got[1] == want[1]
+    assert not [p for p in os.listdir(out) if p.startswith(".")]  # no temporary left
