@@ -158,6 +158,10 @@ def measure(folder: Path, pairs: int, cluster: bool) -> dict[str, Any]:
                                                             strict=True)]
     doc["speedup_pairs"] = pair_ratios
     doc["speedup_median"] = statistics.median(pair_ratios)
+    try:
+        doc["autogroup"] = Path("/proc/sys/kernel/sched_autogroup_enabled").read_text().strip() == "1"
+    except OSError:
+        doc["autogroup"] = None
     doc["pool_startup_s"] = pool_startup_s()
     doc["numba_load"] = numba_load_s()
     if cluster:
@@ -217,7 +221,9 @@ def markdown(doc: dict[str, Any], meta: dict[str, Any], command: str) -> str:
     L.append(f"| **whole command** (wall) | {m1['wall_s']:.2f} s | {m2['wall_s']:.2f} s | "
              f"**{doc['speedup_median']:.2f}×** (median of the pairs' ratios; target ≥ 1.5×) |")
     L.append(f"| CPU of the command (user + sys) | {m1['cpu_s']:.2f} s | {m2['cpu_s']:.2f} s "
-             "| |")
+             f"| {m2['cpu_s'] / m1['cpu_s']:.2f}× the work |")
+    L.append(f"| cores the command got (CPU / wall) | {m1['cpu_s'] / m1['wall_s']:.2f} | "
+             f"{m2['cpu_s'] / m2['wall_s']:.2f} | |")
     L += ["", "Pair ratios (jobs 1 / jobs 2): "
           + ", ".join(f"{r:.2f}" for r in doc["speedup_pairs"]) + ".",
           f"Pool start-up (two processes, forked, one trivial item each): "
@@ -225,9 +231,15 @@ def markdown(doc: dict[str, Any], meta: dict[str, Any], command: str) -> str:
           f"{doc['numba_load']['import_s']:.2f} s and loads the compiled kernel in "
           f"{doc['numba_load']['kernel_load_s']:.2f} s; the pool's workers are forked "
           "after the parent has loaded it, so they pay neither.", ""]
+    if doc.get("autogroup"):
+        L += ["The kernel schedules by autogroup (`/proc/sys/kernel/sched_autogroup_enabled` "
+              "= 1): every session gets an equal share of the CPUs, however many processes "
+              "it runs. When other sessions keep the cores busy, `--jobs 2` cannot get "
+              "more CPU than `--jobs 1` (the \"cores the command got\" row), so the "
+              "speed-up measured then is bounded by that share, not by fswlog.", ""]
     c = doc.get("cluster")
     if c:
-        per_weld = m1["stages_s"].get("ingest_replay", 0.0) + m1["stages_s"].get("report", 0.0)
+        per_weld = statistics.median(r["cpu_s"] for r in c["serial"])
         L += ["### Dask cluster", "",
               "`fswlog campaign FOLDER -o OUT --no-view --scheduler ADDRESS` on a "
               "`LocalCluster(processes=True, n_workers=2, threads_per_worker=1)` of this "
@@ -240,7 +252,8 @@ def markdown(doc: dict[str, Any], meta: dict[str, Any], command: str) -> str:
               f"{'yes' if c['rmspe_json_identical'] else '**NO**'}.",
               f"One worker core ingests, replays and reports "
               f"{60 * n / per_weld:.0f} welds per minute of the sample campaign's size "
-              f"({per_weld / n:.2f} s per weld, from the serial stages above).", ""]
+              f"({per_weld / n:.2f} s of CPU per weld: the median CPU time of the serial "
+              "`--no-view` runs, start-up included, over the welds).", ""]
     L.append(END)
     return "\n".join(L)
 
