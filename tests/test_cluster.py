@@ -190,3 +190,22 @@ def test_campaign_on_dask_worker_processes_gives_the_serial_rmspe_json(dask_proc
     want = (serial / "rmspe.json").read_bytes().replace(str(serial).encode() + b"/", b"OUT/")
     assert digest == want
     _same_outputs(serial, out)
+
+
+def test_replay_and_report_on_a_local_cluster_give_the_serial_results(local_cluster, serial,
+                                                                      tmp_path):
+    from fswlog import report
+    from fswlog.replay import ReplayOutcome, replay_files
+
+    mcaps = [str(serial / "exp01.mcap"), str(serial / "exp11.mcap")]
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    a = replay_files(mcaps, str(tmp_path / "a"), jobs=1)
+    with DaskWorkers(local_cluster.scheduler_address) as w:
+        b = replay_files(mcaps, str(tmp_path / "b"), jobs=w)
+        rep = report.rmspe([str(tmp_path / "b")], jobs=w)
+    assert all(isinstance(x, ReplayOutcome) for x in a + b)
+    for name in ("exp01.replay.mcap", "exp11.replay.mcap"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+    want = report.rmspe([str(tmp_path / "b")], jobs=1)
+    assert report.format_rows(rep, "json") == report.format_rows(want, "json")
