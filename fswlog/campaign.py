@@ -4,25 +4,20 @@ Rerun recording. This is the Quick start's main job (``fswlog campaign``)."""
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import json
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
-from typing import TYPE_CHECKING
 
 from . import report as report_mod
 from . import view as view_mod
 from .errors import FswlogError, InputError, OutputExistsError
 from .ingest import ingest
 from .io.suffixes import is_mcap, log_stem
-from .outputs import atomic_output, atomic_path
+from .outputs import atomic_output
 from .parallel import Jobs, map_files, open_workers
 from .replay import replay_file
-
-if TYPE_CHECKING:  # pragma: no cover
-    import rerun as rr
 
 
 @dataclass
@@ -146,13 +141,16 @@ def _stages(sources: list[str], out_dir: str, overrides: tuple[str, ...], force:
     os.makedirs(out_dir, exist_ok=True)  # only once the run can start
     res = CampaignResult(out_dir=out_dir)
     say = progress or (lambda _msg: None)
+    rrd = os.path.join(out_dir, RECORDING_FILE)
     with contextlib.ExitStack() as stack:
-        rec = _Recording(os.path.join(out_dir, RECORDING_FILE), stack, force=force)
+        # the recording is written while the welds are replayed (each prepared on its
+        # worker, logged in input order); its name and blueprint come when it closes
+        rec = stack.enter_context(view_mod.RrdStream(rrd, force=force)) if view else None
 
         def replayed(_src: str, outcome: _Weld) -> None:
             if outcome.replay is not None:
                 res.replayed.append(outcome.replay)
-                if outcome.prepared is not None:
+                if rec is not None and outcome.prepared is not None:
                     rec.add(outcome.prepared)
             elif outcome.error is not None:
                 res.errors.append(outcome.error)
@@ -172,56 +170,11 @@ def _stages(sources: list[str], out_dir: str, overrides: tuple[str, ...], force:
             with atomic_output(path, force=force) as f:
                 f.write((text if text.endswith("\n") else text + "\n").encode("utf-8"))
             res.outputs.append(path)
-        if view:
+        if rec is not None:
             say("Rerun recording …")
-            res.outputs.append(rec.finish())
+    if rec is not None:
+        res.outputs.append(rrd)
     return res
-
-
-class _Recording:
-    """``campaign.rrd``, built while the welds are replayed: each weld, prepared on its
-    worker (:func:`fswlog.view.prepare_file`), is logged as soon as it and the welds
-    before it are done (input order), into a stream whose file sink is attached first,
-    so Rerun encodes and writes it while the workers go on; the blueprint comes last
-    (:func:`fswlog.view.blueprint`). The same recording as :func:`fswlog.view.save` of
-    the replayed files. The file is a temporary one until :meth:`finish` (atomic)."""
-
-    def __init__(self, path: str, stack: contextlib.ExitStack, *, force: bool) -> None:
-        self.path, self._stack, self._force = path, stack, force
-        self._rec: rr.RecordingStream | None = None
-        self._tmp = ""
-        self.prepared: list[view_mod.PreparedLog] = []
-
-    def add(self, p: view_mod.PreparedLog) -> None:
-        import rerun as rr
-
-        roots = {q.root for q in self.prepared}
-        root, k = p.root, 2
-        while root in roots:  # experiments of the same root: _2, _3 ... as view.save
-            root, k = f"{p.root}_{k}", k + 1
-        p = p if root == p.root else dataclasses.replace(p, root=root)
-        if self._rec is None:
-            self._tmp = self._stack.enter_context(atomic_path(self.path, force=self._force))
-            self._rec = rr.RecordingStream(view_mod.APPLICATION_ID)
-            self._rec.set_log_time_enabled(False)
-            self._rec.save(self._tmp)
-        view_mod.log_prepared(self._rec, p)
-        self.prepared.append(p)
-
-    def finish(self) -> str:
-        """Name the recording, send the blueprint, close the file; returns its path."""
-        if self._rec is None:
-            raise InputError("no weld log to show")
-        self._rec.send_recording_name("fswlog view: " + ", ".join(p.title
-                                                                 for p in self.prepared))
-        self._rec.send_blueprint(view_mod.blueprint(self.prepared), make_active=True,
-                                 make_default=True)
-        self._rec.flush()
-        self._rec.disconnect()
-        if not os.path.exists(self._tmp):
-            raise FswlogError("Rerun wrote nothing: logging is disabled (environment "
-                              "variable RERUN=off?)", path=self.path)
-        return self.path
 
 
 def summary_json(res: CampaignResult) -> str:

@@ -161,7 +161,7 @@ def _path_name(item: object) -> str:
 def map_files(fn: Callable[[T], R], items: Sequence[T], jobs: Jobs = None,
               progress: Progress | None = None, *,
               name: Callable[[T, R], str] | None = None,
-              on_result: Callable[[T, R], None] | None = None) -> list[R]:
+              on_result: Callable[[T, R], object] | None = None) -> list[R]:
     """``[fn(x) for x in items]`` on *jobs* (see :data:`Jobs`; a count starts a pool for
     this call only, a :class:`Workers` is used and left open).
 
@@ -202,14 +202,5 @@ def _run(fn: Callable[[T], R], items: list[T], jobs: Jobs,
     return [results[i] for i in range(len(items))]
 
 
-def map_ordered(fn: Callable[[T], R], items: Sequence[T], *, jobs: Jobs = None,
-                on_done: Callable[[int, R], object] | None = None) -> list[R]:
-    """The older form of :func:`map_files` (``on_done(index, result)`` as each item
-    finishes), kept for :mod:`fswlog.replay` and :mod:`fswlog.view` until they move to
-    :func:`map_files`."""
-    return _run(fn, list(items), jobs,
-                lambda _done, i, r: None if on_done is None else on_done(i, r))
-
-
 __all__ = ["Progress", "Workers", "Jobs", "SerialWorkers", "LocalWorkers", "DaskWorkers",
-           "resolve_jobs", "open_workers", "map_files", "map_ordered"]
+           "resolve_jobs", "open_workers", "map_files"]

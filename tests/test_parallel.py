@@ -12,7 +12,6 @@ from fswlog.parallel import (
     LocalWorkers,
     SerialWorkers,
     map_files,
-    map_ordered,
     open_workers,
     resolve_jobs,
 )
@@ -22,9 +21,9 @@ def _square(x: int) -> int:
     return x * x
 
 
-def test_map_ordered_keeps_input_order():
+def test_map_files_on_two_processes_keeps_input_order():
     done = []
-    out = map_ordered(_square, list(range(7)), jobs=2, on_done=lambda i, r: done.append(i))
+    out = map_files(_square, list(range(7)), 2, on_result=lambda x, r: done.append(x))
     assert out == [x * x for x in range(7)]
     assert sorted(done) == list(range(7))
 

@@ -20,7 +20,8 @@ One module per concern:
 - :mod:`~fswlog.view.recording` — prepared logs into one ``rr.RecordingStream``
   (:func:`build_recording`, :func:`log_prepared`);
 - :mod:`~fswlog.view.layout` — the default blueprint (:func:`blueprint`);
-- :mod:`~fswlog.view.sinks` — :func:`save` (``.rrd``), :func:`spawn`, :func:`serve`.
+- :mod:`~fswlog.view.sinks` — :func:`save` (``.rrd``, written as the files are prepared:
+  :class:`RrdStream`), :func:`spawn`, :func:`serve`.
 
 Rerun is imported only where a stream or blueprint is made.
 """
@@ -43,7 +44,7 @@ from .paths import (
 from .preparation import prepare, prepare_file
 from .recording import build_recording, log_prepared
 from .records import Event, PreparedLog, Series
-from .sinks import save, serve, spawn, write_rrd
+from .sinks import RrdStream, save, serve, spawn, write_rrd
 from .styles import PANEL_BY_KEY, PANELS, VARIANT_COLOURS, Panel
 
 __all__ = [
@@ -72,6 +73,7 @@ __all__ = [
     "experiment_layout",
     "blueprint",
     "write_rrd",
+    "RrdStream",
     "save",
     "spawn",
     "serve",

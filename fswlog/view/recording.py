@@ -26,17 +26,25 @@ if TYPE_CHECKING:  # pragma: no cover
     import rerun as rr
 
 
+def unique_root(p: PreparedLog, used: set[str]) -> PreparedLog:
+    """*p* with ``_2``, ``_3`` ... appended to its root if that is in *used*; the root
+    taken is added to *used*."""
+    root, k = p.root, 2
+    while root in used:
+        root, k = f"{p.root}_{k}", k + 1
+    used.add(root)
+    return p if root == p.root else dataclasses.replace(p, root=root)
+
+
 def _unique_roots(prepared: Sequence[PreparedLog]) -> list[PreparedLog]:
     """*prepared* with ``_2``, ``_3`` ... appended to a root already used."""
     used: set[str] = set()
-    out = []
-    for p in prepared:
-        root, k = p.root, 2
-        while root in used:
-            root, k = f"{p.root}_{k}", k + 1
-        used.add(root)
-        out.append(p if root == p.root else dataclasses.replace(p, root=root))
-    return out
+    return [unique_root(p, used) for p in prepared]
+
+
+def recording_name(prepared: Sequence[PreparedLog]) -> str:
+    """The recording's name: ``fswlog view:`` and the experiments' titles."""
+    return "fswlog view: " + ", ".join(p.title for p in prepared)
 
 
 def _send_series(rec: rr.RecordingStream, root: str, s: Series) -> None:
@@ -113,7 +121,7 @@ def record(logs: Iterable[WeldLog | PreparedLog], *, compare: CompareSpec = None
     prepared = _unique_roots(prepared)
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
     rec.set_log_time_enabled(False)
-    rec.send_recording_name("fswlog view: " + ", ".join(p.title for p in prepared))
+    rec.send_recording_name(recording_name(prepared))
     for p in prepared:
         log_prepared(rec, p)
     if send_blueprint:

@@ -1,27 +1,34 @@
 """Where a recording goes: an ``.rrd`` file (:func:`save`, headless), a viewer started for
 it (:func:`spawn`) or a gRPC server (:func:`serve`, optionally with the web viewer).
 
-Each prepares the files first (on a process pool with *jobs*), then builds one recording
-(:func:`fswlog.view.recording.record`) and attaches the sink, which receives the
-buffered data.
+:func:`save` prepares the files on *jobs* workers (:func:`fswlog.parallel.map_files`)
+and logs each into an :class:`RrdStream` as soon as it and the files before it are
+ready, so Rerun encodes and writes the file while the other files are still prepared.
+:func:`spawn` and :func:`serve` build one recording
+(:func:`fswlog.view.recording.record`) and attach the sink, which receives the buffered
+data.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import socket
 from collections.abc import Callable, Sequence
 from functools import partial
+from types import TracebackType
 from typing import TYPE_CHECKING
 
 from .. import params as params_mod
 from ..dataset import check_not_input
 from ..errors import FswlogError, InputError
 from ..outputs import atomic_path, check_output
-from ..parallel import map_ordered
+from ..parallel import Jobs, map_files
 from .compare import variants
+from .layout import blueprint
+from .paths import APPLICATION_ID
 from .preparation import prepare_file
-from .recording import record
+from .recording import log_prepared, record, recording_name, unique_root
 from .records import PreparedLog
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -54,37 +61,104 @@ def write_rrd(rec: rr.RecordingStream, out: PathLike, *, force: bool = False) ->
                               "variable RERUN=off?)", path=os.fspath(out))
 
 
+class RrdStream:
+    """An ``.rrd`` file written while its welds arrive: :meth:`add` logs a prepared weld
+    (experiments of the same root get ``_2``, ``_3`` ...) into a stream whose file sink
+    is attached before the first weld, so Rerun encodes and writes as the welds come;
+    leaving the ``with`` block sends the recording's name and the blueprint and closes
+    the file. The same recording as :func:`~fswlog.view.recording.record` of the welds.
+    Atomic: a temporary file beside *out* is renamed over it at the end, and removed on
+    an error; no weld added, no file.
+
+    Raises
+    ------
+    OutputExistsError
+        *out* exists and not *force* (checked at once).
+    FswlogError
+        The file cannot be written, or Rerun wrote nothing (logging disabled).
+    """
+
+    def __init__(self, out: PathLike, *, force: bool = False,
+                 recording_id: str | None = None) -> None:
+        self.out = check_output(out, force=force)
+        self._force, self._recording_id = force, recording_id
+        self._files = contextlib.ExitStack()
+        self._rec: rr.RecordingStream | None = None
+        self._tmp = ""
+        self._roots: set[str] = set()
+        #: the welds added, with the roots they were logged under
+        self.prepared: list[PreparedLog] = []
+
+    def add(self, p: PreparedLog) -> PreparedLog:
+        """Log *p*; returns it with the root it was logged under."""
+        import rerun as rr
+
+        if self._rec is None:
+            self._tmp = self._files.enter_context(atomic_path(self.out, force=self._force))
+            self._rec = rr.RecordingStream(APPLICATION_ID, recording_id=self._recording_id)
+            self._rec.set_log_time_enabled(False)
+            self._rec.save(self._tmp)
+        p = unique_root(p, self._roots)
+        log_prepared(self._rec, p)
+        self.prepared.append(p)
+        return p
+
+    def _close(self) -> None:
+        if self._rec is None:
+            return
+        self._rec.send_recording_name(recording_name(self.prepared))
+        self._rec.send_blueprint(blueprint(self.prepared), make_active=True,
+                                 make_default=True)
+        self._rec.flush()
+        self._rec.disconnect()
+        if not os.path.exists(self._tmp):
+            raise FswlogError("Rerun wrote nothing: logging is disabled (environment "
+                              "variable RERUN=off?)", path=self.out)
+
+    def __enter__(self) -> RrdStream:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        try:
+            if exc_type is None:
+                self._close()
+            elif self._rec is not None:
+                self._rec.disconnect()
+        except BaseException as err:
+            self._files.__exit__(type(err), err, err.__traceback__)
+            raise
+        self._files.__exit__(exc_type, exc, tb)
+
+
 def _prepare_files(paths: Sequence[PathLike], *, meta: str | None, overrides: Sequence[str],
                    compare: str | Sequence[str] | None, mode: str | None, engine: str,
-                   jobs: int | None, progress: Progress | None) -> list[PreparedLog]:
-    """:func:`~fswlog.view.preparation.prepare_file` of each path, on *jobs* worker processes,
-    in input order. Bad *compare* and *overrides* fail here, before any replay."""
+                   jobs: Jobs, progress: Progress | None,
+                   on_result: Callable[[PathLike, PreparedLog], object] | None = None,
+                   ) -> list[PreparedLog]:
+    """:func:`~fswlog.view.preparation.prepare_file` of each path, on *jobs*
+    (:data:`fswlog.parallel.Jobs`), in input order; *on_result* as each file and the
+    ones before it are ready. Bad *compare* and *overrides* fail here, before any
+    replay."""
     if not paths:
         raise InputError("no weld log to show")
     compared = variants(compare)
     if overrides:
         params_mod.with_overrides(params_mod.Experiment(), list(overrides))  # fail early
-    done = 0
-
-    def finished(i: int, _result: PreparedLog) -> None:
-        nonlocal done
-        done += 1
-        if progress is not None:
-            progress(done, len(paths), str(paths[i]))
-
-    return map_ordered(partial(prepare_file, meta=meta, overrides=overrides,
-                               compare=compared, mode=mode, engine=engine),
-                       list(paths), jobs=jobs, on_done=finished)
+    return map_files(partial(prepare_file, meta=meta, overrides=overrides, compare=compared,
+                             mode=mode, engine=engine), list(paths), jobs, progress,
+                     on_result=on_result)
 
 
 def save(paths: Sequence[PathLike], out: PathLike, *, meta: str | None = None,
          overrides: Sequence[str] = (), compare: str | Sequence[str] | None = None,
          mode: str | None = None, engine: str = "compiled", force: bool = False,
-         recording_id: str | None = None, jobs: int | None = 1,
+         recording_id: str | None = None, jobs: Jobs = 1,
          progress: Progress | None = None) -> list[PreparedLog]:
-    """Prepare *paths* (on *jobs* worker processes; 0 = one per core), build one
-    recording and write it to *out* (``.rrd``), headless. Returns the prepared logs
-    (with the roots they were logged under).
+    """Prepare *paths* (on *jobs*: a worker count, 0 = one per core, or a running
+    :class:`fswlog.parallel.Workers`), log them into one recording as they are ready
+    (:class:`RrdStream`) and write it to *out* (``.rrd``), headless. Returns the
+    prepared logs (with the roots they were logged under).
 
     Raises
     ------
@@ -94,12 +168,11 @@ def save(paths: Sequence[PathLike], out: PathLike, *, meta: str | None = None,
         As :func:`~fswlog.view.preparation.prepare`.
     """
     check_not_input(out, list(paths))
-    check_output(out, force=force)  # before the replays, not after
-    prepared = _prepare_files(paths, meta=meta, overrides=overrides, compare=compare,
-                              mode=mode, engine=engine, jobs=jobs, progress=progress)
-    rec, prepared = record(prepared, recording_id=recording_id)
-    write_rrd(rec, out, force=force)
-    return prepared
+    with RrdStream(out, force=force, recording_id=recording_id) as rrd:
+        _prepare_files(paths, meta=meta, overrides=overrides, compare=compare, mode=mode,
+                       engine=engine, jobs=jobs, progress=progress,
+                       on_result=lambda _path, p: rrd.add(p))
+    return rrd.prepared
 
 
 def spawn(paths: Sequence[PathLike], *, meta: str | None = None,

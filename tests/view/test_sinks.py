@@ -64,3 +64,28 @@ def test_serve_refuses_a_port_in_use(files):
         port = s.getsockname()[1]
         with pytest.raises(FswlogError, match=f"cannot serve on port {port}"):
             view.serve([files["replay"]], grpc_port=port)
+
+
+def test_save_on_two_workers_writes_what_a_serial_save_writes(files, tmp_path):
+    paths = [files["replay"], files["mcap"]]
+    a, b = tmp_path / "a.rrd", tmp_path / "b.rrd"
+    pa = view.save(paths, a, jobs=1)
+    pb = view.save(paths, b, jobs=2)
+    assert [p.root for p in pa] == [p.root for p in pb] == ["exp01", "exp01_2"]
+    sa, sb = scalars(a), scalars(b)
+    assert sorted(sa) == sorted(sb)
+    for ent in sa:
+        for k in ("weld_time", "sample", "values"):
+            assert sa[ent][k].tobytes() == sb[ent][k].tobytes(), (ent, k)
+    assert len(RrdReader(str(b)).blueprints()) == 1
+
+
+def test_an_rrd_stream_without_welds_writes_nothing_and_an_error_leaves_nothing(files,
+                                                                               tmp_path):
+    with view.RrdStream(tmp_path / "none.rrd"):
+        pass
+    p = view.prepare_file(files["replay"])
+    with pytest.raises(RuntimeError, match="stop"), view.RrdStream(tmp_path / "x.rrd") as rrd:
+        assert rrd.add(p).root == p.root
+        raise RuntimeError("stop")
+    assert list(tmp_path.iterdir()) == []
