@@ -15,7 +15,7 @@ from . import view as view_mod
 from .errors import FswlogError, InputError, OutputExistsError
 from .ingest import ingest
 from .io.suffixes import is_mcap, log_stem
-from .outputs import atomic_output
+from .outputs import atomic_output, check_unique_outputs
 from .parallel import Jobs, map_files, open_workers
 from .replay import replay_file
 
@@ -119,6 +119,7 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
     if not sources:
         raise InputError("holds no weld logs (.csv, .csv.gz, .parquet, .mat, .mf4, .mcap)",
                          path=folder)
+    check_unique_outputs((s, o) for s in sources for o in outputs_of(s, out_dir))
     if not force:  # one error before any work, not one per weld after it
         planned = [o for s in sources for o in outputs_of(s, out_dir)]
         planned += [os.path.join(out_dir, n) for n in REPORT_FILES]

@@ -76,12 +76,12 @@ def ingest(raw_path: str, output: str, *, meta: str | None = None, mapping: str 
     fswlog version) travel as metadata records; *attach_source* stores the raw file as an
     attachment.
     """
-    check_not_input(output, [raw_path, *add])
     exp_file = meta or sidecar_toml(raw_path)
+    map_file = mapping or find_mapping(raw_path)
+    check_not_input(output, [raw_path, *add, exp_file, map_file])
     exp = params_mod.load(exp_file) if exp_file else params_mod.Experiment()
     if overrides:
         exp = params_mod.with_overrides(exp, list(overrides))
-    map_file = mapping or find_mapping(raw_path)
     mp = load_mapping(map_file) if map_file else None
     dig: tuple[str, int] | None
     with ThreadPoolExecutor(1) as pool:  # hash the source while it is parsed

@@ -18,6 +18,7 @@ from functools import partial
 from typing import IO, Any
 
 import numpy as np
+from mcap.records import Attachment
 
 from . import __version__, schema
 from . import engine as eng
@@ -29,13 +30,14 @@ from .dataset import (
     WeldLog,
     check_not_input,
     load,
+    sidecar_toml,
     write_mcap,
     zero_order_hold,
 )
 from .errors import FswlogError, InputError, VerificationError
 from .io.suffixes import is_mcap, log_stem
 from .mcap import FSWLOG_SCHEMAS, ChannelInfo, McapContents, ScanHooks, Writer, scan
-from .outputs import atomic_output
+from .outputs import atomic_output, check_unique_outputs
 from .parallel import Jobs, Progress, map_files
 from .signals import (
     CONTROLLER_REQUIRED,
@@ -518,6 +520,7 @@ class _ReplayStream(ScanHooks):
         self.rows = 0
         self.out: IO[bytes] | None = None  # the output file, if any
         self.early_chunks: list[tuple[bytes, bytes]] = []  # met before the writer exists
+        self.early_attachments: list[Attachment] = []
         self.started: _Started | None = None
         self.writer: Writer | None = None
         self.replay_names: list[str] = []
@@ -554,8 +557,26 @@ class _ReplayStream(ScanHooks):
         else:
             self.copy_chunk(self.writer, body, data)
 
+    def attachment(self, record: Attachment) -> None:
+        if self.out is None:
+            return
+        if self.writer is None:
+            self.early_attachments.append(record)
+        else:
+            self.copy_attachment(self.writer, record)
+
+    @staticmethod
+    def copy_attachment(writer: Writer, a: Attachment) -> None:
+        """An attachment of the input (the source log of ``ingest --attach-source``)."""
+        writer.add_attachment(a.name, a.data, media_type=a.media_type, log_time=a.log_time,
+                              create_time=a.create_time)
+
     def block(self, topic: str, columns: dict[str, np.ndarray]) -> None:
-        if topic == BASE_TOPIC:  # other channels travel as copied chunks
+        if topic == BASE_TOPIC:  # other channels travel as copied chunks (decoded too:
+            # whatever is copied has been checked)
+            if "time_s" not in columns or (self.buf and columns.keys() != self.buf[0].keys()):
+                self.stop()  # messages without a time, or of other fields: read in memory
+                return
             self.buf.append(columns)
             self.rows += len(columns["log_time_ns"])
             if self.rows >= self.block_rows:
@@ -627,6 +648,9 @@ class _ReplayStream(ScanHooks):
             if self.stopped:
                 return
         self.early_chunks.clear()
+        for a in self.early_attachments:
+            self.copy_attachment(w, a)
+        self.early_attachments.clear()
         self.writer = w
 
     def start_output(self, out: IO[bytes], exp: params_mod.Experiment, mode: str) -> Writer:
@@ -696,7 +720,7 @@ def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
         target = atomic_output(output, force=force) if output else None
         if target is not None:
             stream.out = stack.enter_context(target)
-        contents = scan(in_path, stream, topics={BASE_TOPIC})  # the rest is copied
+        contents = scan(in_path, stream)  # every channel decoded, the others then copied
         if contents is not None:
             stream.process()
             if stream.early_chunks and stream.started is None:
@@ -766,6 +790,7 @@ def replay_file(file: str, output: str | None, *, meta: str | None = None,
     (``outcome.verify_error``), not raised."""
     if output is None and not do_verify:
         raise InputError("nothing to do: give an output file or ask to verify", path=file)
+    check_not_input(output, [file, meta, None if is_mcap(file) else sidecar_toml(file)])
     if is_mcap(file) and not resample:
         streamed = stream_replay(file, output, meta=meta, overrides=overrides, engine=engine,
                                  mode=mode, do_verify=do_verify, tolerance=tolerance,
@@ -798,10 +823,7 @@ def replay_files(files: list[str], out_dir: str | None, *, jobs: Jobs = 0,
     items: list[tuple[str, str | None]] = [
         (f, None if out_dir is None else os.path.join(out_dir, log_stem(f) + ".replay.mcap"))
         for f in files]
-    outs = [o for _f, o in items if o]
-    if len(set(outs)) != len(outs):
-        raise InputError("two inputs would write the same output name; replay them "
-                         "separately", path=out_dir)
+    check_unique_outputs((f, o) for f, o in items if o)
     return map_files(partial(_replay_one, **kwargs), items, jobs, progress,
                      name=lambda item, _r: item[0])
 

@@ -224,7 +224,7 @@ def _pattern_clock(arr: pa.Array, present: np.ndarray, *, path: str, pattern: st
         except ValueError:
             raise _bad(path, locate(i), cell, pattern) from None
         if t.tzinfo is not None:
-            t = t.astimezone(dt.timezone.utc).replace(tzinfo=None)
+            t = t.astimezone(dt.UTC).replace(tzinfo=None)
         d = t - epoch
         ns[i] = (d.days * 86400 + d.seconds) * 10**9 + d.microseconds * 1000
     return Clock(ns, present, pattern)

@@ -20,9 +20,8 @@ from types import TracebackType
 from typing import TYPE_CHECKING
 
 from .. import params as params_mod
-from ..dataset import check_not_input
 from ..errors import FswlogError, InputError
-from ..outputs import atomic_path, check_output
+from ..outputs import atomic_path, check_not_input, check_output
 from ..parallel import Jobs, map_files
 from .compare import variants
 from .layout import blueprint
@@ -167,7 +166,7 @@ def save(paths: Sequence[PathLike], out: PathLike, *, meta: str | None = None,
     ParameterError, InputError
         As :func:`~fswlog.view.preparation.prepare`.
     """
-    check_not_input(out, list(paths))
+    check_not_input(out, [*paths, meta])
     with RrdStream(out, force=force, recording_id=recording_id) as rrd:
         _prepare_files(paths, meta=meta, overrides=overrides, compare=compare, mode=mode,
                        engine=engine, jobs=jobs, progress=progress,
