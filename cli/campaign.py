@@ -13,6 +13,7 @@ from ._common import (
     jobs_option,
     map_option,
     note,
+    scheduler_option,
     set_option,
     with_calibration,
 )
@@ -27,9 +28,10 @@ from ._common import (
 @map_option
 @click.option("--no-view", is_flag=True, help="Skip the Rerun recording.")
 @jobs_option
+@scheduler_option
 @click.option("--force", is_flag=True, help="Overwrite files from an earlier run in OUT_DIR.")
 @handle_errors
-def campaign(folder, out_dir, calibration, overrides, mapping, no_view, jobs, force):
+def campaign(folder, out_dir, calibration, overrides, mapping, no_view, jobs, scheduler, force):
     """Run the whole pipeline over FOLDER (e.g. sample_logs): ingest every raw log with
     its experiment file, replay the twin (and the controller on closed-loop welds), print
     the RMSPE report and write OUT_DIR/rmspe.{json,md,csv} and OUT_DIR/campaign.rrd."""
@@ -38,7 +40,7 @@ def campaign(folder, out_dir, calibration, overrides, mapping, no_view, jobs, fo
 
     overrides = with_calibration(calibration, overrides)
     res = lib.run(folder, out_dir, overrides=overrides, force=force, view=not no_view,
-                  progress=note, jobs=jobs, mapping=mapping)
+                  progress=note, jobs=jobs, scheduler=scheduler, mapping=mapping)
     for e in res.errors:
         click.echo(f"error: {e}", err=True)
     if res.report is not None:

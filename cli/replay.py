@@ -18,6 +18,7 @@ from ._common import (
     jobs_option,
     map_option,
     meta_option,
+    scheduler_option,
     set_option,
     with_calibration,
 )
@@ -53,10 +54,11 @@ if TYPE_CHECKING:
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
               show_default=True, help="Report format on stdout.")
 @jobs_option
+@scheduler_option
 @force_option
 @handle_errors
-def replay(files, output, meta, mapping, calibration, overrides, resample, mode, do_verify, tolerance,
-           engine, fmt, jobs, force):
+def replay(files, output, meta, mapping, calibration, overrides, resample, mode, do_verify,
+           tolerance, engine, fmt, jobs, scheduler, force):
     """Replay the digital twin (and the L1 controller) step-exact over FILES.
 
     Each FILE is an MCAP weld log (or a raw log with its experiment file). Parameters
@@ -67,6 +69,7 @@ def replay(files, output, meta, mapping, calibration, overrides, resample, mode,
     replayed block by block, so memory does not grow with the log.
     """
     from fswlog.errors import FswlogError
+    from fswlog.parallel import open_workers
     from fswlog.replay import replay_file, replay_files
 
     if not output and not do_verify:
@@ -81,8 +84,9 @@ def replay(files, output, meta, mapping, calibration, overrides, resample, mode,
     else:
         if output:
             os.makedirs(output, exist_ok=True)
-        outcomes = replay_files(list(files), output, jobs=jobs, progress=ProgressBar(),
-                                **kwargs)
+        with open_workers(jobs, scheduler=scheduler) as workers:
+            outcomes = replay_files(list(files), output, jobs=workers,
+                                    progress=ProgressBar(), **kwargs)
     failed = 0
     verify_failed = None
     infos = []

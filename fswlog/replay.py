@@ -40,7 +40,7 @@ from .io.suffixes import is_mcap, log_stem
 from .mcap import FSWLOG_SCHEMAS, ChannelInfo, McapContents, ScanHooks, Writer, scan
 from .model import stability
 from .outputs import atomic_output, check_unique_outputs
-from .parallel import map_ordered
+from .parallel import Jobs, Progress, map_files
 from .signals import (
     CONTROLLER_REQUIRED,
     LOG_SIGNALS,
@@ -857,22 +857,19 @@ def _replay_one(item: tuple[str, str | None], **kwargs: Any) -> ReplayOutcome | 
         return err
 
 
-def replay_files(files: list[str], out_dir: str | None, *, jobs: int | None = 0,
-                 progress: Any = None, **kwargs: Any) -> list[ReplayOutcome | FswlogError]:
-    """Replay several files on *jobs* processes (0 = one per core) into *out_dir* as
-    ``<stem>.replay.mcap``; results (or each file's error) in input order."""
+def replay_files(files: list[str], out_dir: str | None, *, jobs: Jobs = 0,
+                 progress: Progress | None = None,
+                 **kwargs: Any) -> list[ReplayOutcome | FswlogError]:
+    """Replay several files on *jobs* (a worker count, 0 = one per core, or a running
+    :class:`fswlog.parallel.Workers` such as a Dask cluster) into *out_dir* as
+    ``<stem>.replay.mcap``; results (or each file's error) in input order. *progress*
+    is called as each file finishes (:data:`fswlog.parallel.Progress`)."""
     items: list[tuple[str, str | None]] = [
         (f, None if out_dir is None else os.path.join(out_dir, log_stem(f) + ".replay.mcap"))
         for f in files]
     check_unique_outputs((f, o) for f, o in items if o)
-    done = [0]
-
-    def finished(i: int, _r: Any) -> None:
-        done[0] += 1
-        if progress is not None:
-            progress(done[0], len(items), items[i][0])
-
-    return map_ordered(partial(_replay_one, **kwargs), items, jobs=jobs, on_done=finished)
+    return map_files(partial(_replay_one, **kwargs), items, jobs, progress,
+                     name=lambda item, _r: item[0])
 
 
 __all__ = [

@@ -74,3 +74,20 @@ def test_a_campaign_over_a_campaign_output_skips_the_report_table(welds, tmp_pat
     cli_ok("campaign", welds, "-o", out, "--no-view", "-j", "1")
     r = cli_ok("campaign", out, "-o", tmp_path / "again", "--no-view", "-j", "1")
     assert f"skipped {out / 'rmspe.csv'}: an fswlog report table" in r.stderr
+
+
+def test_an_unreachable_scheduler_is_one_error_line_and_no_output(welds, tmp_path,
+                                                                  monkeypatch):
+    import socket
+
+    from tests.helpers import one_error_line
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    monkeypatch.setenv("FSWLOG_SCHEDULER", f"tcp://127.0.0.1:{port}")  # the option's default
+    out = tmp_path / "out"
+    r = cli("campaign", welds, "-o", out, "--no-view")
+    assert r.exit_code == 1
+    assert "cannot reach the Dask scheduler at tcp://127.0.0.1:" in one_error_line(r)
+    assert not out.exists()
