@@ -97,3 +97,21 @@ def test_mapping_page_names_every_command_with_a_map_option():
     part = (REPO / "docs" / "mapping.md").read_text(encoding="utf-8").split(
         "## Where fswlog finds it", 1)[1].split("\n## ", 1)[0]
     assert {c for c in have if f"`fswlog {c}`" in part} == have
+
+
+def test_every_function_the_equation_table_names_exists():
+    import importlib
+
+    page = (REPO / "docs" / "architecture.md").read_text(encoding="utf-8")
+    table = page.split("## Where each spec equation lives", 1)[1].split("\n## ", 1)[0]
+    names = re.findall(r"`(fswlog\.[A-Za-z0-9_.]+)`", table)
+    assert len(names) >= 20
+    for dotted in names:
+        module, _, attr = dotted.rpartition(".")
+        assert hasattr(importlib.import_module(module), attr), dotted
+    # each spec equation once: the scalar §3 functions are defined in one module only
+    for fn in ("theta_at", "yield_stress_at", "contact_shear_stress_at", "idle_torque_at",
+               "observer_step", "l1_step"):
+        defs = [p for p in (REPO / "fswlog").rglob("*.py")
+                if re.search(rf"^def {fn}\(", p.read_text(encoding="utf-8"), flags=re.M)]
+        assert len(defs) == 1, (fn, defs)
