@@ -11,7 +11,8 @@ from fswlog import __version__
 
 # name -> (module, function, one-line help)
 COMMANDS: dict[str, tuple[str, str, str]] = {
-    "ingest": ("ingest", "ingest", "Convert a raw weld log (CSV, Parquet, MAT, MF4, TDMS) to MCAP."),
+    "ingest": ("ingest", "ingest",
+               "Convert a raw weld log (CSV, Parquet, MAT, MF4, TDMS) to MCAP."),
     "info": ("info", "info", "Show channels, sample counts, rates, gaps and metadata."),
     "inspect": ("inspect", "inspect", "Preview what fswlog detects in a raw log (for a MAP file)."),
     "export": ("export", "export", "Export every channel on the base clock to CSV/Parquet."),

@@ -140,7 +140,8 @@ def report() -> None:
 @click.option("--kelvin", is_flag=True,
               help="RMSPE relative to T + 273.15 K instead of T in °C (eq. A1, the paper).")
 @handle_errors
-def rmspe_cmd(paths, fmt, window, jobs, scheduler, mapping, calibration, overrides, plot_dir, kelvin, **text):
+def rmspe_cmd(paths, fmt, window, jobs, scheduler, mapping, calibration, overrides, plot_dir,
+              kelvin, **text):
     """RMSPE (eq. A1) and the error statistics of T̂ − T per experiment, over the weld
     phase at the thermocouple's native samples, with a campaign summary."""
     from fswlog import report as lib
@@ -157,7 +158,8 @@ def rmspe_cmd(paths, fmt, window, jobs, scheduler, mapping, calibration, overrid
 @report.command("steps")
 @_common_options
 @handle_errors
-def steps_cmd(paths, fmt, window, jobs, scheduler, mapping, calibration, overrides, plot_dir, **text):
+def steps_cmd(paths, fmt, window, jobs, scheduler, mapping, calibration, overrides, plot_dir,
+              **text):
     """Step responses of the step-response welds: per n_set step the steady states of T
     and T̂, the steady-state error, settling times and delays. In a folder,
     closed-loop welds are skipped."""
@@ -167,7 +169,8 @@ def steps_cmd(paths, fmt, window, jobs, scheduler, mapping, calibration, overrid
     overrides = with_calibration(calibration, overrides)
     with open_workers(jobs, scheduler=scheduler) as workers:
         rep = lib.steps(paths, window=window, overrides=overrides, plot=bool(plot_dir),
-                        progress=ProgressBar(), on_result=_on_result(fmt), jobs=workers, mapping=mapping)
+                        progress=ProgressBar(), on_result=_on_result(fmt), jobs=workers,
+                        mapping=mapping)
     _finish(rep, fmt, plot_dir, text)
 
 
@@ -177,7 +180,8 @@ def steps_cmd(paths, fmt, window, jobs, scheduler, mapping, calibration, overrid
               show_default=True, metavar="SECONDS",
               help="Time after the controller switches on that the deviations leave out.")
 @handle_errors
-def control_cmd(paths, fmt, window, jobs, scheduler, mapping, calibration, overrides, plot_dir, settle_s, **text):
+def control_cmd(paths, fmt, window, jobs, scheduler, mapping, calibration, overrides, plot_dir,
+                settle_s, **text):
     """Control performance of the closed-loop welds: T − T_set and T̂ − T_set after
     activation and settling, n_set undershoot, saturation, oscillation, T_corr. Uses the
     logged n_set and T̂ where logged, else the replay's; an open-loop log with a set

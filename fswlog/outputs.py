@@ -242,5 +242,6 @@ def remove_stale_parts(folder: str) -> list[str]:
     return removed
 
 
-__all__ = ["check_not_input", "check_output", "check_unique_outputs", "atomic_path", "atomic_output", "AtomicPath",
+__all__ = ["check_not_input", "check_output", "check_unique_outputs", "atomic_path",
+           "atomic_output", "AtomicPath",
            "AtomicOutput", "remove_stale_parts"]

@@ -216,7 +216,8 @@ class _Plan:
         last = self.keep[-1]
         if last.end != pos or last.verified:
             return
-        self.res.dropped.append(f"record at byte {last.offset}: the record before the damaged one (opcode "
+        self.res.dropped.append(f"record at byte {last.offset}: the record before the "
+                                f"damaged one (opcode "
                                 f"0x{last.opcode:02x}), its length may be what is damaged: "
                                 "not kept")
         self.unverified = [(i, w) for i, w in self.unverified if i != len(self.keep) - 1]

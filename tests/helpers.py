@@ -202,8 +202,8 @@ class RealWeld:
         lines.append(delimiter.join(REAL_HEADERS[c] for c in names))
         for k in range(self.n):
             t = self.stamp(k, form)
-            row = [num(t) if form in ("seconds", "epoch_s") else t, num(self.torque[k]), num(self.speed[k]),
-                   num(self.force_kn[k])]
+            row = [num(t) if form in ("seconds", "epoch_s") else t, num(self.torque[k]),
+                   num(self.speed[k]), num(self.force_kn[k])]
             if with_tc:
                 row.append(num(self.temp.get(k, "")))
             lines.append(delimiter.join(row))
@@ -214,8 +214,11 @@ class RealWeld:
         """The thermocouple logger's own file: 10 Hz with dropouts, its own time header,
         ``;`` and a decimal comma."""
         lines = ["Logger:;TC-08 °C", "Zeitstempel;TC1 [°C]"]
-        lines += [f"{self.stamp(k, form).replace('.', ',') if form == 'seconds' else self.stamp(k, form)};"
-                  f"{self.temp[k].replace('.', ',')}" for k in self.tc_rows]
+        def stamp(k: int) -> str:
+            s = self.stamp(k, form)
+            return s.replace(".", ",") if form == "seconds" else s
+
+        lines += [f"{stamp(k)};{self.temp[k].replace('.', ',')}" for k in self.tc_rows]
         path.write_bytes(("\n".join(lines) + "\n").encode(encoding))
         return path
 

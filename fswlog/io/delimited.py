@@ -147,7 +147,8 @@ def _decode_error(path: str, raw: bytes, start: int, what: str) -> InputError:
                       path=path, where=f"line {line}")
 
 
-def decode_text(path: str, raw: bytes, encoding: str | None = None) -> tuple[bytes, str, str | None]:
+def decode_text(path: str, raw: bytes,
+                encoding: str | None = None) -> tuple[bytes, str, str | None]:
     """*raw* as UTF-8 bytes (line numbers unchanged), the encoding it was read in, and a
     note when that was not UTF-8.
 

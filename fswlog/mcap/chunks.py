@@ -43,7 +43,8 @@ def decompress(compression: str, raw: bytes, uncompressed_size: int, where: str,
                file_size: int) -> bytes:
     """The records of a chunk compressed with *compression* (``""``, ``zstd``, ``lz4``),
     decompressed as a bounded stream: never more than the declared *uncompressed_size*
-    (itself capped by :func:`fswlog.limits.decompression_limit` of *file_size*) plus one byte is produced.
+    (itself capped by :func:`fswlog.limits.decompression_limit` of *file_size*) plus one
+    byte is produced.
 
     Raises
     ------

@@ -31,7 +31,8 @@ SUMMARY_OPCODES = frozenset({Opcode.SCHEMA, Opcode.CHANNEL, Opcode.CHUNK_INDEX,
 #: A Footer record: opcode, length, summary_start, summary_offset_start, summary_crc.
 FOOTER_SIZE = RECORD_HEADER_SIZE + 20
 
-__all__ = ["FOOTER_SIZE", "MAGIC", "SUMMARY_OPCODES", "Footer", "Opcode", "RawRecord", "RecordWalker",
+__all__ = ["FOOTER_SIZE", "MAGIC", "SUMMARY_OPCODES", "Footer", "Opcode", "RawRecord",
+           "RecordWalker",
            "iter_records", "parse", "iter_buffer_records", "read_footer"]
 
 

@@ -448,7 +448,7 @@ def _statistics(st: _State, fl: _Fields, where: str) -> None:
     got = (n_msg, n_sch, n_ch, n_att, n_meta, n_chunk, t0, t1)
     names = ("message_count", "schema_count", "channel_count", "attachment_count",
              "metadata_count", "chunk_count", "message_start_time", "message_end_time")
-    for name, g, w in zip(names, got, want):
+    for name, g, w in zip(names, got, want, strict=True):
         if g != w:
             raise McapError(f"statistics {name} is {g}, the file holds {w}", where=where)
     if counts and {c: n for c, n in counts.items() if n} != st.channel_counts:

@@ -8,10 +8,10 @@ import math
 
 import numpy as np
 import pytest
-from tests.helpers import cli_ok
-from tests.test_vectors import _load, assert_close
 
 from fswlog.io import read_table
+from tests.helpers import cli_ok
+from tests.test_vectors import _load, assert_close
 
 
 def _cell(x: float, empty_nan: bool) -> str:

@@ -226,7 +226,8 @@ def test_time_format_and_csv_keys():
                            "files": {"TC.csv": {"offset_s": 0.42}}})
     assert m.time_format == "epoch_ms" and m.units == {"axial_force_n": "kN"}
     assert m.encoding == "cp1252" and m.header_line == 5 and m.offsets_s == {"TC.csv": 0.42}
-    assert mapping_from_dict({"units": {"time_s": "%d.%m.%Y %H:%M"}}).time_format == "%d.%m.%Y %H:%M"
+    pattern = "%d.%m.%Y %H:%M"
+    assert mapping_from_dict({"units": {"time_s": pattern}}).time_format == pattern
     with pytest.raises(ParameterError, match=r"\[units\] time_s"):
         mapping_from_dict({"units": {"time_s": "furlongs"}})
 

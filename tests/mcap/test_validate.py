@@ -106,7 +106,7 @@ def test_inflated_statistics_count_does_not_allocate(tmp_path):
     raw = bytearray(fswlog_file())
     s_start, _so, _crc = footer(bytes(raw))
     foot_at = len(raw) - 8 - 29
-    for off, op, n in record_offsets(bytes(raw)):
+    for off, op, _n in record_offsets(bytes(raw)):
         if op == Opcode.STATISTICS:
             struct.pack_into("<Q", raw, off + 9 + 46 + 2, 1 << 40)  # first channel's count
             struct.pack_into("<Q", raw, off + 9, 1 << 41)  # total message count

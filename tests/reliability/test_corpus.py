@@ -34,6 +34,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from fswlog import dataset
 from tests.reliability.builders import (
     TWIN_HEADER,
     assert_nothing_left,
@@ -50,8 +52,6 @@ from tests.reliability.builders import (
     weld_columns,
     write,
 )
-
-from fswlog import dataset
 
 pytestmark = pytest.mark.filterwarnings("ignore::fswlog.errors.FswlogWarning")
 

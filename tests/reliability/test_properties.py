@@ -45,7 +45,6 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
-from tests.reliability.builders import cli, csv_text, weld_columns
 
 from fswlog import dataset, engine, mcap, params, replay, schema
 from fswlog.errors import FswlogError, FswlogWarning
@@ -53,6 +52,7 @@ from fswlog.io import read_table
 from fswlog.model import spindle, torque
 from fswlog.params import ALLOY_TABLE, Experiment, ExperimentInfo, Material, Tool, Twin
 from fswlog.signals import LOG_SIGNALS, MAGNITUDE_SIGNALS
+from tests.reliability.builders import cli, csv_text, weld_columns
 
 RAW = Path(__file__).resolve().parent.parent / "data" / "raw"
 FIXTURE_HEALTH = [HealthCheck.function_scoped_fixture, HealthCheck.too_slow]
