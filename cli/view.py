@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
 
 import click
 
@@ -16,6 +17,17 @@ from ._common import (
     note,
     set_option,
 )
+
+if TYPE_CHECKING:  # pragma: no cover
+    from fswlog.view import PreparedLog
+
+
+def _describe(prepared: list[PreparedLog]) -> None:
+    """One line per log on stdout; what a long log's recording left out on stderr."""
+    for p in prepared:
+        echo(p.describe())
+        for line in p.reduced:
+            note(f"/{p.root}: {line}")
 
 
 @click.command()
@@ -40,18 +52,30 @@ from ._common import (
 @click.option("--mode", type=click.Choice(["auto", "off", "closed_loop", "shadow"]),
               default="auto", show_default=True,
               help="Controller replay mode; a mode other than auto always replays.")
+@click.option("--signals", multiple=True, metavar="NAME[,NAME]",
+              help="In a long log: also record these signals at full rate (canonical names "
+                   "or entities, e.g. l1_sigma_hat_rpm or controller/sigma_hat). "
+                   "Repeatable.")
+@click.option("--window", metavar="START:END",
+              help="In a long log: record every sample of every signal between these "
+                   "times [s], e.g. 120:180.")
+@click.option("--all", "everything", is_flag=True,
+              help="Record every sample of every signal, also of a long log.")
 @jobs_option
 @force_option
 @handle_errors
 def view(paths: tuple[str, ...], save_path: str | None, spawn: bool, serve: bool, web: bool,
          port: int | None, web_port: int | None, meta: str | None, overrides: tuple[str, ...],
-         compare: tuple[str, ...], mode: str, jobs: int, force: bool) -> None:
+         compare: tuple[str, ...], mode: str, signals: tuple[str, ...], window: str | None,
+         everything: bool, jobs: int, force: bool) -> None:
     """Show weld logs and their replays on Rerun timelines with a ready layout.
 
     FILE... are MCAP weld logs (replayed or not) or raw logs. A log without replay
     outputs is replayed on the fly; with --set a stored replay is recomputed. Several
     files make one recording with a tab per experiment. Choose one of --save, --spawn
-    or --serve.
+    or --serve. A log longer than 600 000 rows records its main signals at full rate
+    and the rest as step changes or min/max envelopes (the output says which);
+    --signals, --window and --all record more.
     """
     chosen = [name for name, on in (("--save", save_path), ("--spawn", spawn),
                                      ("--serve", serve)) if on]
@@ -67,25 +91,26 @@ def view(paths: tuple[str, ...], save_path: str | None, spawn: bool, serve: bool
     from fswlog import view as lib
 
     replay_mode = None if mode == "auto" else mode
+    detail = lib.Detail(signals=lib.parse_signals(signals),
+                        window=lib.parse_window(window) if window else None,
+                        everything=everything)
     if save_path:
         prepared = lib.save(paths, save_path, meta=meta, overrides=overrides,
                             compare=compare or None, mode=replay_mode, force=force, jobs=jobs,
-                            progress=ProgressBar())
-        for p in prepared:
-            echo(p.describe())
+                            progress=ProgressBar(), detail=detail)
+        _describe(prepared)
         echo(f"wrote {save_path}")
     elif spawn:
         prepared = lib.spawn(paths, meta=meta, overrides=overrides, compare=compare or None,
-                             mode=replay_mode, port=port or 9876)
-        for p in prepared:
-            echo(p.describe())
+                             mode=replay_mode, port=port or 9876, detail=detail)
+        _describe(prepared)
         echo("sent to the viewer")
     else:
         rec, uri, prepared = lib.serve(paths, meta=meta, overrides=overrides,
                                        compare=compare or None, mode=replay_mode,
-                                       grpc_port=port, web=web, web_port=web_port)
-        for p in prepared:
-            echo(p.describe())
+                                       grpc_port=port, web=web, web_port=web_port,
+                                       detail=detail)
+        _describe(prepared)
         echo(f"serving on {uri}; connect a viewer with: rerun {uri}")
         if web:
             echo(f"web viewer on http://localhost:{web_port or 9090}")

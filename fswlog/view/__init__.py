@@ -2,7 +2,8 @@
 
 Every canonical signal of a log and every replay output goes to Rerun with
 ``send_columns`` on two timelines, ``weld_time`` (a duration) and ``sample`` (the
-base-clock row); a multi-rate signal keeps its native samples. Several files make ONE
+base-clock row); a multi-rate signal keeps its native samples. A long weld records its
+main signals at full rate and the rest reduced (:mod:`~fswlog.view.detail`). Several files make ONE
 recording with a tab per experiment; the blueprint travels inside the recording (in an
 ``.rrd`` file it is a separate blueprint store next to the recording store).
 
@@ -16,6 +17,8 @@ One module per concern:
   plain arrays and strings, so files can be prepared in a process pool;
 - :mod:`~fswlog.view.preparation` — a weld log and its replays as a :class:`PreparedLog`
   (:func:`prepare`, :func:`prepare_file`);
+- :mod:`~fswlog.view.detail` — what a long weld's recording keeps at full rate
+  (:class:`Detail`, :func:`reduce`: main signals, step changes, min/max envelopes);
 - :mod:`~fswlog.view.documents` — the ``info`` and ``parameters`` markdown documents;
 - :mod:`~fswlog.view.recording` — prepared logs into one ``rr.RecordingStream``
   (:func:`build_recording`, :func:`log_prepared`);
@@ -28,6 +31,7 @@ Rerun is imported only where a stream or blueprint is made.
 from __future__ import annotations
 
 from .compare import Variant, parse_compare
+from .detail import SHORT_ROWS, Detail, parse_signals, parse_window, reduce
 from .layout import blueprint, experiment_layout
 from .paths import (
     APPLICATION_ID,
@@ -59,6 +63,11 @@ __all__ = [
     "Series",
     "Event",
     "Variant",
+    "Detail",
+    "SHORT_ROWS",
+    "parse_signals",
+    "parse_window",
+    "reduce",
     "PreparedLog",
     "sanitise",
     "entity_path",

@@ -28,6 +28,7 @@ from ..errors import FswlogError, FswlogWarning, warn
 from ..phases import Phases
 from ..signals import LOG_SIGNALS, REPLAY_SIGNALS, Signal
 from .compare import CompareSpec, Variant, variants
+from .detail import Detail, reduce
 from .documents import info_markdown, parameters_markdown
 from .paths import TEMPERATURE_ERROR, TEMPERATURE_SET_PARAM, entity_leaf, experiment_root
 from .records import Event, PreparedLog, ReplaySource, Series
@@ -183,7 +184,8 @@ def _events(log: WeldLog, phases: Phases | None, replay: dict[str, np.ndarray] |
 
 
 def prepare(log: WeldLog, *, overrides: Sequence[str] = (), compare: CompareSpec = None,
-            mode: str | None = None, engine: str = "compiled") -> PreparedLog:
+            mode: str | None = None, engine: str = "compiled",
+            detail: Detail = Detail()) -> PreparedLog:
     """Everything to show of one weld log, as a :class:`PreparedLog`.
 
     The stored replay is used as it is unless *overrides* (``section.key=value``) or a
@@ -191,7 +193,9 @@ def prepare(log: WeldLog, *, overrides: Sequence[str] = (), compare: CompareSpec
     :func:`fswlog.replay.replay_log`. If the automatic replay cannot run the controller
     (no set point), the twin is replayed alone; if the twin cannot run either, the logged
     signals are shown alone (both with a warning). Each *compare* variant is a further
-    replay with its parameter set, logged with the variant's suffix.
+    replay with its parameter set, logged with the variant's suffix. A long log's series
+    are reduced as *detail* says (:func:`fswlog.view.detail.reduce`); what was left out
+    is in the notes.
 
     *log* itself is not modified.
 
@@ -237,9 +241,11 @@ def prepare(log: WeldLog, *, overrides: Sequence[str] = (), compare: CompareSpec
         notes += [f"{var.assignment}: {n}" for n in vnotes]
         series += [s for s in _replay_series(log, vrep or {}, var, i)
                    if PANEL_BY_KEY[s.panel].place == "main"]
+    kept, reduced = reduce(series, log.n_rows, detail)
+    notes += reduced
     phases = _detect_phases(log) if log.n_rows >= 2 else None
     return PreparedLog(
-        root=root, title=title, path=log.path, n_rows=log.n_rows, series=tuple(series),
+        root=root, title=title, path=log.path, n_rows=log.n_rows, series=kept,
         events=tuple(_events(log, phases, replay, rmode)),
         info_md=info_markdown(log, root, source=source, mode=rmode, notes=notes,
                               phases=phases, variants=compared, overrides=overrides),
@@ -247,14 +253,16 @@ def prepare(log: WeldLog, *, overrides: Sequence[str] = (), compare: CompareSpec
         replay_source=source, replay_mode=rmode, variants=compared,
         weld_window=None if phases is None else (float(phases.weld[0]),
                                                  float(phases.weld[1])),
-        notes=tuple(notes))
+        notes=tuple(notes), reduced=reduced)
 
 
 def prepare_file(path: str | os.PathLike[str], *, meta: str | None = None,
                  overrides: Sequence[str] = (), compare: CompareSpec = None,
-                 mode: str | None = None, engine: str = "compiled") -> PreparedLog:
+                 mode: str | None = None, engine: str = "compiled",
+                 detail: Detail = Detail()) -> PreparedLog:
     """Load *path* (MCAP or a raw log, :func:`fswlog.dataset.load`) and :func:`prepare`
     it. A plain top-level function with picklable arguments and result, for a process
     pool."""
     log = load(path, meta=meta)
-    return prepare(log, overrides=overrides, compare=compare, mode=mode, engine=engine)
+    return prepare(log, overrides=overrides, compare=compare, mode=mode, engine=engine,
+                   detail=detail)

@@ -1,15 +1,16 @@
-"""Prepared logs into one Rerun recording stream, with the default blueprint, no sink yet.
+"""Prepared logs into one Rerun recording stream, with the default blueprint; a sink is
+attached by the caller (before the data, to stream it; or after, to receive the buffer).
 
-Every series goes to Rerun with ``send_columns`` (one call per entity, never a
-per-sample ``log``) on two timelines, ``weld_time`` (a duration, ``round(time_s · 1e9)``
-nanoseconds) and ``sample`` (the base-clock row); its style, the experiment's ``info``
-and ``parameters`` documents are static; ``events`` is a text log on both timelines.
+Every series goes to Rerun with ``send_columns`` (one call per entity and slice of
+:data:`SEND_ROWS` samples, never a per-sample ``log``) on two timelines, ``weld_time`` (a
+duration, ``round(time_s · 1e9)`` nanoseconds) and ``sample`` (the base-clock row); its
+style, the experiment's ``info`` and ``parameters`` documents are static; ``events`` is a text log on both timelines.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -17,6 +18,7 @@ import numpy as np
 from ..dataset import WeldLog
 from ..errors import InputError
 from .compare import CompareSpec
+from .detail import Detail
 from .layout import blueprint
 from .paths import APPLICATION_ID, SAMPLE_TIMELINE, TIME_TIMELINE
 from .preparation import prepare
@@ -39,28 +41,34 @@ def _unique_roots(prepared: Sequence[PreparedLog]) -> list[PreparedLog]:
     return out
 
 
+#: Samples per ``send_columns`` call: a long series goes in slices, so the Arrow copies
+#: Rerun makes of one call stay small.
+SEND_ROWS = 1 << 18
+
+
 def _send_series(rec: rr.RecordingStream, root: str, s: Series) -> None:
-    """Send *s* under */root* in one ``send_columns`` call (two when some samples lie
-    before the log's first row: those go on ``weld_time`` only), and its style."""
+    """Send *s* under */root* with ``send_columns``, in slices of :data:`SEND_ROWS`
+    samples (samples before the log's first row go on ``weld_time`` only), and its
+    style."""
     import rerun as rr
 
     path = f"/{root}/{s.leaf}"
     if not len(s.values):
         return
-    ns = np.round(s.time_s * 1e9).astype(np.int64).astype("timedelta64[ns]")
     inside = s.rows >= 0
-    if inside.all():
+    before = np.flatnonzero(~inside)
+    if len(before):  # samples before the log's first row have no row: weld_time only
+        ns = np.round(s.time_s[before] * 1e9).astype(np.int64).astype("timedelta64[ns]")
+        rec.send_columns(path, indexes=[rr.TimeColumn(TIME_TIMELINE, duration=ns)],
+                         columns=rr.Scalars.columns(scalars=s.values[before]))
+    rows = np.flatnonzero(inside) if len(before) else None
+    n = len(s.values) if rows is None else len(rows)
+    for lo in range(0, n, SEND_ROWS):
+        sel = slice(lo, lo + SEND_ROWS) if rows is None else rows[lo:lo + SEND_ROWS]
+        ns = np.round(s.time_s[sel] * 1e9).astype(np.int64).astype("timedelta64[ns]")
         rec.send_columns(path, indexes=[rr.TimeColumn(TIME_TIMELINE, duration=ns),
-                                        rr.TimeColumn(SAMPLE_TIMELINE, sequence=s.rows)],
-                         columns=rr.Scalars.columns(scalars=s.values))
-    else:  # samples before the log's first row have no row: weld_time only
-        if inside.any():
-            rec.send_columns(path, indexes=[
-                rr.TimeColumn(TIME_TIMELINE, duration=ns[inside]),
-                rr.TimeColumn(SAMPLE_TIMELINE, sequence=s.rows[inside])],
-                columns=rr.Scalars.columns(scalars=s.values[inside]))
-        rec.send_columns(path, indexes=[rr.TimeColumn(TIME_TIMELINE, duration=ns[~inside])],
-                         columns=rr.Scalars.columns(scalars=s.values[~inside]))
+                                        rr.TimeColumn(SAMPLE_TIMELINE, sequence=s.rows[sel])],
+                         columns=rr.Scalars.columns(scalars=s.values[sel]))
     style: rr.SeriesPoints | rr.SeriesLines
     if s.kind == "points":
         style = rr.SeriesPoints(names=[s.name], colors=[s.colour], markers=["circle"],
@@ -94,9 +102,12 @@ def log_prepared(rec: rr.RecordingStream, p: PreparedLog) -> None:
 def record(logs: Iterable[WeldLog | PreparedLog], *, compare: CompareSpec = None,
            overrides: Sequence[str] = (), mode: str | None = None, engine: str = "compiled",
            recording_id: str | None = None,
-           send_blueprint: bool = True) -> tuple[rr.RecordingStream, list[PreparedLog]]:
+           send_blueprint: bool = True, detail: Detail = Detail(),
+           sink: Callable[[rr.RecordingStream], object] | None = None,
+           ) -> tuple[rr.RecordingStream, list[PreparedLog]]:
     """:func:`build_recording`, also returning the prepared logs with the roots they
-    were logged under.
+    were logged under. *sink* (e.g. ``lambda rec: rec.save(path)``) is attached before
+    anything is sent, so the data streams to it instead of being buffered.
 
     Raises
     ------
@@ -106,13 +117,16 @@ def record(logs: Iterable[WeldLog | PreparedLog], *, compare: CompareSpec = None
     import rerun as rr
 
     prepared = [x if isinstance(x, PreparedLog) else
-                prepare(x, overrides=overrides, compare=compare, mode=mode, engine=engine)
+                prepare(x, overrides=overrides, compare=compare, mode=mode, engine=engine,
+                        detail=detail)
                 for x in logs]
     if not prepared:
         raise InputError("no weld log to show")
     prepared = _unique_roots(prepared)
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
     rec.set_log_time_enabled(False)
+    if sink is not None:
+        sink(rec)
     rec.send_recording_name("fswlog view: " + ", ".join(p.title for p in prepared))
     for p in prepared:
         log_prepared(rec, p)
@@ -124,11 +138,12 @@ def record(logs: Iterable[WeldLog | PreparedLog], *, compare: CompareSpec = None
 def build_recording(logs: Iterable[WeldLog | PreparedLog], *, compare: CompareSpec = None,
                     overrides: Sequence[str] = (), mode: str | None = None,
                     engine: str = "compiled", recording_id: str | None = None,
-                    send_blueprint: bool = True) -> rr.RecordingStream:
+                    send_blueprint: bool = True,
+                    detail: Detail = Detail()) -> rr.RecordingStream:
     """One Rerun recording of *logs*, with the default blueprint, and no sink yet.
 
     A :class:`WeldLog` is prepared here (:func:`~fswlog.view.preparation.prepare` with
-    *compare*, *overrides*, *mode*); a :class:`PreparedLog` is logged as it is. The
+    *compare*, *overrides*, *mode*, *detail*); a :class:`PreparedLog` is logged as it is. The
     stream buffers everything in memory until a sink is attached
     (:func:`~fswlog.view.sinks.write_rrd`, ``rec.spawn()``, ``rec.serve_grpc()``), which
     receives the buffer; nothing is shown or written before. Experiments with the same
@@ -136,5 +151,5 @@ def build_recording(logs: Iterable[WeldLog | PreparedLog], *, compare: CompareSp
     """
     rec, _prepared = record(logs, compare=compare, overrides=overrides, mode=mode,
                             engine=engine, recording_id=recording_id,
-                            send_blueprint=send_blueprint)
+                            send_blueprint=send_blueprint, detail=detail)
     return rec

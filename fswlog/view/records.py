@@ -110,7 +110,10 @@ class PreparedLog:
     weld_window
         (start, end) of the weld phase, if found. [s]
     notes
-        What the preparation fell back to (shown in ``info``).
+        What the preparation fell back to or left out (shown in ``info``).
+    reduced
+        What a long log's recording leaves out and how to get it
+        (:func:`fswlog.view.detail.reduce`); empty when every sample is recorded.
     """
 
     root: str
@@ -126,6 +129,7 @@ class PreparedLog:
     variants: tuple[Variant, ...] = ()
     weld_window: tuple[float, float] | None = None
     notes: tuple[str, ...] = ()
+    reduced: tuple[str, ...] = ()
 
     def leaves(self) -> list[str]:
         """The entity leaves of :attr:`series`, in order."""

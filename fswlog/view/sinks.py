@@ -20,6 +20,7 @@ from ..errors import FswlogError, InputError
 from ..outputs import atomic_path, check_output
 from ..parallel import map_ordered
 from .compare import variants
+from .detail import Detail
 from .preparation import prepare_file
 from .recording import record
 from .records import PreparedLog
@@ -47,16 +48,22 @@ def write_rrd(rec: rr.RecordingStream, out: PathLike, *, force: bool = False) ->
     # rerun creates the temporary file itself; it is renamed over *out* at the end
     with atomic_path(out, force=force) as tmp:
         rec.save(tmp)
-        rec.flush()
-        rec.disconnect()
-        if not os.path.exists(tmp):
-            raise FswlogError("Rerun wrote nothing: logging is disabled (environment "
-                              "variable RERUN=off?)", path=os.fspath(out))
+        _close(rec, tmp, out)
+
+
+def _close(rec: rr.RecordingStream, tmp: PathLike, out: PathLike) -> None:
+    """Flush *rec* into its file sink *tmp* and close it (the footer is written)."""
+    rec.flush()
+    rec.disconnect()
+    if not os.path.exists(tmp):
+        raise FswlogError("Rerun wrote nothing: logging is disabled (environment "
+                          "variable RERUN=off?)", path=os.fspath(out))
 
 
 def _prepare_files(paths: Sequence[PathLike], *, meta: str | None, overrides: Sequence[str],
                    compare: str | Sequence[str] | None, mode: str | None, engine: str,
-                   jobs: int | None, progress: Progress | None) -> list[PreparedLog]:
+                   jobs: int | None, progress: Progress | None,
+                   detail: Detail) -> list[PreparedLog]:
     """:func:`~fswlog.view.preparation.prepare_file` of each path, on *jobs* worker processes,
     in input order. Bad *compare* and *overrides* fail here, before any replay."""
     if not paths:
@@ -73,7 +80,7 @@ def _prepare_files(paths: Sequence[PathLike], *, meta: str | None, overrides: Se
             progress(done, len(paths), str(paths[i]))
 
     return map_ordered(partial(prepare_file, meta=meta, overrides=overrides,
-                               compare=compared, mode=mode, engine=engine),
+                               compare=compared, mode=mode, engine=engine, detail=detail),
                        list(paths), jobs=jobs, on_done=finished)
 
 
@@ -81,10 +88,11 @@ def save(paths: Sequence[PathLike], out: PathLike, *, meta: str | None = None,
          overrides: Sequence[str] = (), compare: str | Sequence[str] | None = None,
          mode: str | None = None, engine: str = "compiled", force: bool = False,
          recording_id: str | None = None, jobs: int | None = 1,
-         progress: Progress | None = None) -> list[PreparedLog]:
+         progress: Progress | None = None, detail: Detail = Detail()) -> list[PreparedLog]:
     """Prepare *paths* (on *jobs* worker processes; 0 = one per core), build one
     recording and write it to *out* (``.rrd``), headless. Returns the prepared logs
-    (with the roots they were logged under).
+    (with the roots they were logged under). A long log is recorded as *detail* says
+    (:mod:`fswlog.view.detail`); ``PreparedLog.reduced`` says what was left out.
 
     Raises
     ------
@@ -96,20 +104,24 @@ def save(paths: Sequence[PathLike], out: PathLike, *, meta: str | None = None,
     check_not_input(out, list(paths))
     check_output(out, force=force)  # before the replays, not after
     prepared = _prepare_files(paths, meta=meta, overrides=overrides, compare=compare,
-                              mode=mode, engine=engine, jobs=jobs, progress=progress)
-    rec, prepared = record(prepared, recording_id=recording_id)
-    write_rrd(rec, out, force=force)
+                              mode=mode, engine=engine, jobs=jobs, progress=progress,
+                              detail=detail)
+    with atomic_path(out, force=force) as tmp:  # the data streams into the file
+        rec, prepared = record(prepared, recording_id=recording_id,
+                               sink=lambda r: r.save(tmp))
+        _close(rec, tmp, out)
     return prepared
 
 
 def spawn(paths: Sequence[PathLike], *, meta: str | None = None,
           overrides: Sequence[str] = (), compare: str | Sequence[str] | None = None,
           mode: str | None = None, engine: str = "compiled",
-          port: int = 9876) -> list[PreparedLog]:
+          port: int = 9876, detail: Detail = Detail()) -> list[PreparedLog]:
     """Prepare *paths* and show them in a Rerun viewer started for them on *port* (needs
     a screen); the data is sent and the stream closed, the viewer keeps running."""
     prepared = _prepare_files(paths, meta=meta, overrides=overrides, compare=compare,
-                              mode=mode, engine=engine, jobs=1, progress=None)
+                              mode=mode, engine=engine, jobs=1, progress=None,
+                              detail=detail)
     rec, prepared = record(prepared)
     rec.spawn(port=port, connect=True)
     rec.flush()
@@ -131,7 +143,7 @@ def serve(paths: Sequence[PathLike], *, meta: str | None = None,
           overrides: Sequence[str] = (), compare: str | Sequence[str] | None = None,
           mode: str | None = None, engine: str = "compiled", grpc_port: int | None = None,
           web: bool = False, web_port: int | None = None,
-          open_browser: bool = False
+          open_browser: bool = False, detail: Detail = Detail()
           ) -> tuple[rr.RecordingStream, str, list[PreparedLog]]:
     """Prepare *paths* and serve the recording over gRPC (``rec.serve_grpc``, port
     *grpc_port*, default 9876); with *web* also host the web viewer
@@ -152,7 +164,8 @@ def serve(paths: Sequence[PathLike], *, meta: str | None = None,
     if web:
         _port_free(web_port or 9090)
     prepared = _prepare_files(paths, meta=meta, overrides=overrides, compare=compare,
-                              mode=mode, engine=engine, jobs=1, progress=None)
+                              mode=mode, engine=engine, jobs=1, progress=None,
+                              detail=detail)
     rec, prepared = record(prepared)
     uri = rec.serve_grpc(grpc_port=grpc_port)
     if web:

@@ -112,3 +112,29 @@ def test_spawn_and_serve_call_the_library(monkeypatch, tmp_path):
     assert r.exit_code == 0, r.output
     assert "connect a viewer with: rerun rerun+http://127.0.0.1:9999/proxy" in r.stdout
     assert calls["serve"][1]["grpc_port"] == 9999 and calls["disconnected"]
+
+
+def test_long_log_says_what_was_left_out_and_how_to_get_it(monkeypatch, tmp_path):
+    from fswlog.view import detail
+
+    monkeypatch.setattr(detail, "SHORT_ROWS", 5)  # canonical.csv (20 rows) counts as long
+    monkeypatch.setattr(detail, "ENVELOPE_BINS", 2)
+    out = tmp_path / "c.rrd"
+    r = run("view", CANONICAL, "--save", out, "-j", "1")
+    assert r.exit_code == 0, r.output
+    left = [x for x in r.stderr.splitlines() if x.startswith("/canonical: ")]
+    assert any("min/max envelope" in x and "torque/acceleration" in x for x in left)
+    assert any("--signals" in x and "--window" in x and "--all" in x for x in left)
+    r = run("view", CANONICAL, "--save", out, "-j", "1", "--force",
+            "--signals", "acceleration_torque_nm", "--window", "0:0.05")
+    assert r.exit_code == 0, r.output
+    assert "torque/acceleration" not in r.stderr and "0–0.05 s" in r.stderr
+    r = run("view", CANONICAL, "--save", out, "-j", "1", "--force", "--all")
+    assert r.exit_code == 0, r.output
+    assert "envelope" not in r.stderr
+    line = one_error_line(run("view", CANONICAL, "--save", tmp_path / "x.rrd",
+                              "--signals", "nope"))
+    assert "--signals 'nope': not a signal" in line
+    line = one_error_line(run("view", CANONICAL, "--save", tmp_path / "x.rrd",
+                              "--window", "9"))
+    assert "--window '9'" in line and not (tmp_path / "x.rrd").exists()

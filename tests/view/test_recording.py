@@ -143,3 +143,20 @@ def test_rerun_mcap_convert_decodes_the_weld_samples(tmp_path):
     tc = msgs["/weld/temperature_c"]
     assert [m["time_s"] for m in tc] == list(t)
     assert same([np.nan if m["temperature_c"] is None else m["temperature_c"] for m in tc], v)
+
+
+def test_a_long_series_goes_in_slices_sample_for_sample(monkeypatch, tmp_path):
+    from fswlog.view import recording
+
+    log = hand_log()
+    whole, sliced = tmp_path / "whole.rrd", tmp_path / "sliced.rrd"
+    view.write_rrd(view.build_recording([log]), whole)
+    monkeypatch.setattr(recording, "SEND_ROWS", 7)
+    view.write_rrd(view.build_recording([log]), sliced)
+    a, b = scalars(whole), scalars(sliced)
+    assert a.keys() == b.keys()
+    for ent in a:
+        for col in ("weld_time", "sample", "values"):
+            assert same(a[ent][col], b[ent][col]), (ent, col)
+    tc = b["/hand/temperature/measured"]
+    assert tc["sample"][0] == -1  # the sample before the log: weld_time only

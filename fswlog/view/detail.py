@@ -1,0 +1,193 @@
+"""How much of a long weld goes into a recording: the main signals at full rate, the rest
+reduced, everything on request.
+
+A **short** weld (at most :data:`SHORT_ROWS` base-clock rows: 10 minutes at 1 kHz) keeps
+every sample of every entity. In a longer one, by default,
+
+- the main signals (:data:`MAIN_LEAVES`: T, T̂, T̂ − T, n, M_s, M̂_s, F_z, and their
+  ``--compare`` variants) keep every sample;
+- a step series (set points, flags) keeps the samples where its value changes and its
+  last one: drawn as a staircase, that is the same line;
+- every other series becomes a min/max envelope: per bin of rows, the sample with the
+  smallest and the one with the largest value (at their own times and rows), about
+  :data:`ENVELOPE_BINS` bins per series.
+
+:class:`Detail` asks for more: named signals at full rate (``--signals``), every sample
+inside a time window (``--window A:B``), or everything (``--all``). :func:`reduce` applies
+it to a prepared log's series and says what was left out.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..signals import LOG_SIGNALS, REPLAY_SIGNALS
+from .paths import TEMPERATURE_ERROR, entity_leaf
+from .records import Series
+
+#: A log of at most this many base-clock rows is short: every sample is recorded.
+SHORT_ROWS = 600_000
+
+#: Entity leaves recorded at full rate in a long log (the main views' measured and
+#: replayed signals).
+MAIN_LEAVES: frozenset[str] = frozenset({
+    "temperature/measured", "temperature/twin", "temperature/error", "speed/actual",
+    "torque/measured", "torque/model", "force/actual",
+})
+
+#: Bins of a min/max envelope (two samples each).
+ENVELOPE_BINS = 4000
+
+#: Canonical name → entity leaf of every signal a recording can hold.
+LEAF_OF: dict[str, str] = {s.name: entity_leaf(s)
+                           for s in (*LOG_SIGNALS[1:], *REPLAY_SIGNALS[1:], TEMPERATURE_ERROR)}
+
+
+@dataclass(frozen=True, slots=True)
+class Detail:
+    """What to record at full rate beyond the defaults.
+
+    Attributes
+    ----------
+    signals
+        Entity leaves (``controller/sigma_hat``) recorded at full rate.
+    window
+        (start, end): every sample of every series in this time range is kept. [s]
+    everything
+        Record every sample of every series (``--all``).
+    """
+
+    signals: frozenset[str] = frozenset()
+    window: tuple[float, float] | None = None
+    everything: bool = False
+
+
+def parse_signals(names: Sequence[str]) -> frozenset[str]:
+    """``--signals`` values (canonical names or entity leaves, comma-separated) as entity
+    leaves.
+
+    Raises
+    ------
+    ParameterError
+        A name that is neither.
+    """
+    leaves = set(LEAF_OF.values())
+    out: set[str] = set()
+    for text in names:
+        for name in filter(None, (x.strip() for x in text.split(","))):
+            leaf = LEAF_OF.get(name, name)
+            if leaf not in leaves:
+                raise ParameterError(f"--signals {name!r}: not a signal; use a canonical name "
+                                     "(l1_sigma_hat_rpm) or an entity (controller/sigma_hat)")
+            out.add(leaf)
+    return frozenset(out)
+
+
+def parse_window(text: str) -> tuple[float, float]:
+    """``--window A:B`` (seconds of ``weld_time``) as (A, B). [s]
+
+    Raises
+    ------
+    ParameterError
+        Not two numbers with A < B.
+    """
+    a, sep, b = text.partition(":")
+    try:
+        if not sep:
+            raise ValueError
+        lo, hi = float(a), float(b)
+    except ValueError:
+        raise ParameterError(f"--window {text!r}: expected START:END in seconds, e.g. "
+                             "120:180") from None
+    if not lo < hi:
+        raise ParameterError(f"--window {text!r}: START must be before END")
+    return lo, hi
+
+
+def change_indices(values: np.ndarray) -> np.ndarray:
+    """Indices where *values* differ from the sample before (NaN equal to NaN), with the
+    first and the last sample: the samples a staircase is drawn through."""
+    v = np.asarray(values, dtype=np.float64)
+    if len(v) <= 2:
+        return np.arange(len(v))
+    nan = np.isnan(v)
+    changed = (v[1:] != v[:-1]) & ~(nan[1:] & nan[:-1])
+    keep = np.flatnonzero(changed) + 1
+    return np.unique(np.concatenate(([0], keep, [len(v) - 1])))
+
+
+def envelope_indices(values: np.ndarray, bins: int = ENVELOPE_BINS) -> np.ndarray:
+    """Per bin of ``ceil(len / bins)`` samples, the index of its smallest and of its
+    largest finite value (a bin of NaN only keeps its first sample), with the first and
+    the last sample; sorted."""
+    v = np.asarray(values, dtype=np.float64)
+    n = len(v)
+    width = -(-n // bins) if n else 1
+    if width <= 1:
+        return np.arange(n)
+    pad = -n % width
+    grid = np.concatenate((v, np.full(pad, np.nan))).reshape(-1, width)
+    finite = np.isfinite(grid)
+    any_finite = finite.any(axis=1)
+    lo = np.where(finite, grid, np.inf).argmin(axis=1)
+    hi = np.where(finite, grid, -np.inf).argmax(axis=1)
+    base = np.arange(grid.shape[0]) * width
+    picked = np.concatenate((base + np.where(any_finite, lo, 0),
+                             base + np.where(any_finite, hi, 0), [0, n - 1]))
+    return np.unique(picked[picked < n])
+
+
+def _main(s: Series) -> bool:
+    """A main-view signal, or a ``--compare`` variant of one."""
+    base = LEAF_OF.get(s.signal, s.leaf)
+    return base in MAIN_LEAVES
+
+
+def _take(s: Series, idx: np.ndarray) -> Series:
+    return dataclasses.replace(s, time_s=s.time_s[idx], rows=s.rows[idx], values=s.values[idx])
+
+
+def reduce(series: Sequence[Series], n_rows: int,
+           detail: Detail = Detail()) -> tuple[tuple[Series, ...], tuple[str, ...]]:
+    """*series* as recorded under *detail*, and one note per kind of reduction (empty
+    when every sample is kept): a short log (≤ :data:`SHORT_ROWS` rows) or
+    ``detail.everything`` keeps everything; else see the module text."""
+    if detail.everything or n_rows <= SHORT_ROWS:
+        return tuple(series), ()
+    out: list[Series] = []
+    steps: list[str] = []
+    envelopes: list[str] = []
+    for s in series:
+        if _main(s) or s.leaf in detail.signals or len(s.values) <= 2 * ENVELOPE_BINS:
+            out.append(s)
+            continue
+        idx = (change_indices(s.values) if s.step
+               else envelope_indices(s.values, ENVELOPE_BINS))
+        if detail.window is not None:
+            lo, hi = detail.window
+            inside = np.flatnonzero((s.time_s >= lo) & (s.time_s <= hi))
+            idx = np.union1d(idx, inside)
+        if len(idx) == len(s.values):
+            out.append(s)
+            continue
+        (steps if s.step else envelopes).append(s.leaf)
+        out.append(_take(s, idx))
+    notes = []
+    where = (f" (every sample inside {detail.window[0]:g}–{detail.window[1]:g} s)"
+             if detail.window is not None else "")
+    if steps:
+        notes.append(f"step series recorded at their changes only (drawn the same){where}: "
+                     + ", ".join(steps))
+    if envelopes:
+        notes.append(f"recorded as a min/max envelope of {ENVELOPE_BINS} bins{where}: "
+                     + ", ".join(envelopes))
+    if notes:
+        notes.append(f"a log longer than {SHORT_ROWS} rows keeps every sample of the main "
+                     "signals only; get the rest at full rate with --signals NAME[,NAME], "
+                     "--window START:END or --all")
+    return tuple(out), tuple(notes)
