@@ -15,7 +15,9 @@ from typing import Any, TextIO, TypeVar
 
 import click
 
+from fswlog import progress
 from fswlog.errors import FswlogError, FswlogWarning
+from fswlog.progress import FileBar
 
 #: Exit codes: 0 ok, 1 bad input or parameters (or the system refused a read or write:
 #: disk full, read-only folder), 2 usage error (click), 3 verification failed,
@@ -40,6 +42,7 @@ def handle_errors(func: Callable[..., Any]) -> Callable[..., Any]:
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        progress.enable()  # bars on long work, drawn on a terminal only
         warnings.showwarning = _show_warning
         warnings.simplefilter("default")
         try:
@@ -154,33 +157,6 @@ def jobs_option(func: F) -> F:
                           "The results are the same either way.")(func)
 
 
-class ProgressBar:
-    """Progress on stderr: a bar redrawn in place on a terminal, one line per file
-    otherwise (logs, CI)."""
-
-    def __init__(self, label: str = "") -> None:
-        self.label = label
-        self.tty = sys.stderr.isatty()
-        self._drawn = False
-
-    def __call__(self, i: int, n: int, path: str) -> None:
-        if n <= 1:
-            return
-        name = os.path.basename(str(path))
-        if not self.tty:
-            click.echo(f"[{i}/{n}] {name} …", err=True)
-            return
-        width = 30
-        done = int(width * i / n)
-        sys.stderr.write(f"\r{self.label}[{'#' * done}{'.' * (width - done)}] {i}/{n} "
-                         f"{name[:40]:<40}")
-        sys.stderr.flush()
-        self._drawn = True
-        if i == n:
-            self.close()
-
-    def close(self) -> None:
-        if self._drawn:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
-            self._drawn = False
+#: The multi-file progress callback of the commands (``--jobs``): a tqdm bar on a
+#: terminal, one line per file otherwise.
+ProgressBar = FileBar

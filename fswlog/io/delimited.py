@@ -29,6 +29,7 @@ import codecs
 import csv
 import gzip
 import io
+import os
 import re
 import zlib
 from collections.abc import Iterator, Sequence
@@ -39,6 +40,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.csv as pacsv
 
+from ..progress import task as progress_task
 from ..errors import InputError
 from ..signals import LOG_BY_NAME, TWIN_REQUIRED
 from ..units import parse_header
@@ -515,7 +517,8 @@ class _Lines:
 
 def parse_body(path: str, raw: bytes, preamble: Preamble, dialect: Dialect, ncols: int,
                as_string: set[int], lines: _Lines) -> pa.Table:
-    """Parse the data lines with pyarrow: columns in *as_string* as text, the others as
+    """Parse the data lines with pyarrow's streaming CSV reader (``pyarrow.csv.open_csv``,
+    batch by batch, with a progress bar): columns in *as_string* as text, the others as
     float64. A float column that fails to parse is added to *as_string* and the parse
     repeated, so :func:`number_columns` can name the bad cell.
 
@@ -530,9 +533,10 @@ def parse_body(path: str, raw: bytes, preamble: Preamble, dialect: Dialect, ncol
     while True:
         types = {names[i]: (pa.string() if i in as_string else pa.float64())
                  for i in range(ncols)}
+        source = pa.BufferReader(body)
         try:
-            return pacsv.read_csv(
-                pa.BufferReader(body),
+            reader = pacsv.open_csv(
+                source,
                 read_options=pacsv.ReadOptions(column_names=names, block_size=CSV_BLOCK_BYTES),
                 parse_options=pacsv.ParseOptions(delimiter=dialect.delimiter,
                                                  newlines_in_values=lines.quoted),
@@ -540,6 +544,14 @@ def parse_body(path: str, raw: bytes, preamble: Preamble, dialect: Dialect, ncol
                     column_types=types, null_values=[""], strings_can_be_null=True,
                     quoted_strings_can_be_null=True, decimal_point=dialect.decimal),
             )
+            batches = []
+            with progress_task(f"parsing {os.path.basename(path)}", body.size) as bar:
+                done = 0
+                for batch in reader:
+                    batches.append(batch)
+                    bar.update(source.tell() - done)
+                    done = source.tell()
+            return pa.Table.from_batches(batches, schema=reader.schema)
         except pa.ArrowInvalid as err:
             msg = str(err)
             m = re.search(r"In CSV column #(\d+): CSV conversion error to double", msg)

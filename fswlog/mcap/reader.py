@@ -21,6 +21,7 @@ from typing import IO, TypeVar
 import numpy as np
 from mcap.records import Attachment, Channel, Metadata, Schema
 
+from ..progress import task as progress_task
 from ..errors import McapError, warn
 from .chunks import chunk_data
 from .decode import (
@@ -206,18 +207,22 @@ class _Scan:
             self.pool = ThreadPoolExecutor(self.workers, thread_name_prefix="fswlog-mcap-read")
         try:
             walker = iter_records(self.f, self.size)
-            for rec in walker:
-                self.record(rec)
-                if self.stopped():
-                    return None
-                if self.saw_footer:
-                    end = rec.end
-                    self.closing_magic(end)
-                    break
-            else:
-                end = walker.pos
-                if walker.tail[:8] != MAGIC or len(walker.tail) < 9:
-                    self.truncated_at = end  # the records end without a closing magic
+            done = 0
+            with progress_task(f"reading {os.path.basename(self.path)}", self.size) as bar:
+                for rec in walker:
+                    self.record(rec)
+                    bar.update(rec.end - done)
+                    done = rec.end
+                    if self.stopped():
+                        return None
+                    if self.saw_footer:
+                        end = rec.end
+                        self.closing_magic(end)
+                        break
+                else:
+                    end = walker.pos
+                    if walker.tail[:8] != MAGIC or len(walker.tail) < 9:
+                        self.truncated_at = end  # the records end without a closing magic
             self.drain()
             if self.stopped():
                 return None

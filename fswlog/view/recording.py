@@ -17,6 +17,8 @@ import numpy as np
 
 from ..dataset import WeldLog
 from ..errors import InputError
+from ..progress import Task
+from ..progress import task as progress_task
 from .compare import CompareSpec
 from .detail import Detail
 from .layout import blueprint
@@ -80,12 +82,15 @@ def _send_series(rec: rr.RecordingStream, root: str, s: Series) -> None:
     rec.log(path, style, static=True)
 
 
-def log_prepared(rec: rr.RecordingStream, p: PreparedLog) -> None:
-    """Send one prepared weld to *rec*: series, styles, events, documents."""
+def log_prepared(rec: rr.RecordingStream, p: PreparedLog, bar: Task | None = None) -> None:
+    """Send one prepared weld to *rec*: series, styles, events, documents; *bar* counts
+    the samples sent."""
     import rerun as rr
 
     for s in p.series:
         _send_series(rec, p.root, s)
+        if bar is not None:
+            bar.update(len(s.values))
     if p.events:
         ns = np.round(np.array([e.time_s for e in p.events]) * 1e9).astype(np.int64)
         rec.send_columns(f"/{p.root}/events", indexes=[
@@ -128,8 +133,10 @@ def record(logs: Iterable[WeldLog | PreparedLog], *, compare: CompareSpec = None
     if sink is not None:
         sink(rec)
     rec.send_recording_name("fswlog view: " + ", ".join(p.title for p in prepared))
-    for p in prepared:
-        log_prepared(rec, p)
+    total = sum(len(s.values) for p in prepared for s in p.series)
+    with progress_task("sending to Rerun", total, unit="sample") as bar:
+        for p in prepared:
+            log_prepared(rec, p, bar)
     if send_blueprint:
         rec.send_blueprint(blueprint(prepared), make_active=True, make_default=True)
     return rec, prepared
