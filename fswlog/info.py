@@ -108,22 +108,146 @@ class FileInfo:
         }
 
 
+class _Clock:
+    """The :class:`Timing` of one channel, gathered block by block: the first and last
+    time, the count, every step's value with its count (for the exact median), the
+    largest step and where it starts. ``ok`` turns false on what only the whole column
+    answers exactly (blocks out of log-time order, a NaN time, time_s in some blocks
+    only)."""
+
+    #: Pending steps merged into the value counts once they exceed this many.
+    MERGE = 1 << 20
+
+    def __init__(self, by_time_s: bool) -> None:
+        self.by_time_s = by_time_s
+        self.ok = True
+        self.n = 0
+        self.first = self.last = 0.0
+        self.last_log_ns: int | None = None
+        self.values = np.empty(0)
+        self.counts = np.empty(0, dtype=np.int64)
+        self.pending: list[np.ndarray] = []
+        self.npending = 0
+        self.max_step = -np.inf
+        self.max_at = 0.0
+
+    def add(self, t: np.ndarray, log_ns: np.ndarray) -> None:
+        if not len(t):
+            return
+        if (np.isnan(t).any() or np.any(log_ns[1:] < log_ns[:-1])
+                or (self.last_log_ns is not None and int(log_ns[0]) < self.last_log_ns)):
+            self.ok = False
+            return
+        self.last_log_ns = int(log_ns[-1])
+        if self.n == 0:
+            self.first = float(t[0])
+            d = np.diff(t)
+            starts = t[:-1]
+        else:
+            d = np.diff(t, prepend=self.last)
+            starts = np.concatenate(([self.last], t[:-1]))
+        self.n += len(t)
+        self.last = float(t[-1])
+        if len(d):
+            i = int(np.argmax(d))
+            if d[i] > self.max_step:  # the first largest step is kept
+                self.max_step, self.max_at = float(d[i]), float(starts[i])
+            self.pending.append(d)
+            self.npending += len(d)
+            if self.npending > max(self.MERGE, len(self.values)):
+                self.merge()
+
+    def merge(self) -> None:
+        if not self.pending:
+            return
+        vals, counts = np.unique(np.concatenate(self.pending), return_counts=True)
+        both = np.concatenate((self.values, vals))
+        self.values, inverse = np.unique(both, return_inverse=True)
+        self.counts = np.bincount(inverse, weights=np.concatenate((self.counts, counts)),
+                                  minlength=len(self.values)).astype(np.int64)
+        self.pending, self.npending = [], 0
+
+    def _order_stat(self, k: int) -> float:
+        """The k-th smallest step (0-based)."""
+        return float(self.values[int(np.searchsorted(np.cumsum(self.counts), k, "right"))])
+
+    def timing(self) -> Timing:
+        """:meth:`Timing.of` of the whole column, exactly."""
+        n = self.n
+        if n == 0:
+            return Timing(0)
+        if n < 2:
+            return Timing(n, self.first, self.last, self.last - self.first)
+        self.merge()
+        m = n - 1  # steps
+        lo, hi = self._order_stat((m - 1) // 2), self._order_stat(m // 2)
+        med = float(np.mean(np.array([lo, hi]))) if m % 2 == 0 else hi
+        gaps = int(self.counts[self.values > 1.5 * med].sum())
+        return Timing(n, self.first, self.last, self.last - self.first, med,
+                      (1.0 / med) if med > 0 else None, gaps, self.max_step, self.max_at)
+
+
+class _InfoHooks(mcap.ScanHooks):
+    """Per channel: its clock and field names, without keeping the columns."""
+
+    def __init__(self) -> None:
+        self.clocks: dict[str, _Clock] = {}
+        self.fields: dict[str, list[str]] = {}
+        self.exact = True
+
+    def block(self, topic: str, columns: dict[str, np.ndarray]) -> None:
+        names = self.fields.setdefault(topic, [])
+        names += [k for k in columns if k not in names and k != "log_time_ns"]
+        has_time = "time_s" in columns
+        clock = self.clocks.setdefault(topic, _Clock(has_time))
+        if clock.by_time_s != has_time:
+            clock.ok = False
+        log_ns = columns["log_time_ns"]
+        t = columns["time_s"] if has_time else log_ns.astype(np.float64) / 1e9
+        clock.add(np.asarray(t, dtype=np.float64), log_ns)
+        if not clock.ok:
+            self.exact = False
+            self.stop()
+
+    def text(self, topic: str, log_time_ns: int, values: list[str]) -> None:
+        clock = self.clocks.setdefault(topic, _Clock(False))
+        self.fields.setdefault(topic, [])
+        clock.add(np.array([log_time_ns / 1e9]), np.array([log_time_ns], dtype=np.uint64))
+        if not clock.ok:
+            self.exact = False
+            self.stop()
+
+
+def _timings(p: str) -> tuple[mcap.McapContents, dict[str, tuple[Timing, tuple[str, ...]]]]:
+    """The file's contents (without columns) and, per decoded channel, its timing and
+    fields: streamed block by block (constant memory); a file whose blocks need the
+    whole column (out of order, NaN times) is read whole instead."""
+    hooks = _InfoHooks()
+    c = mcap.scan(p, hooks)
+    if c is not None and hooks.exact:
+        return c, {topic: (clock.timing(), tuple(hooks.fields[topic]))
+                   for topic, clock in hooks.clocks.items() if clock.n}
+    c = mcap.read(p)
+    out = {}
+    for topic, cols in c.columns.items():
+        t = cols.get("time_s")
+        if t is None:
+            t = cols["log_time_ns"].astype(np.float64) / 1e9
+        out[topic] = (Timing.of(t), tuple(k for k in cols if k not in ("log_time_ns",)))
+    return c, out
+
+
 def file_info(path: str | os.PathLike[str]) -> FileInfo:
     """What an MCAP file holds (any MCAP; fswlog channels in detail)."""
     p = os.fspath(path)
-    c = mcap.read(p)
+    c, timings = _timings(p)
     channels = []
     for ch in sorted(c.channels.values(), key=lambda x: x.id):
-        cols = c.columns.get(ch.topic)
         timing: Timing | None = None
         fields: tuple[str, ...] = ()
         undecoded: int | None = None
-        if cols is not None:
-            t = cols.get("time_s")
-            if t is None:
-                t = cols["log_time_ns"].astype(np.float64) / 1e9
-            timing = Timing.of(t)
-            fields = tuple(k for k in cols if k not in ("log_time_ns",))
+        if ch.topic in timings:
+            timing, fields = timings[ch.topic]
         elif ch.topic in c.unknown:
             undecoded = c.unknown[ch.topic]
         columns = json.loads(ch.metadata["columns"]) if "columns" in ch.metadata else None

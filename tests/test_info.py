@@ -64,3 +64,21 @@ def test_inspect_is_a_typed_record(tmp_path):
     assert weld.timing is not None and weld.timing.samples == 1000 and weld.timing.gaps == 1
     assert weld.fields == ("time_s", "spindle_torque_nm") and weld.role == "base"
     assert fi.as_dict() == describe(p)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_timing_gathered_block_by_block_equals_the_whole_column(seed):
+    from fswlog.info import Timing, _Clock
+
+    rng = np.random.default_rng(seed)
+    t = np.cumsum(rng.choice([0.001, 0.001, 0.002, 0.0015, 0.05], size=5001 + seed))
+    t[2000:2003] = t[1999]  # repeated times: zero steps
+    clock = _Clock(True)
+    clock.MERGE = 300  # merge the step counts often
+    for a, b in zip(range(0, len(t), 777), range(777, len(t) + 777, 777), strict=True):
+        clock.add(t[a:b], np.arange(a, min(b, len(t)), dtype=np.uint64))
+    assert clock.ok and clock.timing() == Timing.of(t)
+    late = _Clock(True)
+    late.add(t[10:20], np.arange(10, 20, dtype=np.uint64))
+    late.add(t[:10], np.arange(10, dtype=np.uint64))  # out of log-time order
+    assert not late.ok
