@@ -20,7 +20,13 @@ Measures, through the public library and the installed ``fswlog`` entry point on
 5. the numba cache: first-call time of the kernel in two fresh processes sharing a fresh
    ``NUMBA_CACHE_DIR`` (the second must compile nothing), and the same with the CLI;
 6. a profile (cProfile + an RSS/stack sampler, ``benchmarks/profile_cli.py``) of each
-   end-to-end command on the largest log, for the diagnosis.
+   end-to-end command on the largest log, for the diagnosis;
+7. at scale (``--only scale`` runs it alone and rewrites only its BENCHMARKS.md section,
+   between ``<!-- scale:begin -->`` and ``<!-- scale:end -->``): every command on the
+   1 M and the largest log with its comparator measured in the same run — the pandas
+   parse of the same CSV, ``cp`` of replay's input and output — bytes per sample, peak
+   RSS per size (flat memory), ``view --save`` with the defaults, a one-weld campaign.
+   ``benchmarks/layout.py`` measures the MCAP layout options of a replayed file.
 
 Writes the raw results as JSON and a Markdown report (machine, command, a table of every
 figure with its target and met/missed, the profiles). A hand-written block between
@@ -1162,6 +1168,160 @@ def write_markdown(results: dict[str, Any], out: Path) -> None:
 # --- main ---------------------------------------------------------------------------------
 
 
+SCALE_BEGIN = "<!-- scale:begin -->"
+SCALE_END = "<!-- scale:end -->"
+
+#: pandas' C parser on the same CSV, timed inside the process (the comparator of target 1).
+_PANDAS = ("import sys, time, pandas as pd; t0 = time.perf_counter(); "
+           "df = pd.read_csv(sys.argv[1]); print(time.perf_counter() - t0, len(df))")
+
+
+def _secs(doc: dict[str, Any]) -> float:
+    return float(doc.get("elapsed_s", doc["wall_s"]))
+
+
+def bench_scale(sizes: tuple[int, ...], data: Data, tmp: Path) -> dict[str, Any]:
+    """Issue #14's figures, each next to its comparator in the same run: the three commands
+    of the end to end vs the pandas parse of the same CSV, a campaign of that one weld,
+    replay vs ``cp`` of its input and output, bytes per sample written, peak RSS of every
+    command at each size (flat memory: the largest size vs 1 M), and ``view --save``
+    with the defaults (peak RSS, ``.rrd`` bytes per sample)."""
+    res: dict[str, Any] = {}
+    big = [n for n in sizes if n >= 1_000_000] or [max(sizes)]
+    for n in big:
+        d = tmp / f"scale_{n}"
+        d.mkdir()
+        csv_path, _toml = gen.write_weld_files(n, d, cols=data.cols(n))
+        mcap_path, rep = d / f"bench_{n}.mcap", d / f"bench_{n}.replay.mcap"
+        doc: dict[str, Any] = {"n": n, "csv_bytes": csv_path.stat().st_size, "commands": {}}
+        pd_run = run_timed([sys.executable, "-c", _PANDAS, csv_path], cwd=d, workdir=tmp)
+        doc["pandas"] = public(pd_run)
+        doc["pandas_parse_s"] = (float(pd_run["_stdout"].split()[0]) if pd_run["ok"]
+                                 else None)
+        steps = (("ingest", [FSWLOG, "ingest", csv_path, "-o", mcap_path, "--force"]),
+                 ("replay", [FSWLOG, "replay", mcap_path, "-o", rep, "--force"]),
+                 ("report", [FSWLOG, "report", "rmspe", rep]),
+                 ("info", [FSWLOG, "info", rep]),
+                 ("export", [FSWLOG, "export", rep, "-o", d / "out.parquet", "--force"]),
+                 ("view", [FSWLOG, "view", rep, "--save", d / "out.rrd", "--force"]))
+        for name, cmd in steps:
+            out = run_timed(cmd, cwd=d, workdir=tmp)
+            doc["commands"][name] = public(out)
+            progress(f"scale n={n:>9,} {name}: {_secs(out):.2f} s, "
+                     f"{out.get('max_rss_kb', 0) / 1024:.0f} MiB"
+                     + ("" if out["ok"] else f" FAILED {out['stderr_tail'][-200:]}"))
+        cp = [run_timed(["cp", src, d / f"copy{i}"], workdir=tmp)
+              for i, src in enumerate((mcap_path, rep))]
+        doc["cp_input_output_s"] = sum(c["wall_s"] for c in cp)  # finer than time -v
+        doc["mcap_bytes"] = mcap_path.stat().st_size if mcap_path.exists() else None
+        doc["replay_bytes"] = rep.stat().st_size if rep.exists() else None
+        rrd = d / "out.rrd"
+        doc["rrd_bytes"] = rrd.stat().st_size if rrd.exists() else None
+        if n == max(big):
+            camp_in = d / "campaign_in"
+            camp_in.mkdir()
+            for p in (csv_path, _toml):
+                os.link(p, camp_in / p.name)
+            out = run_timed([FSWLOG, "campaign", camp_in, "-o", d / "campaign_out"], cwd=d,
+                            workdir=tmp)
+            doc["campaign"] = public(out)
+            progress(f"scale n={n:>9,} campaign: {_secs(out):.2f} s")
+        res[str(n)] = doc
+        subprocess.run(["rm", "-rf", str(d)], check=False)
+    return res
+
+
+def scale_targets(scale: dict[str, Any]) -> list[dict[str, Any]]:
+    """Issue #14's targets from :func:`bench_scale`, with the ratio each is judged by."""
+    rows: list[dict[str, Any]] = []
+    if not scale:
+        return rows
+    sizes = sorted(int(k) for k in scale)
+    top = scale[str(sizes[-1])]
+    n = top["n"]
+    c = top["commands"]
+
+    def add(figure: str, value: str, target: str, met: bool | None) -> None:
+        rows.append({"figure": figure, "value": value, "target": target, "met": met})
+
+    pd_s = top.get("pandas_parse_s")
+    e2e = sum(_secs(c[k]) for k in ("ingest", "replay", "report"))
+    if pd_s:
+        add(f"1 end to end ingest + replay + report rmspe, {_fmt_n(n)} samples",
+            f"{e2e:.1f} s = {e2e / pd_s:.1f}× pandas.read_csv ({pd_s:.2f} s)", "≤ 3×",
+            e2e / pd_s <= 3)
+        if "campaign" in top:
+            cs = _secs(top["campaign"])
+            add(f"1 campaign of that one weld (ingest, replay, report, view), {_fmt_n(n)}",
+                f"{cs:.1f} s = {cs / pd_s:.1f}× pandas", "≤ 2×", cs / pd_s <= 2)
+    cp_s = max(top["cp_input_output_s"], 1e-3)
+    rs = _secs(c["replay"])
+    add(f"2 replay vs cp of its input and output, {_fmt_n(n)}",
+        f"{rs:.1f} s = {rs / cp_s:.1f}× cp ({cp_s:.2f} s)", "≤ 4×", rs / cp_s <= 4)
+    if top.get("replay_bytes"):
+        b = top["replay_bytes"] / n
+        add(f"2 replay output bytes per sample, {_fmt_n(n)}", f"{b:.0f} B/sample", "≤ 100",
+            b <= 100)
+    if len(sizes) >= 2 and sizes[0] >= 1_000_000:
+        low = scale[str(sizes[0])]["commands"]
+        for k in ("ingest", "replay", "report", "export", "view", "info"):
+            a, b = low[k].get("max_rss_kb"), c[k].get("max_rss_kb")
+            if a and b:
+                add(f"3 flat memory: {k} peak RSS {_fmt_n(n)} / {_fmt_n(sizes[0])}",
+                    f"{b / 1024:.0f} / {a / 1024:.0f} MiB = {b / a:.2f}×", "≤ 1.2×",
+                    b / a <= 1.2)
+    v = c["view"]
+    if v.get("max_rss_kb"):
+        add(f"4 view --save peak RSS, {_fmt_n(n)}", f"{v['max_rss_kb'] / 2**20:.2f} GiB",
+            "≤ 1.5 GiB", v["max_rss_kb"] <= 1.5 * 2**20)
+    if top.get("rrd_bytes"):
+        b = top["rrd_bytes"] / n
+        add(f"4 view .rrd bytes per sample, {_fmt_n(n)}", f"{b:.0f} B/sample", "≤ 200",
+            b <= 200)
+    return rows
+
+
+def scale_markdown(results: dict[str, Any]) -> str:
+    """The "Performance at scale" section of BENCHMARKS.md, between its markers."""
+    meta, scale = results["meta"], results.get("scale") or {}
+    mach = meta["machine"]
+    L = [SCALE_BEGIN, "## Performance at scale (issue #14)", "",
+         f"- Date: {meta['date']}; command: `{meta['command']}`",
+         f"- Machine: {mach['cpu']}, {mach['logical_cpus']} logical cores; RAM "
+         f"{mach['ram_bytes'] / 2**30:.1f} GiB; {mach['platform']}",
+         "- One run of each command under `/usr/bin/time -v` as a user runs it (a new "
+         "process each); the comparators (pandas.read_csv of the same CSV inside one "
+         "process, `cp` of replay's input and output) in the same run.", "",
+         "| target | figure | value | target | met |", "|---|---|---|---|---|"]
+    for r in scale_targets(scale):
+        fig, num = r["figure"].split(" ", 1)
+        L.append(f"| {fig} | {num} | {r['value']} | {r['target']} | "
+                 f"{'met' if r['met'] else 'missed' if r['met'] is False else ''} |")
+    L += ["", "| samples | command | wall [s] | peak RSS [MiB] |", "|---|---|---|---|"]
+    for k, doc in sorted(scale.items(), key=lambda kv: int(kv[0])):
+        rows = [("pandas.read_csv", doc["pandas"])] + list(doc["commands"].items())
+        if "campaign" in doc:
+            rows.append(("campaign", doc["campaign"]))
+        for name, c in rows:
+            L.append(f"| {_fmt_n(int(k))} | {name} | {_secs(c):.2f} | "
+                     f"{c.get('max_rss_kb', 0) / 1024:.0f} |")
+    L += ["", SCALE_END]
+    return "\n".join(L)
+
+
+def splice_scale(results: dict[str, Any], out: Path) -> None:
+    """Write the scale section into *out*: replace the one between the markers, or append
+    it; the rest of the file is kept."""
+    text = out.read_text(encoding="utf-8") if out.exists() else "# Benchmarks\n"
+    block = scale_markdown(results)
+    if SCALE_BEGIN in text and SCALE_END in text:
+        a, b = text.index(SCALE_BEGIN), text.index(SCALE_END) + len(SCALE_END)
+        text = text[:a] + block + text[b:]
+    else:
+        text = text.rstrip("\n") + "\n\n" + block + "\n"
+    out.write_text(text, encoding="utf-8")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -1173,13 +1333,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-profile", action="store_true", help="skip the profile section")
     ap.add_argument("--sizes", type=int, nargs="+", help="log sizes instead of the defaults "
                     "(for trying the harness; the report then is not the benchmark)")
-    ap.add_argument("--only", nargs="+", choices=["kernel", "mcap", "e2e", "cli", "cache"],
-                    help="run only these sections")
+    ap.add_argument("--only", nargs="+",
+                    choices=["kernel", "mcap", "e2e", "cli", "cache", "scale"],
+                    help="run only these sections (--only scale: the other sections of the "
+                         "report are kept as they are)")
     args = ap.parse_args(argv)
     out = args.out or (HERE / "BENCHMARKS.quick.md" if args.quick else REPO / "BENCHMARKS.md")
     jout = args.json or (HERE / ("results.quick.json" if args.quick else "results.json"))
+    if args.only == ["scale"] and not args.json:
+        jout = HERE / "results.scale.json"  # the full run's results stay
     sizes = tuple(sorted(args.sizes)) if args.sizes else QUICK_SIZES if args.quick else FULL_SIZES
-    sections = args.only or ["kernel", "mcap", "e2e", "cli", "cache"]
+    sections = args.only or ["kernel", "mcap", "e2e", "cli", "cache", "scale"]
     for exe in (FSWLOG,):
         if not exe.exists():
             print(f"error: {exe} not found (install fswlog into this interpreter's "
@@ -1229,16 +1393,21 @@ def main(argv: list[str] | None = None) -> int:
             results["e2e"], results["profile"] = e2e
         results["cli"] = section("cli", lambda: bench_cli(tmp))
         results["cache"] = section("cache", lambda: bench_cache(data, tmp))
+        results["scale"] = section("scale", lambda: bench_scale(sizes, data, tmp))
     results["meta"]["loadavg_end"] = loadavg()
     results["meta"]["duration_s"] = time.perf_counter() - _T0
     try:
-        results["targets"] = targets(results)
+        results["targets"] = targets(results) if sections != ["scale"] else []
+        results["targets"] += [dict(r, note="") for r in scale_targets(results.get("scale") or {})]
     except Exception:  # noqa: BLE001
         results["errors"]["targets"] = traceback.format_exc()
         results["targets"] = []
     jout.parent.mkdir(parents=True, exist_ok=True)
     jout.write_text(json.dumps(results, indent=1, default=str), encoding="utf-8")
-    write_markdown(results, out)
+    if sections != ["scale"]:
+        write_markdown(results, out)
+    if results.get("scale"):
+        splice_scale(results, out)
     progress(f"wrote {out} and {jout}")
     for r in results["targets"]:
         print(f"{'MET   ' if r['met'] else 'MISSED' if r['met'] is False else '      '} "
