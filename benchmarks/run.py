@@ -1171,9 +1171,12 @@ def write_markdown(results: dict[str, Any], out: Path) -> None:
 SCALE_BEGIN = "<!-- scale:begin -->"
 SCALE_END = "<!-- scale:end -->"
 
-#: pandas' C parser on the same CSV, timed inside the process (the comparator of target 1).
+#: pandas' C parser on the same CSV, timed inside the process (the comparator of target 1);
+#: ``comment="#"`` skips the generator's comment line, so every column parses as numbers.
 _PANDAS = ("import sys, time, pandas as pd; t0 = time.perf_counter(); "
-           "df = pd.read_csv(sys.argv[1]); print(time.perf_counter() - t0, len(df))")
+           "df = pd.read_csv(sys.argv[1], comment='#'); "
+           "assert all(k == 'float64' or k == 'int64' for k in map(str, df.dtypes)), df.dtypes; "
+           "print(time.perf_counter() - t0, len(df))")
 
 
 def _secs(doc: dict[str, Any]) -> float:
