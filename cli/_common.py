@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import functools
 import os
+import signal
 import sys
+import threading
 import warnings
 from collections.abc import Callable
 from typing import Any, TextIO, TypeVar
@@ -18,6 +20,7 @@ import click
 from fswlog import progress
 from fswlog.errors import FswlogError, FswlogWarning
 from fswlog.progress import FileBar
+from fswlog.params import calibration_assignments
 
 #: Exit codes: 0 ok, 1 bad input or parameters (or the system refused a read or write:
 #: disk full, read-only folder), 2 usage error (click), 3 verification failed,
@@ -37,14 +40,25 @@ def _show_warning(message: Warning | str, category: type[Warning], filename: str
         click.echo(f"warning: {category.__name__}: {message}", err=True)
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C so every output's temporary file is removed."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:  # noqa: ARG001
+    raise Terminated
+
+
 def handle_errors(func: Callable[..., Any]) -> Callable[..., Any]:
-    """Run a command; turn FswlogError into one stderr line and its exit code."""
+    """Run a command; turn FswlogError into one stderr line and its exit code. SIGTERM
+    is handled like Ctrl-C (temporary files removed; exit 143)."""
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         progress.enable()  # bars on long work, drawn on a terminal only
         warnings.showwarning = _show_warning
         warnings.simplefilter("default")
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, _on_sigterm)
         try:
             return func(*args, **kwargs)
         except FswlogError as err:
@@ -56,6 +70,9 @@ def handle_errors(func: Callable[..., Any]) -> Callable[..., Any]:
             name = f"{err.filename}: " if err.filename else ""
             click.echo(f"error: {name}{err.strerror or err}", err=True)
             sys.exit(1)
+        except Terminated:
+            click.echo("error: terminated", err=True)
+            sys.exit(128 + signal.SIGTERM)
         except KeyboardInterrupt:
             click.echo("error: interrupted", err=True)
             sys.exit(130)
@@ -77,7 +94,23 @@ def set_option(func: F) -> F:
     return click.option(
         "--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE",
         help="Override one parameter of the experiment file, e.g. --set twin.K_i=800 or "
-             "--set material.mu=0.45 (repeatable).")(func)
+             "--set material.A_mpa=300 (repeatable). A parameter without effect under the "
+             "chosen model (material.mu under twin.friction = seed) is warned about.")(func)
+
+
+def calibration_option(func: F) -> F:
+    return click.option(
+        "--calibration", type=click.Path(dir_okay=False), metavar="CAL.toml",
+        help="Apply a calibration (an experiment-file fragment from `fswlog calibrate`) "
+             "before any --set; recorded with the results.")(func)
+
+
+def with_calibration(calibration: str | None, overrides: tuple[str, ...]) -> tuple[str, ...]:
+    """*overrides* preceded by the ``--set`` assignments of the calibration file (a bad
+    file raises ParameterError, mapped by :func:`handle_errors`)."""
+    if not calibration:
+        return tuple(overrides)
+    return calibration_assignments(calibration) + tuple(overrides)
 
 
 def meta_option(func: F) -> F:

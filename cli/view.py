@@ -9,13 +9,16 @@ import click
 
 from ._common import (
     ProgressBar,
+    calibration_option,
     echo,
     force_option,
     handle_errors,
     jobs_option,
+    map_option,
     meta_option,
     note,
     set_option,
+    with_calibration,
 )
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -44,6 +47,8 @@ def _describe(prepared: list[PreparedLog]) -> None:
               help="gRPC port for --serve or --spawn (default 9876).")
 @click.option("--web-port", type=int, default=None, help="HTTP port of --web (default 9090).")
 @meta_option
+@map_option
+@calibration_option
 @set_option
 @click.option("--compare", multiple=True, metavar="SECTION.KEY=V1,V2,...",
               help="Overlay replays with these values of one parameter, e.g. "
@@ -65,9 +70,11 @@ def _describe(prepared: list[PreparedLog]) -> None:
 @force_option
 @handle_errors
 def view(paths: tuple[str, ...], save_path: str | None, spawn: bool, serve: bool, web: bool,
-         port: int | None, web_port: int | None, meta: str | None, overrides: tuple[str, ...],
-         compare: tuple[str, ...], mode: str, signals: tuple[str, ...], window: str | None,
-         everything: bool, jobs: int, force: bool) -> None:
+         port: int | None, web_port: int | None, meta: str | None, mapping: str | None,
+         calibration: str | None,
+         overrides: tuple[str, ...], compare: tuple[str, ...], mode: str,
+         signals: tuple[str, ...], window: str | None, everything: bool, jobs: int,
+         force: bool) -> None:
     """Show weld logs and their replays on Rerun timelines with a ready layout.
 
     FILE... are MCAP weld logs (replayed or not) or raw logs. A log without replay
@@ -90,6 +97,7 @@ def view(paths: tuple[str, ...], save_path: str | None, spawn: bool, serve: bool
 
     from fswlog import view as lib
 
+    overrides = with_calibration(calibration, overrides)
     replay_mode = None if mode == "auto" else mode
     detail = lib.Detail(signals=lib.parse_signals(signals),
                         window=lib.parse_window(window) if window else None,
@@ -97,19 +105,20 @@ def view(paths: tuple[str, ...], save_path: str | None, spawn: bool, serve: bool
     if save_path:
         prepared = lib.save(paths, save_path, meta=meta, overrides=overrides,
                             compare=compare or None, mode=replay_mode, force=force, jobs=jobs,
-                            progress=ProgressBar(), detail=detail)
+                            progress=ProgressBar(), mapping=mapping, detail=detail)
         _describe(prepared)
         echo(f"wrote {save_path}")
     elif spawn:
         prepared = lib.spawn(paths, meta=meta, overrides=overrides, compare=compare or None,
-                             mode=replay_mode, port=port or 9876, detail=detail)
+                             mode=replay_mode, port=port or 9876, mapping=mapping,
+                             detail=detail)
         _describe(prepared)
         echo("sent to the viewer")
     else:
         rec, uri, prepared = lib.serve(paths, meta=meta, overrides=overrides,
                                        compare=compare or None, mode=replay_mode,
                                        grpc_port=port, web=web, web_port=web_port,
-                                       detail=detail)
+                                       mapping=mapping, detail=detail)
         _describe(prepared)
         echo(f"serving on {uri}; connect a viewer with: rerun {uri}")
         if web:

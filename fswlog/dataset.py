@@ -37,8 +37,10 @@ from . import mcap, schema
 from . import params as params_mod
 from .errors import InputError, McapError, warn
 from .io import Mapping, RawTable, load_mapping, read_table
+from .io.checks import TC_GAP_MIN_S, TC_GAP_PERIODS
 from .io.mapping import find_mapping
 from .io.suffixes import is_mcap, is_raw_log, log_stem
+from .outputs import check_not_input  # noqa: F401 - re-exported: its former home
 from .signals import LOG_BY_NAME, LOG_SIGNALS, REPLAY_BY_NAME, REPLAY_SIGNALS, TWIN_REQUIRED
 from .version import __version__
 
@@ -52,7 +54,8 @@ REPLAY_TOPIC = "/replay"
 #: Rows per block when a log is written: every channel's samples of one block are written
 #: before the next block's (see write_mcap).
 WRITE_BLOCK_ROWS = 16384
-PARAM_RECORDS = ("experiment", "tool", "material", "twin", "controller", "plant")
+#: Metadata records that hold parameters: one per experiment-file section.
+PARAM_RECORDS = (*params_mod.SECTIONS, "plant")
 
 
 @dataclass
@@ -86,7 +89,8 @@ class WeldLog:
         if name in self.signals:
             return self.signals[name], 0
         if name in self.sparse:
-            return zero_order_hold(self.time_s, *self.sparse[name])
+            t, v = self.sparse[name]
+            return zero_order_hold(self.time_s, t, v, max_hold_s=max_hold_s(t))
         raise KeyError(name)
 
     def on_base_clock(self, *, include_replay: bool = True,
@@ -121,8 +125,19 @@ class WeldLog:
         return float(np.median(np.diff(self.time_s)))
 
 
-def zero_order_hold(base_t: np.ndarray, t: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, int]:
-    """Put native samples (t, v) on the clock *base_t* by zero-order hold.
+def max_hold_s(t: np.ndarray) -> float:
+    """How long a multi-rate signal's sample is held on the base clock [s]: up to what
+    ingest calls a dropout (:data:`fswlog.io.checks.TC_GAP_MIN_S`, or
+    :data:`~fswlog.io.checks.TC_GAP_PERIODS` native periods if longer), so a held value
+    never bridges a dropout or the part of a salvaged file that was lost."""
+    period = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    return max(TC_GAP_MIN_S, TC_GAP_PERIODS * period)
+
+
+def zero_order_hold(base_t: np.ndarray, t: np.ndarray, v: np.ndarray, *,
+                    max_hold_s: float | None = None) -> tuple[np.ndarray, int]:
+    """Put native samples (t, v) on the clock *base_t* by zero-order hold; a value is held
+    at most *max_hold_s* [s] after its sample (later rows NaN), if given.
 
     Returns the values (NaN before the first sample) and the number of base rows that
     carry a held value (no native sample at exactly that time).
@@ -130,35 +145,14 @@ def zero_order_hold(base_t: np.ndarray, t: np.ndarray, v: np.ndarray) -> tuple[n
     if len(t) == 0:
         return np.full(len(base_t), np.nan), 0
     idx = np.searchsorted(t, base_t, side="right") - 1
-    out = np.where(idx >= 0, v[np.clip(idx, 0, None)], np.nan)
+    ok = idx >= 0
+    if max_hold_s is not None:
+        ok &= base_t - t[np.clip(idx, 0, None)] <= max_hold_s
+    out = np.where(ok, v[np.clip(idx, 0, None)], np.nan)
+    idx = np.where(ok, idx, -1)
     exact = (idx >= 0) & (t[np.clip(idx, 0, None)] == base_t)
     held = int(np.count_nonzero((idx >= 0) & ~exact))
     return out, held
-
-
-def check_not_input(output: str | os.PathLike[str] | None,
-                    inputs: list[str | os.PathLike[str] | None]) -> None:
-    """Refuse an output path that names one of the inputs (also through a symbolic or
-    hard link), so not even ``--force`` can overwrite a source log.
-
-    Raises
-    ------
-    InputError
-        If *output* is one of *inputs*.
-    """
-    if not output:
-        return
-    out = os.fspath(output)
-    for src in inputs:
-        if src is None:
-            continue
-        src = os.fspath(src)
-        try:
-            same = os.path.samefile(src, out)
-        except OSError:  # one of them does not exist
-            same = os.path.abspath(src) == os.path.abspath(out)
-        if same:
-            raise InputError(f"output would overwrite the input {src}", path=out)
 
 
 # --- from a raw table ---------------------------------------------------------------
@@ -320,9 +314,9 @@ def read_raw(path: str | os.PathLike[str], *, mapping: Mapping | None = None,
     have = set(main.columns).union(*(f.table.columns for f in added))
     missing = [r for r in required if r not in have]
     if missing:
-        names = ", ".join([p, *(os.fspath(a) for a in add)])
+        listed = ", ".join([p, *(os.fspath(a) for a in add)])
         raise InputError(f"missing required signal{'s' if len(missing) > 1 else ''} "
-                         f"{', '.join(missing)} in every file ({names}); map "
+                         f"{', '.join(missing)} in every file ({listed}); map "
                          f"{'them' if len(missing) > 1 else 'it'} in [columns] of a MAP file",
                          path=p)
     return main, added
@@ -744,7 +738,7 @@ def _column_names(meta: dict[str, str]) -> list[str] | None:
     """The ``columns`` list of an extra channel's metadata (None if missing or bad)."""
     try:
         names = json.loads(meta.get("columns", ""))
-    except ValueError:
+    except (ValueError, RecursionError):
         return None
     if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
         return None
@@ -752,24 +746,41 @@ def _column_names(meta: dict[str, str]) -> list[str] | None:
 
 
 def _align_rows(log: WeldLog, skipped: list[str]) -> None:
-    """Give every per-row channel the rows of /weld. A truncated file keeps the rows every
-    dense channel still has (chunks end at different rows); otherwise a channel with
-    another number of rows is left out."""
+    """Give every per-row channel the rows of /weld. A channel with fewer messages (a
+    salvaged file: its chunks end at other rows than /weld's) keeps them, its later rows
+    empty (NaN or ""), never held, with a warning naming what is lost; one with more is
+    cut to /weld's rows in a truncated file, else left out."""
     n = log.n_rows
-    lengths = [len(v) for v in log.signals.values()]
-    lengths += [len(v) for v in log.extra.values()] + [len(v) for v in log.extra_text.values()]
-    lengths += [len(v) for v in (log.replay or {}).values()]
-    if log.truncated_at is not None:
-        _truncate(log, min([n, *lengths]))
-        return
-    for topic, group in ((EXTRA_TOPIC, log.extra), (EXTRA_TEXT_TOPIC, log.extra_text),
-                         (REPLAY_TOPIC, log.replay or {})):
-        rows = {len(v) for v in group.values()}
-        if rows and rows != {n}:
-            skipped.append(f"{topic} ({min(rows)} messages for {n} rows of {BASE_TOPIC})")
-            group.clear()
+    replay = log.replay or {}
+    for topic, rows in ((EXTRA_TOPIC, {len(v) for v in log.extra.values()}),
+                        (EXTRA_TEXT_TOPIC, {len(v) for v in log.extra_text.values()}),
+                        (REPLAY_TOPIC, {len(v) for v in replay.values()})):
+        if not rows or rows == {n}:
+            continue
+        if max(rows) > n and log.truncated_at is None:
+            skipped.append(f"{topic} ({max(rows)} messages for {n} rows of {BASE_TOPIC})")
+            keep = False
+        else:
+            keep = True
+            short = min(rows)
+            if short < n:
+                end = f" (to t = {float(log.time_s[short - 1]):.9g} s)" if short else ""
+                warn(f"{topic} holds {short} of the {n} rows of {BASE_TOPIC}{end}: its later "
+                     "rows are empty (lost, not held)", path=log.path)
+        if topic == EXTRA_TEXT_TOPIC:
+            log.extra_text = {k: v[:n] + [""] * (n - min(n, len(v)))
+                              for k, v in log.extra_text.items()} if keep else {}
+        elif topic == EXTRA_TOPIC:
+            log.extra = {k: _pad_rows(v, n) for k, v in log.extra.items()} if keep else {}
+        else:
+            log.replay = {k: _pad_rows(v, n) for k, v in replay.items()} if keep else {}
     if log.replay is not None and not log.replay:
         log.replay = None
+
+
+def _pad_rows(v: np.ndarray, n: int) -> np.ndarray:
+    """*v* cut or padded with NaN to *n* rows."""
+    return np.concatenate([v, np.full(n - len(v), np.nan)]) if len(v) < n else v[:n]
 
 
 def _kept_topics(log: WeldLog) -> list[str]:
@@ -783,15 +794,6 @@ def _kept_topics(log: WeldLog) -> list[str]:
     return kept
 
 
-def _truncate(log: WeldLog, n: int) -> None:
-    log.time_s = log.time_s[:n]
-    log.signals = {k: v[:n] for k, v in log.signals.items()}
-    log.extra = {k: v[:n] for k, v in log.extra.items()}
-    log.extra_text = {k: v[:n] for k, v in log.extra_text.items()}
-    if log.replay:
-        log.replay = {k: v[:n] for k, v in log.replay.items()}
-
-
 def load(path: str | os.PathLike[str], *, meta: str | None = None,
          mapping: str | os.PathLike[str] | None = None,
          overrides: list[str] | tuple[str, ...] = (),
@@ -802,8 +804,9 @@ def load(path: str | os.PathLike[str], *, meta: str | None = None,
 
     For a raw file, the experiment file is *meta*, else a ``.toml`` next to it with the
     same stem (``exp01.csv.gz`` → ``exp01.toml``), else the defaults; the MAP file is
-    *mapping*, else :func:`~fswlog.io.mapping.find_mapping` (``exp01.map.toml``, else ``fswlog.map.toml`` in
-    the folder), else none; *add* are other files of the same weld (:func:`read_raw`).
+    *mapping*, else :func:`~fswlog.io.mapping.find_mapping` (``exp01.map.toml``, else
+    ``fswlog.map.toml`` in the folder), else none; *add* are other files of the same weld
+    (:func:`read_raw`).
     For MCAP, *meta* replaces the stored parameters. *overrides* (``section.key=value``)
     apply last.
     """
@@ -839,12 +842,36 @@ def sidecar_toml(path: str) -> str | None:
     return cand if os.path.isfile(cand) else None
 
 
+#: Signals that are 0/1 flags: exported and read as 8-bit integer columns.
+FLAG_SIGNALS: frozenset[str] = frozenset(
+    s.name for s in (*LOG_SIGNALS, *REPLAY_SIGNALS) if s.quantity == "flag")
+
+
+def flag_column(values: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """A flag's values as int8 and the mask of its missing (non-finite) rows; None if a
+    finite value is not 0 or 1 (the column then stays float64, nothing is lost)."""
+    v = np.asarray(values, dtype=float)
+    missing = ~np.isfinite(v)
+    ok = v[~missing]
+    if not np.all((ok == 0.0) | (ok == 1.0)):
+        return None
+    return np.where(missing, 0, v).astype(np.int8), missing
+
+
 def to_dataframe(log: WeldLog) -> pd.DataFrame:
-    """The log on its base clock as a pandas DataFrame (canonical column names)."""
+    """The log on its base clock as a pandas DataFrame (canonical column names).
+
+    Column dtypes are those of ``fswlog export``'s Parquet: float64 for signals, the
+    flags of :data:`FLAG_SIGNALS` as nullable ``Int8`` (0/1, missing rows NA), text
+    columns as object."""
     import pandas as pd  # heavy, and only for this
 
     cols, _held = log.on_base_clock()
-    return pd.DataFrame(cols)
+    data: dict[str, Any] = {}
+    for name, v in cols.items():
+        flag = flag_column(v) if name in FLAG_SIGNALS else None
+        data[name] = v if flag is None else pd.arrays.IntegerArray(*flag)
+    return pd.DataFrame(data)
 
 
 def read(path: str | os.PathLike[str], **kwargs: Any) -> tuple[pd.DataFrame, dict[str, Any]]:

@@ -13,13 +13,14 @@ values are TOML literals (see :func:`to_metadata` / :func:`from_metadata`).
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
-from .errors import ParameterError
+from .errors import ParameterError, warn
 
 # --- defaults (spec §2) ---------------------------------------------------------------
 
@@ -50,6 +51,25 @@ FRICTION_VARIANTS = ("seed", "coulomb")
 MAX_TOOL_MM = 1000.0
 
 SPEC_ID = "twin-and-controller v1.2"
+
+#: A nominal axial force below this looks like kN in an N key [N] (the data's threshold,
+#: :data:`fswlog.io.checks.FORCE_KN_SUSPECT_N`).
+FORCE_KN_SUSPECT_N = 100.0
+#: A welding speed below this looks like m/min or mm/s in an mm/min key [mm/min].
+SPEED_SUSPECT_MM_MIN = 1.0
+#: A sample period above this looks like milliseconds in a seconds key [s].
+SAMPLE_PERIOD_SUSPECT_S = 1.0
+#: A tool dimension below this looks like metres or centimetres in an mm key [mm].
+TOOL_SUSPECT_MM = 1.0
+
+#: Parameters with (practically) no effect under a model choice: (section, key) ->
+#: (section, key, value of the choice, why).
+NO_EFFECT: dict[tuple[str, str], tuple[str, str, Any, str]] = {
+    ("material", "mu"): (
+        "twin", "friction", "seed",
+        "eq. (4) as printed gives τ_f ≈ 1000 MPa ≫ τ_s: full sticking, τ_c = τ_s whatever "
+        "μ is; --set twin.friction=coulomb selects a model in which μ matters"),
+}
 
 
 # --- the parameter sections ----------------------------------------------------------
@@ -111,6 +131,33 @@ class Twin:
     inertia_kg_m2: float = 0.02285  #: spindle inertia I [kg·m²]
     idle_torque_table: tuple[tuple[float, float], ...] = IDLE_TORQUE_TABLE  #: [(1/min, N·m)]
     sensitivity_threshold_nm_per_k: float = 0.05  #: ill-conditioned below this [N·m/K]
+    #: observer sub-steps per logged sample: an integer ≥ 1 or "auto" (spec §9; docs/model.md)
+    substeps: int | str = "auto"
+
+
+#: Torque-correction submodels of ``[calibration] model`` (docs/calibration.md).
+CORRECTION_MODELS = ("constant", "linear")
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """``[calibration]``: a fitted torque correction ΔM(v, F_z) of the twin (spec §9:
+    an extension outside §1–§8; absent means none). Written by ``fswlog calibrate``.
+
+    ``coefficients_nm`` holds one row per entry of ``alloys`` ("*" for every alloy):
+    ``[c0]`` (model ``constant``) or ``[c0, c_v, c_F]`` (``linear``:
+    ΔM = c0 + c_v·(v − v_ref) + c_F·(F_z − F_ref), units N·m, N·m/(mm/min), N·m/N).
+    """
+
+    model: str = "constant"
+    alloys: tuple[str, ...] = ("*",)
+    coefficients_nm: tuple[tuple[float, ...], ...] = ((0.0,),)
+    v_ref_mm_min: float = 0.0  #: reference welding speed [mm/min]
+    F_ref_n: float = 0.0  #: reference axial force [N]
+    v_range_mm_min: tuple[float, ...] = ()  #: fitted range (lo, hi) [mm/min]
+    F_range_n: tuple[float, ...] = ()  #: fitted range (lo, hi) [N]
+    welds: tuple[str, ...] = ()  #: ids of the welds it was fitted on
+    source: str | None = None  #: the CAL.toml it came from (name and sha256)
 
 
 @dataclass(frozen=True)
@@ -138,6 +185,8 @@ class Experiment:
     material: Material = field(default_factory=lambda: Material(**ALLOY_TABLE[DEFAULT_ALLOY]))
     twin: Twin = field(default_factory=Twin)
     controller: Controller = field(default_factory=Controller)
+    #: ``[calibration]``: a fitted torque correction (None: none, spec §1–§8 exactly).
+    calibration: Calibration | None = None
     #: ``[plant]``: simulator settings (free-form scalars, validated by fswlog.simulate).
     plant: dict[str, Any] = field(default_factory=dict)
 
@@ -154,7 +203,12 @@ SECTIONS: dict[str, type] = {
     "material": Material,
     "twin": Twin,
     "controller": Controller,
+    "calibration": Calibration,
 }
+
+#: Keys written only when they differ from their default (spec §9 extensions), so that a
+#: file or MCAP without extensions is byte for byte what it was before them.
+_OMIT_DEFAULT: dict[str, dict[str, Any]] = {"twin": {"substeps": "auto"}}
 
 # Types per key: "float", "float?", "str", "str?", "bool", "table".
 _TYPES: dict[str, dict[str, str]] = {
@@ -166,10 +220,13 @@ _TYPES: dict[str, dict[str, str]] = {
     "material": {k: "float" for k in ALLOY_TABLE[DEFAULT_ALLOY]},
     "twin": dict(friction="str", K_p="float", K_i="float", tau_d_s="float", T_init_c="float?",
                  inertia_kg_m2="float", idle_torque_table="table",
-                 sensitivity_threshold_nm_per_k="float"),
+                 sensitivity_threshold_nm_per_k="float", substeps="substeps"),
     "controller": dict(enabled="bool", t_on_s="float?", t_off_s="float?", T_set_c="float?",
                        T_corr_k="float", K_m="float", tau_m_s="float", omega_c_rad_s="float",
                        n_min_rpm="float", n_max_rpm="float"),
+    "calibration": dict(model="str", alloys="strs", coefficients_nm="rows",
+                        v_ref_mm_min="float", F_ref_n="float", v_range_mm_min="floats",
+                        F_range_n="floats", welds="strs", source="str?"),
 }
 
 
@@ -212,6 +269,28 @@ def _coerce(value: Any, kind: str, section: str, key: str, path: str | None) -> 
         if not isinstance(value, bool):
             raise bad("true or false")
         return value
+    if base == "substeps":
+        if value == "auto":
+            return value
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise bad('an integer ≥ 1 or "auto"')
+        return value
+    if base == "strs":
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+            raise bad("a list of strings")
+        return tuple(value)
+    if base in ("floats", "rows"):
+        items = value if isinstance(value, (list, tuple)) else None
+        if items is None:
+            raise bad("a list of numbers" if base == "floats" else "a list of lists of numbers")
+        if base == "rows":
+            return tuple(_coerce(row, "floats", section, key, path) for row in items)
+        if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in items):
+            raise bad("a list of numbers")
+        out_f = tuple(float(v) for v in items)
+        if not all(math.isfinite(v) for v in out_f):
+            raise ParameterError("values must be finite", path=path, where=_where(section, key))
+        return out_f
     if base == "table":
         if not isinstance(value, (list, tuple)) or not value:
             raise bad("a non-empty list of [rpm, N·m] pairs")
@@ -279,12 +358,19 @@ def from_dict(data: dict[str, Any], *, path: str | os.PathLike[str] | None = Non
                 path=p, where=_where("experiment", "alloy"))
         material = Material(**mat_over)
     plant = dict(data.get("plant", {}))
+    for key, value in plant.items():
+        items = value if isinstance(value, list) else [value]
+        if not all(isinstance(v, bool | int | float | str) for v in items):
+            raise ParameterError(f"expected a number, a string, true/false or a list of them, "
+                                 f"got {type(value).__name__} {str(value)[:40]!r}", path=p,
+                                 where=_where("plant", key))
     exp = Experiment(
         experiment=info,
         tool=Tool(**values["tool"]),
         material=material,
         twin=Twin(**values["twin"]),
         controller=Controller(**values["controller"]),
+        calibration=Calibration(**values["calibration"]) if values["calibration"] else None,
         plant=plant,
     )
     validate(exp, path=p)
@@ -292,7 +378,8 @@ def from_dict(data: dict[str, Any], *, path: str | os.PathLike[str] | None = Non
 
 
 def load(path: str | os.PathLike[str]) -> Experiment:
-    """Read and validate an experiment file.
+    """Read and validate an experiment file; warn about implausible values
+    (:func:`warn_implausible`).
 
     Raises
     ------
@@ -300,7 +387,54 @@ def load(path: str | os.PathLike[str]) -> Experiment:
         If the file cannot be read, is not TOML, or fails validation.
     """
     p = os.fspath(path)
-    return from_dict(read_toml_file(p, kind="experiment file"), path=p)
+    exp = from_dict(read_toml_file(p, kind="experiment file"), path=p)
+    warn_implausible(exp, path=p)
+    return exp
+
+
+def warn_implausible(exp: Experiment, *, path: str | None = None,
+                     keys: set[tuple[str, str]] | None = None) -> None:
+    """Warn (:class:`~fswlog.errors.FswlogWarning`) about values that are valid but
+    look like a unit slip, as the data's plausibility checks do: a nominal force below
+    :data:`FORCE_KN_SUSPECT_N` (kN in an N key), a welding speed below
+    :data:`SPEED_SUSPECT_MM_MIN`, a sample period above :data:`SAMPLE_PERIOD_SUSPECT_S`,
+    a tool dimension below :data:`TOOL_SUSPECT_MM`, a set point at or above T_m.
+    Only *keys* ``(section, key)`` are checked when given (the ``--set`` ones)."""
+    def check(section: str, key: str, bad: bool, why: str) -> None:
+        if bad and (keys is None or (section, key) in keys):
+            value = getattr(getattr(exp, section), key)
+            warn(f"{value!r} {why}", path=path, where=_where(section, key))
+
+    e, t, c, m = exp.experiment, exp.tool, exp.controller, exp.material
+    f = e.axial_force_n
+    check("experiment", "axial_force_n", f is not None and 0 < f < FORCE_KN_SUSPECT_N,
+          f"N is below {FORCE_KN_SUSPECT_N:g} N: looks like kN (write {f or 0:g} kN as "
+          f"{(f or 0) * 1000:g})")
+    v = e.welding_speed_mm_min
+    check("experiment", "welding_speed_mm_min", v is not None and 0 < v < SPEED_SUSPECT_MM_MIN,
+          f"mm/min is below {SPEED_SUSPECT_MM_MIN:g} mm/min: looks like m/min or mm/s")
+    ts = e.sample_period_s
+    check("experiment", "sample_period_s", ts is not None and ts > SAMPLE_PERIOD_SUSPECT_S,
+          f"s is above {SAMPLE_PERIOD_SUSPECT_S:g} s: looks like milliseconds")
+    for key in ("r_s_mm", "r_p_mm"):
+        check("tool", key, getattr(t, key) < TOOL_SUSPECT_MM,
+              f"mm is below {TOOL_SUSPECT_MM:g} mm: looks like metres or centimetres")
+    check("controller", "T_set_c", c.T_set_c is not None and c.T_set_c >= m.T_m_c,
+          f"°C is at or above the melting temperature T_m_c = {m.T_m_c:g} °C")
+
+
+def warn_no_effect(exp: Experiment, keys: list[tuple[str, str]], *,
+                   where: str = "--set") -> None:
+    """Warn about each ``(section, key)`` of *keys* that has (practically) no effect
+    under *exp*'s model choices (:data:`NO_EFFECT`)."""
+    for section, key in keys:
+        rule = NO_EFFECT.get((section, key))
+        if rule is None:
+            continue
+        sec, choice, value, why = rule
+        if getattr(getattr(exp, sec), choice) == value:
+            warn(f"{section}.{key} has practically no effect under [{sec}] {choice} = "
+                 f"{toml_literal(value)}: {why}", where=where)
 
 
 def read_toml_file(path: str, *, kind: str, missing: str | None = None,
@@ -326,10 +460,24 @@ def read_toml_file(path: str, *, kind: str, missing: str | None = None,
         text = raw.decode(encoding)
     except UnicodeDecodeError as err:
         raise ParameterError(f"not UTF-8 text (byte {err.start})", path=path) from err
+    return toml_loads(text, path=path)
+
+
+def toml_loads(text: str, *, path: str | os.PathLike[str] | None = None,
+               where: str | None = None) -> dict[str, Any]:
+    """:func:`tomllib.loads` that turns every way TOML text can fail — invalid syntax,
+    an integer of more digits than Python converts (4300), brackets nested deeper than
+    the recursion limit — into one :class:`ParameterError`."""
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise ParameterError(f"invalid TOML: {err}", path=path) from err
+        raise ParameterError(f"invalid TOML: {err}", path=path, where=where) from err
+    except ValueError as err:  # int(<5000 digits>)
+        raise ParameterError("invalid TOML: an integer of more than 4300 digits", path=path,
+                             where=where) from err
+    except RecursionError as err:
+        raise ParameterError("invalid TOML: arrays or tables nested too deeply", path=path,
+                             where=where) from err
 
 
 def validate(exp: Experiment, *, path: str | None = None) -> None:
@@ -388,6 +536,18 @@ def validate(exp: Experiment, *, path: str | None = None) -> None:
         need(c.t_off_s > c.t_on_s, "controller", "t_off_s", "must be after t_on_s")
     if c.T_set_c is not None:
         need(c.T_set_c > m.T_inf_c, "controller", "T_set_c", "must be above T_inf_c")
+    cal = exp.calibration
+    if cal is not None:
+        width = 1 if cal.model == "constant" else 3
+        need(cal.model in CORRECTION_MODELS, "calibration", "model",
+             f"must be one of {', '.join(repr(v) for v in CORRECTION_MODELS)}")
+        need(len(cal.coefficients_nm) == len(cal.alloys) and all(
+            len(row) == width for row in cal.coefficients_nm), "calibration", "coefficients_nm",
+            f"must hold one row of {width} number(s) per entry of alloys")
+        for key in ("v_range_mm_min", "F_range_n"):
+            r = getattr(cal, key)
+            need(len(r) in (0, 2) and (not r or r[0] <= r[1]), "calibration", key,
+                 "must be empty or [lo, hi] with lo ≤ hi")
 
 
 # --- overrides ------------------------------------------------------------------------
@@ -406,6 +566,8 @@ def parse_assignment(text: str) -> tuple[str, str, Any]:
         value = tomllib.loads(f"v = {rhs}")["v"]
     except tomllib.TOMLDecodeError:
         value = rhs  # a bare word such as coulomb or EN AW-6082-T6
+    except (ValueError, RecursionError):
+        value = toml_loads(f"v = {rhs}", where=f"--set {lhs}")["v"]  # raises
     return section, key, value
 
 
@@ -440,7 +602,11 @@ def with_overrides(exp: Experiment, assignments: list[str] | tuple[str, ...]) ->
             mat_overrides[key] = value
     if alloy_changed:
         data["material"] = mat_overrides
-    return from_dict(data, path="--set")
+    out = from_dict(data, path="--set")
+    given = [parse_assignment(text)[:2] for text in assignments]
+    warn_implausible(out, path="--set", keys=set(given))
+    warn_no_effect(out, given)
+    return out
 
 
 # --- serialisation ----------------------------------------------------------------------
@@ -451,13 +617,18 @@ def to_dict(exp: Experiment) -> dict[str, dict[str, Any]]:
     out: dict[str, dict[str, Any]] = {}
     for section in SECTIONS:
         obj = getattr(exp, section)
+        if obj is None:
+            continue
+        omit = _OMIT_DEFAULT.get(section, {})
         d = {}
         for f in fields(obj):
             v = getattr(obj, f.name)
-            if v is None:
+            if v is None or (f.name in omit and v == omit[f.name]):
                 continue
-            if f.name == "idle_torque_table":
+            if f.name in ("idle_torque_table", "coefficients_nm"):
                 v = [list(r) for r in v]
+            elif isinstance(v, tuple):
+                v = list(v)
             d[f.name] = v
         out[section] = d
     if exp.plant:
@@ -518,10 +689,43 @@ def from_metadata(records: dict[str, dict[str, str]], *, path: str | None = None
             try:
                 content[key] = tomllib.loads(f"v = {text}")["v"]
             except tomllib.TOMLDecodeError as err:
-                raise ParameterError(f"metadata value {text!r} is not a TOML literal: {err}",
-                                     path=path, where=_where(section, key)) from err
+                raise ParameterError(f"metadata value {text[:40]!r} is not a TOML literal: "
+                                     f"{err}", path=path, where=_where(section, key)) from err
+            except (ValueError, RecursionError):
+                content[key] = toml_loads(f"v = {text}", path=path,
+                                          where=_where(section, key))["v"]  # raises
         data[section] = content
     return from_dict(data, path=path)
+
+
+def calibration_assignments(path: str | os.PathLike[str]) -> tuple[str, ...]:
+    """A calibration file (an experiment-file fragment, e.g. from ``fswlog calibrate``)
+    as ``--set`` assignments, with ``calibration.source`` naming the file (its name and
+    the sha256 of its bytes), so applying it is an override like any other and the
+    replay's metadata records it.
+
+    Raises
+    ------
+    ParameterError
+        If the file cannot be read, is not TOML, or is not a valid fragment.
+    """
+    p = os.fspath(path)
+    data = read_toml_file(p, kind="calibration file")
+    from_dict(data, path=p)  # validate the fragment on its own
+    with open(p, "rb") as f:
+        digest = hashlib.sha256(f.read()).hexdigest()
+    out = [f"{section}.{key}={toml_literal(_as_toml(value))}"
+           for section, content in data.items() for key, value in content.items()
+           if not (section == "calibration" and key == "source")]
+    if "calibration" in data:
+        out.append(f"calibration.source={toml_literal(f'{os.path.basename(p)} sha256:{digest}')}")
+    return tuple(out)
+
+
+def _as_toml(value: Any) -> Any:
+    if isinstance(value, (list, tuple)):
+        return [_as_toml(v) for v in value]
+    return value
 
 
 def flat(exp: Experiment) -> dict[str, Any]:
@@ -538,7 +742,10 @@ __all__ = [
     "Material",
     "Twin",
     "Controller",
+    "Calibration",
+    "CORRECTION_MODELS",
     "Experiment",
+    "calibration_assignments",
     "load",
     "from_dict",
     "validate",

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -18,6 +19,7 @@ from functools import partial
 from typing import IO, Any
 
 import numpy as np
+from mcap.records import Attachment
 
 from . import __version__, schema
 from . import engine as eng
@@ -29,13 +31,15 @@ from .dataset import (
     WeldLog,
     check_not_input,
     load,
+    sidecar_toml,
     write_mcap,
     zero_order_hold,
 )
 from .errors import FswlogError, InputError, VerificationError
 from .io.suffixes import is_mcap, log_stem
 from .mcap import FSWLOG_SCHEMAS, ChannelInfo, McapContents, ScanHooks, Writer, scan
-from .outputs import atomic_output
+from .model import stability
+from .outputs import atomic_output, check_unique_outputs
 from .parallel import map_ordered
 from .signals import (
     CONTROLLER_REQUIRED,
@@ -83,6 +87,9 @@ class ReplayReport:
     zoh_held: dict[str, int] = field(default_factory=dict)
     online_max_abs_diff_c: float | None = None
     warnings: list[str] = field(default_factory=list)
+    #: observer sub-steps N per sample and the largest loop gain (spec §9)
+    substeps: int = 1
+    loop_gain_max: float | None = None
 
     def record(self) -> dict[str, str]:
         """The ``replay`` metadata record (str → str)."""
@@ -105,6 +112,11 @@ class ReplayReport:
             rec["zero_order_hold_rows"] = ",".join(f"{k}={v}" for k, v in self.zoh_held.items())
         if self.online_max_abs_diff_c is not None:
             rec["online_temperature_hat_max_abs_diff_c"] = repr(self.online_max_abs_diff_c)
+        g = self.loop_gain_max
+        if self.substeps != 1 or (g is not None and g >= stability.WARN_GAIN):
+            # spec §9; left out where §4 ran unchanged and stable (records stay as before)
+            rec["observer_substeps"] = str(self.substeps)
+            rec["observer_loop_gain_max"] = repr(g)
         return rec
 
 
@@ -383,6 +395,12 @@ class _Session:
         self.skipped = 0
         self.online_max: float | None = None
         self.verifier = verifier
+        info = exp.experiment
+        self.gain_window = ((info.weld_start_s, info.weld_end_s)
+                            if info.weld_start_s is not None and info.weld_end_s is not None
+                            else None)
+        self.sens_max = math.nan
+        self.saturated = False
 
     def block(self, cols: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         n = len(cols["time_s"])
@@ -417,8 +435,28 @@ class _Session:
                 self.online_max = m if self.online_max is None else max(self.online_max, m)
         if self.verifier is not None:
             self.verifier.feed(self.k, cols["time_s"], cols, out)
+        self._track_gain(cols["time_s"], out)
         self.k += n
         return out
+
+    def _track_gain(self, t: np.ndarray, out: Mapping[str, np.ndarray]) -> None:
+        """Largest |∂M_p/∂T| and any clamp over the weld phase (the experiment's
+        weld_start_s–weld_end_s; the whole log without them), for the loop gain."""
+        rows = (np.ones(len(t), dtype=bool) if self.gain_window is None
+                else (t >= self.gain_window[0]) & (t <= self.gain_window[1]))
+        s = out["torque_sensitivity_nm_per_k"][rows]
+        s = s[np.isfinite(s)]
+        if s.size:
+            top = float(s.max())
+            self.sens_max = top if math.isnan(self.sens_max) else max(self.sens_max, top)
+        self.saturated = self.saturated or bool(np.any(out["observer_saturated"][rows] == 1.0))
+
+    def stability(self) -> stability.LoopGain:
+        """The observer's loop gain over the weld phase; its warning joins the replay's."""
+        lg = stability.loop_gain_of(self.exp, self.ts, self.sens_max, self.saturated)
+        if lg.warning and lg.warning not in self.warnings:
+            self.warnings.append(lg.warning)
+        return lg
 
 
 def replay_log(log: WeldLog, *, engine: str = "compiled", resample: bool = False,
@@ -437,10 +475,12 @@ def replay_log(log: WeldLog, *, engine: str = "compiled", resample: bool = False
     zoh_held = {k: v for k, v in zoh_all.items() if k in used}
     sess = _Session(exp, tb.sample_period_s, mode, engine, set(cols), log.path)
     log.replay = sess.block(cols)
+    lg = sess.stability()
     rep = ReplayReport(mode=mode, timebase=tb, engine=engine, n_steps=log.n_rows,
                        held_steps=sess.held, skipped_steps=sess.skipped,
                        zoh_held=zoh_held, warnings=sess.warnings,
-                       online_max_abs_diff_c=sess.online_max)
+                       online_max_abs_diff_c=sess.online_max, substeps=lg.substeps,
+                       loop_gain_max=None if math.isnan(lg.max_gain) else lg.max_gain)
     return log, rep
 
 
@@ -518,6 +558,7 @@ class _ReplayStream(ScanHooks):
         self.rows = 0
         self.out: IO[bytes] | None = None  # the output file, if any
         self.early_chunks: list[tuple[bytes, bytes]] = []  # met before the writer exists
+        self.early_attachments: list[Attachment] = []
         self.started: _Started | None = None
         self.writer: Writer | None = None
         self.replay_names: list[str] = []
@@ -554,8 +595,26 @@ class _ReplayStream(ScanHooks):
         else:
             self.copy_chunk(self.writer, body, data)
 
+    def attachment(self, record: Attachment) -> None:
+        if self.out is None:
+            return
+        if self.writer is None:
+            self.early_attachments.append(record)
+        else:
+            self.copy_attachment(self.writer, record)
+
+    @staticmethod
+    def copy_attachment(writer: Writer, a: Attachment) -> None:
+        """An attachment of the input (the source log of ``ingest --attach-source``)."""
+        writer.add_attachment(a.name, a.data, media_type=a.media_type, log_time=a.log_time,
+                              create_time=a.create_time)
+
     def block(self, topic: str, columns: dict[str, np.ndarray]) -> None:
-        if topic == BASE_TOPIC:  # other channels travel as copied chunks
+        if topic == BASE_TOPIC:  # other channels travel as copied chunks (decoded too:
+            # whatever is copied has been checked)
+            if "time_s" not in columns or (self.buf and columns.keys() != self.buf[0].keys()):
+                self.stop()  # messages without a time, or of other fields: read in memory
+                return
             self.buf.append(columns)
             self.rows += len(columns["log_time_ns"])
             if self.rows >= self.block_rows:
@@ -627,6 +686,9 @@ class _ReplayStream(ScanHooks):
             if self.stopped:
                 return
         self.early_chunks.clear()
+        for a in self.early_attachments:
+            self.copy_attachment(w, a)
+        self.early_attachments.clear()
         self.writer = w
 
     def start_output(self, out: IO[bytes], exp: params_mod.Experiment, mode: str) -> Writer:
@@ -666,9 +728,12 @@ class _ReplayStream(ScanHooks):
         if st is None:
             raise InputError(f"has no {BASE_TOPIC} samples to replay", path=self.in_path)
         sess = st.session
+        lg = sess.stability()
         rep = ReplayReport(mode=st.mode, timebase=st.timebase, engine=self.engine,
                            n_steps=sess.k, held_steps=sess.held, skipped_steps=sess.skipped,
-                           warnings=sess.warnings, online_max_abs_diff_c=sess.online_max)
+                           warnings=sess.warnings, online_max_abs_diff_c=sess.online_max,
+                           substeps=lg.substeps,
+                           loop_gain_max=None if math.isnan(lg.max_gain) else lg.max_gain)
         if contents.truncated_at is not None:
             rep.warnings.append(f"input truncated at byte {contents.truncated_at}: replayed "
                                 "the complete chunks")
@@ -696,7 +761,7 @@ def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
         target = atomic_output(output, force=force) if output else None
         if target is not None:
             stream.out = stack.enter_context(target)
-        contents = scan(in_path, stream, topics={BASE_TOPIC})  # the rest is copied
+        contents = scan(in_path, stream)  # every channel decoded, the others then copied
         if contents is not None:
             stream.process()
             if stream.early_chunks and stream.started is None:
@@ -751,6 +816,7 @@ class ReplayOutcome:
             "held_input_steps": rep.held_steps, "skipped_steps": rep.skipped_steps,
             "zero_order_hold_rows": rep.zoh_held,
             "online_temperature_hat_max_abs_diff_c": rep.online_max_abs_diff_c,
+            "observer_substeps": rep.substeps, "observer_loop_gain_max": rep.loop_gain_max,
             "verify": None if self.verify is None else self.verify.as_dict(),
             "warnings": rep.warnings, "parameters": self.parameters,
         }
@@ -759,20 +825,23 @@ class ReplayOutcome:
 def replay_file(file: str, output: str | None, *, meta: str | None = None,
                 overrides: tuple[str, ...] | list[str] = (), engine: str = "compiled",
                 mode: str | None = None, resample: bool = False, do_verify: bool = False,
-                tolerance: float = 0.0, force: bool = False) -> ReplayOutcome:
+                tolerance: float = 0.0, force: bool = False,
+                mapping: str | None = None) -> ReplayOutcome:
     """Replay one file: an MCAP file streams block by block (constant memory); a raw log,
     ``resample`` or a layout the stream cannot take use the in-memory replay. Both give
-    the same outputs to the bit. A verification failure is returned
+    the same outputs to the bit. A raw log is read with the MAP file *mapping* (default:
+    :func:`~fswlog.io.mapping.find_mapping`). A verification failure is returned
     (``outcome.verify_error``), not raised."""
     if output is None and not do_verify:
         raise InputError("nothing to do: give an output file or ask to verify", path=file)
+    check_not_input(output, [file, meta, None if is_mcap(file) else sidecar_toml(file)])
     if is_mcap(file) and not resample:
         streamed = stream_replay(file, output, meta=meta, overrides=overrides, engine=engine,
                                  mode=mode, do_verify=do_verify, tolerance=tolerance,
                                  force=force)
         if streamed is not None:
             return streamed
-    log = load(file, meta=meta, overrides=overrides)
+    log = load(file, meta=meta, overrides=overrides, mapping=mapping)
     log, rep = replay_log(log, engine=engine, resample=resample, mode=mode)
     ver = compare(log, tolerance) if do_verify else None
     if output:
@@ -795,10 +864,7 @@ def replay_files(files: list[str], out_dir: str | None, *, jobs: int | None = 0,
     items: list[tuple[str, str | None]] = [
         (f, None if out_dir is None else os.path.join(out_dir, log_stem(f) + ".replay.mcap"))
         for f in files]
-    outs = [o for _f, o in items if o]
-    if len(set(outs)) != len(outs):
-        raise InputError("two inputs would write the same output name; replay them "
-                         "separately", path=out_dir)
+    check_unique_outputs((f, o) for f, o in items if o)
     done = [0]
 
     def finished(i: int, _r: Any) -> None:

@@ -126,10 +126,14 @@ def _level_durations(p: pl.PlantParams) -> list[float]:
     return [p.first_level_s] + [p.level_s] * (len(levels) - 1)
 
 
-def paper_experiment(number: int) -> Experiment:
+def paper_experiment(number: int, mismatch: str = "table") -> Experiment:
     """The paper's experiment *number* (1–14, Tables 1 and 2) with every parameter the
     simulator needs: ``[experiment]`` (``simulated = true``), ``[controller]`` for the
     closed-loop welds 11–14 and a fully resolved ``[plant]`` section.
+
+    *mismatch* ``smooth`` takes the plant's torque mismatch from
+    :func:`fswlog.plant.smooth_torque_mismatch_nm` (linear in v and F_z, for calibration)
+    instead of the table, and leaves out the per-experiment offsets of exp. 12–13.
 
     Raises
     ------
@@ -158,8 +162,11 @@ def paper_experiment(number: int) -> Experiment:
         title = (f"Table 2 closed-loop weld {number}: {alloy}, v = {v:g} mm/min, "
                  f"F_z = {fz:g} kN, T_set = {t_set:g} °C, T_corr = {t_corr:g} K, {joint}")
     plant["heat_index_k"] = pl.HEAT_INDEX_K[alloy]
-    plant["torque_offset_nm"] = pl.torque_mismatch_nm(v, fz * 1000.0, alloy)
-    plant.update(_PLANT_OVERRIDES.get(number, {}))
+    plant["torque_offset_nm"] = pl.mismatch_nm(v, fz * 1000.0, alloy, mismatch)
+    extra = dict(_PLANT_OVERRIDES.get(number, {}))
+    if mismatch != "table":
+        extra.pop("torque_offset_nm", None)
+    plant.update(extra)
     p = pl.plant_params({**plant})
     closed = number in TABLE_2
     w0, w1 = _weld_times(p, closed)
@@ -222,7 +229,12 @@ def schedule(exp: Experiment, p: pl.PlantParams, sample_period_s: float,
     t_retract_end = w1 + p.retract_s
     total = t_retract_end + p.post_s
     if duration_s is not None:
-        total = min(total, float(duration_s))
+        if float(duration_s) > total + 0.5 * sample_period_s:
+            raise ParameterError(f"duration_s {float(duration_s):g} s is longer than this "
+                                 f"experiment's schedule ({total:g} s, approach to tool in "
+                                 f"air): give at most {total:g} s, or lengthen the schedule "
+                                 "in [plant] (e.g. post_s, the tool in air)")
+        total = float(duration_s)
     n = round(total / sample_period_s)
     if n > MAX_SAMPLES:
         raise ParameterError(f"{total:g} s at the sample period {sample_period_s:g} s would be "
@@ -400,7 +412,7 @@ def simulate(experiment: int | Experiment, *, duration_s: float | None = None,
     if T_hat is not None:
         assert sch.active is not None
         cols["temperature_hat_c"] = T_hat
-        cols["temperature_set_c"] = np.full(n, float(exp.controller.T_set_c))
+        cols["temperature_set_c"] = np.full(n, _set_point(exp))
         cols["controller_active"] = sch.active.astype(np.float64)
     cols["welding_speed_mm_min"] = v_meas
     cols["tool_position_mm"] = pos
@@ -419,6 +431,88 @@ def simulate(experiment: int | Experiment, *, duration_s: float | None = None,
     return SimResult(cols, exp, notes, truth, number, p.seed, sch.phases)
 
 
+#: Speed ramp rate between the levels of an air run, up and down. [1/(min·s)]
+AIR_RUN_RAMP_RPM_PER_S = 2000.0
+AIR_RUN_DOWN_RPM_PER_S = 100.0
+
+
+def air_run(*, level_s: float = 3.0, sample_period_s: float = DEFAULT_SAMPLE_PERIOD_S,
+            seed: int = 2000, plant: dict[str, Any] | None = None) -> SimResult:
+    """A simulated air run: the spindle turning in air (no contact, no force) through
+    every speed of the idle-torque table, up in alternate steps and ramps of
+    :data:`AIR_RUN_RAMP_RPM_PER_S`, each level held *level_s* [s], then down in one ramp
+    of :data:`AIR_RUN_DOWN_RPM_PER_S`. The plant's idle torque
+    (``idle_torque_factor`` × Table A2) and inertia (``inertia_kg_m2``) differ from the
+    twin's defaults; ``fswlog calibrate spindle`` recovers them.
+
+    Parameters
+    ----------
+    level_s
+        Time at each table speed. [s]
+    sample_period_s
+        Period of the simulated real-time system. [s]
+    seed
+        Seed of the numpy Generator.
+    plant
+        ``[plant]`` settings (defaults of :class:`fswlog.plant.PlantParams`).
+    """
+    if not level_s > 0 or not sample_period_s > 0:
+        raise ParameterError("level_s and sample_period_s must be > 0")
+    p = pl.plant_params({"force_noise_n": 0.0, "force_disturbance_n": 0.0, **(plant or {}),
+                         "seed": int(seed)})
+    exp0 = Experiment()
+    speeds = [r[0] for r in exp0.twin.idle_torque_table]
+    ts = sample_period_s
+    # up: alternately a step and a ramp to each level, held level_s; down: one slow ramp
+    # (a fast deceleration would need a negative torque, which a log cannot tell from 0)
+    segs: list[np.ndarray] = [np.full(int(round(level_s / ts)), speeds[0])]
+    per_level = int(round(level_s / ts))
+    for i, (a, b) in enumerate(zip(speeds, speeds[1:], strict=False)):
+        if i % 2:
+            k = max(1, int(round((b - a) / AIR_RUN_RAMP_RPM_PER_S / ts)))
+            segs.append(np.linspace(a, b, k + 1)[1:])
+        segs.append(np.full(per_level, b))
+    k = max(1, int(round((speeds[-1] - speeds[0]) / AIR_RUN_DOWN_RPM_PER_S / ts)))
+    segs.append(np.linspace(speeds[-1], speeds[0], k + 1)[1:])
+    n_set = np.concatenate(segs)
+    count = n_set.size
+    zeros = np.zeros(count)
+    info = replace(exp0.experiment, id="air-run", simulated=True,
+                               sample_period_s=ts, joint_type=None,
+                               notes="SIMULATED air run (spindle in air, no weld): fswlog "
+                                     "plant simulator.")
+    exp = replace(exp0, experiment=info, plant=pl.plant_dict(p))
+    rng = np.random.default_rng(p.seed)
+    noise = _noise(rng, count, p, ts)
+    par = pl.parameter_vector(p, exp, ts)
+    twin = ReplayParameters.from_experiment(exp, ts)
+    idle_x, idle_y = (a.copy() for a in idle_table_arrays(exp.twin.idle_torque_table))
+    idle_s = idle_table_slopes(exp.twin.idle_torque_table).copy()
+    state = pl.initial_state(float(n_set[0]), exp.material.T_inf_c)
+    out = {k: np.zeros(count) for k in ("M", "n", "F", "T", "n_true", "F_true", "M_proc")}
+    pl.advance(0, count, n_set, zeros, zeros, zeros, zeros, noise, state, par, twin, idle_x,
+               idle_y, idle_s, out["M"], out["n"], out["F"], out["T"], out["n_true"],
+               out["F_true"], out["M_proc"])
+    cols = {"time_s": _quantise(np.arange(count) * ts, 6), "spindle_torque_nm": out["M"],
+            "spindle_speed_rpm": out["n"], "spindle_speed_set_rpm": _quantise(n_set, 2),
+            "axial_force_n": out["F"]}
+    notes = ["SIMULATED air run, not measured: fswlog plant simulator "
+             f"(fswlog.simulate, fswlog {__version__}).",
+             f"seed {p.seed}; sample period {ts:g} s; {count} samples; plant idle torque "
+             f"{p.idle_torque_factor:g} × Table A2, inertia {p.inertia_kg_m2:g} kg·m²."]
+    truth = {"spindle_speed_true_rpm": out["n_true"]}
+    return SimResult(cols, exp, notes, truth, None, p.seed, {})
+
+
+def _set_point(exp: Experiment) -> float:
+    """The closed loop's set point T_set [°C] (checked by :func:`simulate`)."""
+    t_set = exp.controller.T_set_c
+    if t_set is None:
+        raise ParameterError("a closed-loop simulation needs a set point",
+                             where="[controller] T_set_c")
+    return float(t_set)
+
+
 def _closed_loop(exp: Experiment, sch: Schedule, n_set: np.ndarray, args: tuple,
                  engine: Any, ts: float) -> tuple[np.ndarray, np.ndarray]:
     """The real-time loop: plant step k, then engine.run on step k's measurements, whose
@@ -427,7 +521,7 @@ def _closed_loop(exp: Experiment, sch: Schedule, n_set: np.ndarray, args: tuple,
     n = len(n_set)
     M, n_meas, F = args[11], args[12], args[13]
     active = sch.active
-    T_set = np.full(n, float(exp.controller.T_set_c))
+    T_set = np.full(n, _set_point(exp))
     T_hat = np.full(n, np.nan)
     state = engine.ReplayState.initial(exp)
     on = np.flatnonzero(active)
@@ -484,8 +578,9 @@ def _format_column(x: np.ndarray, decimals: int | None) -> list[str]:
 def csv_header(result: SimResult) -> list[str]:
     """The ``#`` comment lines that open a simulated CSV."""
     lines = list(result.notes)
-    lines.append("temperature_c: thermocouple sent at 10 Hz over WLAN: empty cells between "
-                 "its samples and during dropouts.")
+    if "temperature_c" in result.columns:
+        lines.append("temperature_c: thermocouple sent at 10 Hz over WLAN: empty cells between "
+                     "its samples and during dropouts.")
     if result.closed_loop:
         lines.append("spindle_speed_set_rpm and temperature_hat_c are the online outputs of "
                      "fswlog.engine (full float64 precision): a replay reproduces them bit "
@@ -529,11 +624,19 @@ def _atomic_write(path: Path, data: bytes) -> None:
         f.write(data)
 
 
+def paper_stem(number: int) -> str:
+    """The file stem of paper experiment *number*: ``expNN_simulated``."""
+    return f"exp{int(number):02d}_simulated"
+
+
 def default_stem(result: SimResult) -> str:
+    """:func:`paper_stem` for a paper experiment, else the experiment id made a file
+    name, with ``_simulated`` appended unless it already ends so."""
     if result.number is not None:
-        return f"exp{result.number:02d}_simulated"
+        return paper_stem(result.number)
     ident = result.experiment.experiment.id or "weld"
-    return "".join(c if c.isalnum() or c in "-_" else "_" for c in ident) + "_simulated"
+    stem = "".join(c if c.isalnum() or c in "-_" else "_" for c in ident)
+    return stem if stem.endswith(("_simulated", "-simulated")) else stem + "_simulated"
 
 
 def write_raw(result: SimResult, out_dir: str | os.PathLike[str], *,
@@ -622,8 +725,9 @@ def _twin_replay(result: SimResult, controller: bool) -> dict[str, np.ndarray]:
         spindle_speed_set_rpm=c["spindle_speed_set_rpm"] if controller else None,
         controller_active=c.get("controller_active") if controller else None,
         temperature_set_c=c.get("temperature_set_c") if controller else None)
-    return engine.run(inputs, result.experiment, result.experiment.experiment.sample_period_s,
-                      controller=controller, engine="compiled").outputs
+    ts = result.experiment.experiment.sample_period_s or DEFAULT_SAMPLE_PERIOD_S
+    return engine.run(inputs, result.experiment, ts, controller=controller,
+                      engine="compiled").outputs
 
 
 def evaluate(result: SimResult, *, settle_s: float = 10.0) -> dict[str, Any]:
@@ -639,7 +743,9 @@ def evaluate(result: SimResult, *, settle_s: float = 10.0) -> dict[str, Any]:
     c = result.columns
     info = result.experiment.experiment
     t = c["time_s"]
-    w0, w1 = float(info.weld_start_s), float(info.weld_end_s)
+    w0, w1 = result.phases["weld"]
+    if info.weld_start_s is not None and info.weld_end_s is not None:
+        w0, w1 = float(info.weld_start_s), float(info.weld_end_s)
     replay = _twin_replay(result, controller=result.closed_loop)
     T_hat = replay["temperature_hat_replay_c"]
     T = c["temperature_c"]

@@ -13,7 +13,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from fswlog import params as P
-from fswlog.errors import FswlogError, ParameterError
+from fswlog.errors import FswlogError, FswlogWarning, ParameterError
 
 DATA = Path(__file__).parent / "data" / "params"
 FULL = DATA / "full.toml"
@@ -160,7 +160,8 @@ class TestLoadFull:
 
 # (file content, "[section] key" named in the message, regex for the rest of the message)
 FILE_ERRORS = [
-    ("[foo]\nx = 1\n", "[foo]", r"unknown section; known sections are controller, experiment"),
+    ("[foo]\nx = 1\n", "[foo]",
+     r"unknown section; known sections are calibration, controller, experiment"),
     ("[twin]\nK_x = 1.0\n", "[twin] K_x", r"unknown key; known keys are friction, K_p, K_i"),
     ("[material]\nrho = 2.7\n", "[material] rho", r"unknown key"),
     ('[twin]\nK_i = "1000"\n', "[twin] K_i", r"expected a number, got str '1000'$"),
@@ -371,11 +372,13 @@ class TestOverrides:
         sets = ["experiment.alloy=EN AW-5083-H111", "material.mu=0.3"]
         if order:
             sets.reverse()
-        exp = P.with_overrides(P.Experiment(), sets)
+        with pytest.warns(FswlogWarning, match="material.mu has practically no effect"):
+            exp = P.with_overrides(P.Experiment(), sets)
         assert exp.material == P.Material(**{**SPEC_5083, "mu": 0.3})
 
     def test_material_override_kept(self):
-        exp = P.with_overrides(P.Experiment(), ["material.mu=0.25"])
+        with pytest.warns(FswlogWarning, match="material.mu has practically no effect"):
+            exp = P.with_overrides(P.Experiment(), ["material.mu=0.25"])
         assert exp.material == P.Material(**{**SPEC_6082, "mu": 0.25})
         assert exp.experiment.alloy == "EN AW-6082-T6"
 
@@ -531,7 +534,9 @@ def test_flat():
     assert "twin.T_init_c" not in f
     assert "experiment.id" not in f
     assert len(f["twin.idle_torque_table"]) == 35
-    expected = {f"{s}.{k}" for s, kinds in P._TYPES.items() for k in kinds}
+    # the spec §9 extensions are written only when set: none by default
+    expected = {f"{s}.{k}" for s, kinds in P._TYPES.items() for k in kinds
+                if s != "calibration" and f"{s}.{k}" != "twin.substeps"}
     assert set(f) == expected - {"twin.T_init_c", "experiment.id", "experiment.joint_type",
                                  "experiment.welding_speed_mm_min", "experiment.axial_force_n",
                                  "experiment.sample_period_s", "experiment.weld_start_s",
@@ -557,3 +562,120 @@ def test_round_trip_property(notes, k_i):
     assert P.from_dict(tomllib.loads(P.to_toml(exp))) == exp
     assert P.from_metadata(P.to_metadata(exp)) == exp
     assert math.isfinite(exp.twin.K_i)
+
+
+# --- plausibility and no-effect warnings (issue #12) ---------------------------------------
+
+@pytest.mark.parametrize("toml, where, text", [
+    ("[experiment]\naxial_force_n = 8.3\n", "[experiment] axial_force_n",
+     "8.3 N is below 100 N: looks like kN (write 8.3 kN as 8300)"),
+    ("[experiment]\nwelding_speed_mm_min = 0.1\n", "[experiment] welding_speed_mm_min",
+     "looks like m/min or mm/s"),
+    ("[experiment]\nsample_period_s = 1.5\n", "[experiment] sample_period_s",
+     "looks like milliseconds"),
+    ("[tool]\nr_s_mm = 0.01\nr_p_mm = 0.002\nl_p_mm = 0.0\n", "[tool] r_s_mm",
+     "looks like metres or centimetres"),
+    ("[controller]\nT_set_c = 600.0\n", "[controller] T_set_c",
+     "at or above the melting temperature"),
+])
+def test_an_implausible_experiment_file_is_a_warning_naming_file_and_key(tmp_path, toml,
+                                                                        where, text):
+
+    f = tmp_path / "e.toml"
+    f.write_text(toml)
+    with pytest.warns(FswlogWarning) as got:
+        P.load(f)
+    msgs = [str(w.message) for w in got]
+    assert any(m.startswith(f"{f}: {where}: ") and text in m for m in msgs), msgs
+
+
+def test_a_plausible_experiment_file_warns_nothing(tmp_path):
+    import warnings
+
+    f = tmp_path / "e.toml"
+    f.write_text("[experiment]\naxial_force_n = 8300.0\nwelding_speed_mm_min = 100.0\n"
+                 "sample_period_s = 0.001\n[controller]\nT_set_c = 530.0\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        P.load(f)
+        P.load(FULL)
+
+
+def test_set_warns_only_about_the_keys_it_sets():
+
+    with pytest.warns(FswlogWarning, match=r"--set: \[experiment\] axial_force_n: 8.3 N"):
+        exp = P.with_overrides(P.Experiment(), ["experiment.axial_force_n=8.3"])
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        P.with_overrides(exp, ["twin.K_i=800"])  # the 8.3 is not this call's
+
+
+def test_mu_under_seed_friction_warns_and_indeed_changes_nothing():
+    import warnings
+
+    import numpy as np
+
+    from fswlog.model import torque
+
+    with pytest.warns(FswlogWarning, match="material.mu has practically no effect under "
+                                           r'\[twin\] friction = "seed"'):
+        exp = P.with_overrides(P.Experiment(), ["material.mu=0.45"])
+    base = P.Experiment()
+    assert exp.material.mu == 0.45
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # under coulomb μ matters: no warning
+        coul = P.with_overrides(base, ["twin.friction=coulomb", "material.mu=0.45"])
+    T = np.linspace(20.0, 560.0, 200)
+
+    def M_p(e):
+        return [torque.process_torque_nm(float(t), 800.0, 8300.0, e.material, e.tool,
+                                         e.twin.friction) for t in T]
+
+    assert M_p(exp) == M_p(base)  # bit for bit: full sticking
+    assert M_p(coul) != M_p(P.with_overrides(base, ["twin.friction=coulomb"]))
+
+
+# --- spec §9 extensions: twin.substeps and [calibration] ---------------------------------
+
+
+def test_substeps_accepts_integers_and_auto():
+    assert P.Experiment().twin.substeps == "auto"
+    assert P.with_overrides(P.Experiment(), ["twin.substeps=8"]).twin.substeps == 8
+    for bad in ("0", "2.5", '"fast"', "true"):
+        with pytest.raises(ParameterError, match=r"\[twin\] substeps"):
+            P.with_overrides(P.Experiment(), [f"twin.substeps={bad}"])
+
+
+def test_extensions_are_written_only_when_set():
+    assert "substeps" not in P.to_metadata(P.Experiment())["twin"]
+    assert "calibration" not in P.to_metadata(P.Experiment())
+    exp = P.with_overrides(P.Experiment(), ["twin.substeps=3", 'calibration.model="constant"',
+                                            "calibration.coefficients_nm=[[2.5]]"])
+    meta = P.to_metadata(exp)
+    assert meta["twin"]["substeps"] == "3"
+    assert P.from_metadata(meta) == exp
+
+
+def test_calibration_rows_must_fit_the_model():
+    with pytest.raises(ParameterError, match=r"\[calibration\] coefficients_nm"):
+        P.with_overrides(P.Experiment(), ['calibration.model="linear"',
+                                          "calibration.coefficients_nm=[[1.0]]"])
+    with pytest.raises(ParameterError, match=r"\[calibration\] model"):
+        P.with_overrides(P.Experiment(), ['calibration.model="cubic"'])
+
+
+def test_calibration_assignments_record_the_source(tmp_path):
+    cal = tmp_path / "cal.toml"
+    cal.write_text('[calibration]\nmodel = "constant"\ncoefficients_nm = [[3.0]]\n'
+                   "[twin]\ninertia_kg_m2 = 0.03\n")
+    sets = P.calibration_assignments(cal)
+    exp = P.with_overrides(P.Experiment(), sets)
+    assert exp.calibration.coefficients_nm == ((3.0,),)
+    assert exp.twin.inertia_kg_m2 == 0.03
+    assert exp.calibration.source.startswith("cal.toml sha256:")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[calibration]\nmodel = 3\n")
+    with pytest.raises(ParameterError, match="bad.toml"):
+        P.calibration_assignments(bad)

@@ -42,6 +42,7 @@ import pyarrow.csv as pacsv
 
 from ..progress import task as progress_task
 from ..errors import InputError
+from ..limits import decompression_limit
 from ..signals import LOG_BY_NAME, TWIN_REQUIRED
 from ..units import parse_header
 from .cells import BadCell, cell_text, extra_column, strings_to_float
@@ -103,16 +104,37 @@ def read_bytes(path: str) -> tuple[bytes, list[str]]:
         raise InputError(f"cannot read: {err.strerror or err}", path=path) from err
     notes: list[str] = []
     if raw[:2] == b"\x1f\x8b":
-        try:
-            raw = gzip.decompress(raw)
-        except (OSError, EOFError, zlib.error) as err:
-            raise InputError(f"corrupt gzip data: {err}", path=path) from err
+        raw = _gunzip(path, raw)
         notes.append("gzip-compressed: decompressed")
         if not raw:
             raise InputError("is empty (gzip holding 0 bytes)", path=path)
     elif path.lower().endswith(".gz"):
         raise InputError("is named .gz but is not gzip data", path=path)
     return raw, notes
+
+
+def _gunzip(path: str, raw: bytes) -> bytes:
+    """gzip data decompressed as a bounded stream: at most
+    :func:`fswlog.limits.decompression_limit` of the file size.
+
+    Raises
+    ------
+    InputError
+        Corrupt gzip data, or more than the limit (a decompression bomb).
+    """
+    limit = decompression_limit(len(raw))
+    out = bytearray()
+    try:
+        with gzip.GzipFile(fileobj=io.BytesIO(raw)) as g:
+            while piece := g.read(1 << 24):
+                out += piece
+                if len(out) > limit:
+                    raise InputError(f"gzip data decompress to more than {limit} bytes from a "
+                                     f"{len(raw)}-byte file: a decompression bomb, or a log "
+                                     "too large to read", path=path)
+    except (OSError, EOFError, zlib.error) as err:
+        raise InputError(f"corrupt gzip data: {err}", path=path) from err
+    return bytes(out)
 
 
 #: The encoding text that is not UTF-8 is read in (German and English Windows tools).
@@ -564,6 +586,41 @@ def parse_body(path: str, raw: bytes, preamble: Preamble, dialect: Dialect, ncol
             raise _parse_error(path, msg, lines, ncols, preamble.header_line) from err
 
 
+def check_multiline_cells(path: str, table: pa.Table, lines: _Lines,
+                          delimiter: str) -> None:
+    """A quoted cell that spans lines is an error when the lines it holds look like rows
+    (they hold the delimiter: a stray ``"`` such as ``"tool changed`` swallowed them, so
+    they would be lost). A closed multi-line text cell without the delimiter loses no
+    row and is read as it is.
+
+    Raises
+    ------
+    InputError
+        Naming the line where the cell starts.
+    """
+    if not lines.quoted:
+        return
+    for i, col in enumerate(table.columns):
+        if not pa.types.is_string(col.type):
+            continue
+        swallowed = pc.and_(pc.fill_null(pc.match_substring(col, "\n"), False),
+                            pc.fill_null(pc.match_substring(col, delimiter), False))
+        row = pc.index(swallowed, True).as_py()
+        if row < 0:
+            continue
+        start = lines.first_line
+        try:
+            for k, (_rec, end) in enumerate(lines.records()):
+                if k == row:
+                    break
+                start = end + 1
+        except csv.Error:
+            pass
+        raise InputError(f"column {i + 1}: a quoted cell runs over the end of its line (a "
+                         "stray '\"'?): the rows up to its closing quote would be lost",
+                         path=path, where=f"line {start}")
+
+
 def _parse_error(path: str, msg: str, lines: _Lines, ncols: int,
                  header_line: int) -> InputError:
     if "straddl" in msg:
@@ -697,6 +754,7 @@ def read_csv(
             memoryview(raw)[pre.body_start:], dialect.delimiter, t_index)):
         as_string.add(t_index)
     table = parse_body(path, raw, pre, dialect, ncols, as_string, lines)
+    check_multiline_cells(path, table, lines, dialect.delimiter)
 
     # the raw bytes are no longer needed unless error messages must count lines the hard
     # way (quotes or blank lines): let them go before the columns are converted

@@ -27,9 +27,10 @@ from ..arrays import runs
 from ..dataset import WeldLog, load
 from ..errors import FswlogError, FswlogWarning, InputError, ParameterError
 from ..io.suffixes import folder_raw_stem, is_mcap
+from ..model.stability import replay_loop_gain
 from ..phases import Phases
 from ..plots import PlotSeries
-from ..replay import controller_mode
+from ..replay import controller_mode, nominal_period
 from .records import (
     KINDS,
     ControlInfo,
@@ -281,6 +282,7 @@ class _Base:
     info: Description
     parameters: dict[str, Any]
     notes: list[str]
+    sample_period_s: float
 
 
 def _base(log: WeldLog, path: str, options: ReportOptions) -> _Base:
@@ -293,7 +295,7 @@ def _base(log: WeldLog, path: str, options: ReportOptions) -> _Base:
     return _Base(id=_experiment_id(log, path), phases=found, window=window,
                  window_source=wsrc, info=_description(log, window),
                  parameters=params_mod.flat(log.experiment or params_mod.Experiment()),
-                 notes=[])
+                 notes=[], sample_period_s=log.sample_period_s())
 
 
 def _policy(options: ReportOptions, mode: str, need: Sequence[str]) -> ReplayPolicy:
@@ -313,7 +315,19 @@ def _file_report(kind: str, path: str, b: _Base, rinfo: ReplayInfo, thermo: Ther
                       parameters=b.parameters, replay=rinfo, thermocouple=thermo,
                       notes=b.notes, series=series, error_stats=error_stats,
                       steps=steps or [], control=control, control_T_hat=control_T_hat,
-                      control_info=control_info)
+                      control_info=control_info, sample_period_s=b.sample_period_s)
+
+
+def _loop_gain_note(log: WeldLog, window: tuple[float, float]) -> str | None:
+    """The observer's stability warning over *window* (None when the loop gain stays
+    below :data:`fswlog.model.stability.WARN_GAIN` or the replay has no sensitivity)."""
+    sens = (log.replay or {}).get("torque_sensitivity_nm_per_k")
+    if sens is None:
+        return None
+    exp = log.experiment or params_mod.Experiment()
+    T_s, _ = nominal_period(exp, log.time_s, log.path)
+    sat = (log.replay or {}).get("observer_saturated")
+    return replay_loop_gain(exp, T_s, sens, _in(log.time_s, window), sat).warning
 
 
 def _file_rmspe(log: WeldLog, path: str, options: ReportOptions) -> FileReport:
@@ -331,6 +345,9 @@ def _file_rmspe(log: WeldLog, path: str, options: ReportOptions) -> FileReport:
     if tc.n_before_log:
         b.notes.append(f"{tc.n_before_log} thermocouple sample(s) before the log's first "
                           "row left out")
+    unstable = _loop_gain_note(log, b.window)
+    if unstable:
+        b.notes.append(unstable)
     es = stats.error_statistics(
         tc.time_s, T_hat[tc.rows], tc.T_c, window=b.window,
         exclude=None if excl_rows is None else excl_rows[tc.rows],
@@ -460,7 +477,7 @@ def _file_control(log: WeldLog, path: str, options: ReportOptions, mode: str) ->
 #: Fields no report reads: not decoded, so a long log stays small in memory.
 _UNUSED_FIELDS = {
     "/replay": {"process_torque_model_nm", "acceleration_torque_nm", "idle_torque_nm",
-                "spindle_torque_model_nm", "torque_error_nm", "torque_sensitivity_nm_per_k",
+                "spindle_torque_model_nm", "torque_error_nm",
                 "l1_sigma_hat_rpm", "l1_predictor_c", "l1_filter_output_rpm"},
 }
 
@@ -473,7 +490,10 @@ def _load_for_report(path: str, options: ReportOptions) -> WeldLog:
     """Load only what the report reads: without overrides a stored replay is used, so
     the replay's own inputs need not be decoded; a file without a replay is loaded
     again in full (it is replayed on the fly)."""
-    if options.overrides or not is_mcap(path):
+    if not is_mcap(path):
+        return load(path, overrides=options.overrides, drop=_UNUSED_FIELDS,
+                    mapping=options.mapping)
+    if options.overrides:
         return load(path, overrides=options.overrides, drop=_UNUSED_FIELDS)
     lean = {**_UNUSED_FIELDS, "/weld": set(_REPLAY_ONLY_INPUTS)}
     log = load(path, drop=lean)
@@ -507,13 +527,14 @@ def report_file(source: Source | str, options: ReportOptions) -> FileReport | Fi
             else:
                 mode = controller_mode(log, log.experiment or params_mod.Experiment())
                 if options.kind == "steps":
-                    if mode == "closed_loop" and not src.explicit:
-                        return Skipped(path, "closed-loop weld: n_set is the controller's "
-                                             "output, not a step schedule")
-                    result = _file_steps(log, path, options)
                     if mode == "closed_loop":
-                        result.notes.append("closed-loop weld: the steps are the "
-                                            "controller's n_set changes")
+                        reason = ("closed-loop weld: n_set is the controller's output, not "
+                                  "a step schedule")
+                        if not src.explicit:
+                            return Skipped(path, reason)
+                        raise InputError(f"not an open-loop step weld ({reason}); "
+                                         "`report control` evaluates it", path=path)
+                    result = _file_steps(log, path, options)
                 else:
                     if mode == "off":
                         reason = ("open-loop weld without a controller: no "

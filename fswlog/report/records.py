@@ -4,6 +4,7 @@ result. Every record here is picklable (files are reported on a process pool).""
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -41,6 +42,9 @@ class ReportOptions:
         ``control``: time after activation left out of the deviations. [s]
     plot
         Keep the decimated time series of each file for :func:`write_figures`.
+    mapping
+        MAP file for raw logs (``--map``); None: each log's
+        :func:`~fswlog.io.mapping.find_mapping`.
     """
 
     kind: str = "rmspe"
@@ -49,6 +53,7 @@ class ReportOptions:
     kelvin: bool = False
     settle_s: float = 10.0
     plot: bool = False
+    mapping: str | None = None
 
 
 @dataclass(frozen=True)
@@ -143,6 +148,8 @@ class FileReport:
     where the controller's signals came from. The statistics are the :mod:`fswlog.stats`
     results: ``error_stats`` (rmspe), ``steps`` (steps), ``control`` and
     ``control_T_hat`` (control; the latter with T_corr = 0, i.e. T̂ − T_set).
+    ``sample_period_s`` is the log's nominal sample period [s] (the text formats round
+    times to it).
     """
 
     kind: str
@@ -162,13 +169,14 @@ class FileReport:
     control_T_hat: stats.ControlStats | None = None
     control_info: ControlInfo | None = None
     series: PlotSeries | None = None
+    sample_period_s: float = math.nan
 
 
 @dataclass
 class CampaignReport:
     """The result of one report run: one :class:`FileReport` per reported file, the
-    files that failed and those skipped, and (``rmspe``) the campaign summary of
-    :func:`fswlog.stats.campaign_summary`."""
+    files that failed and those skipped, (``rmspe``) the campaign summary of
+    :func:`fswlog.stats.campaign_summary`, and notes about the run as a whole."""
 
     kind: str
     options: ReportOptions
@@ -177,6 +185,8 @@ class CampaignReport:
     skipped: list[Skipped] = field(default_factory=list)
     summary: dict[str, Any] | None = None
     figures: list[str] = field(default_factory=list)
+    #: Remarks about the run as a whole (e.g. one weld reported in several files).
+    notes: list[str] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
