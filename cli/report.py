@@ -17,6 +17,7 @@ from ._common import (
     jobs_option,
     map_option,
     note,
+    scheduler_option,
     set_option,
     with_calibration,
 )
@@ -73,6 +74,7 @@ def _common_options(func: Callable[..., Any]) -> Callable[..., Any]:
     func = set_option(func)
     func = map_option(func)
     func = calibration_option(func)
+    func = scheduler_option(func)
     func = jobs_option(func)
     func = click.option(
         "--window", callback=_window, metavar="START:END",
@@ -138,31 +140,34 @@ def report() -> None:
 @click.option("--kelvin", is_flag=True,
               help="RMSPE relative to T + 273.15 K instead of T in °C (eq. A1, the paper).")
 @handle_errors
-def rmspe_cmd(paths, fmt, window, jobs, mapping, calibration, overrides, plot_dir, kelvin, **text):
+def rmspe_cmd(paths, fmt, window, jobs, scheduler, mapping, calibration, overrides, plot_dir, kelvin, **text):
     """RMSPE (eq. A1) and the error statistics of T̂ − T per experiment, over the weld
     phase at the thermocouple's native samples, with a campaign summary."""
     from fswlog import report as lib
+    from fswlog.parallel import open_workers
 
     overrides = with_calibration(calibration, overrides)
-    rep = lib.rmspe(paths, window=window, overrides=overrides, kelvin=kelvin,
-                    plot=bool(plot_dir), progress=ProgressBar(),
-                    on_result=_on_result(fmt), jobs=jobs, mapping=mapping)
+    with open_workers(jobs, scheduler=scheduler) as workers:
+        rep = lib.rmspe(paths, window=window, overrides=overrides, kelvin=kelvin,
+                        plot=bool(plot_dir), progress=ProgressBar(),
+                        on_result=_on_result(fmt), jobs=workers, mapping=mapping)
     _finish(rep, fmt, plot_dir, text)
 
 
 @report.command("steps")
 @_common_options
 @handle_errors
-def steps_cmd(paths, fmt, window, jobs, mapping, calibration, overrides, plot_dir, **text):
+def steps_cmd(paths, fmt, window, jobs, scheduler, mapping, calibration, overrides, plot_dir, **text):
     """Step responses of the step-response welds: per n_set step the steady states of T
     and T̂, the steady-state error, settling times and delays. In a folder,
     closed-loop welds are skipped."""
     from fswlog import report as lib
+    from fswlog.parallel import open_workers
 
     overrides = with_calibration(calibration, overrides)
-    rep = lib.steps(paths, window=window, overrides=overrides, plot=bool(plot_dir),
-                    progress=ProgressBar(),
-                    on_result=_on_result(fmt), jobs=jobs, mapping=mapping)
+    with open_workers(jobs, scheduler=scheduler) as workers:
+        rep = lib.steps(paths, window=window, overrides=overrides, plot=bool(plot_dir),
+                        progress=ProgressBar(), on_result=_on_result(fmt), jobs=workers, mapping=mapping)
     _finish(rep, fmt, plot_dir, text)
 
 
@@ -172,16 +177,18 @@ def steps_cmd(paths, fmt, window, jobs, mapping, calibration, overrides, plot_di
               show_default=True, metavar="SECONDS",
               help="Time after the controller switches on that the deviations leave out.")
 @handle_errors
-def control_cmd(paths, fmt, window, jobs, mapping, calibration, overrides, plot_dir, settle_s, **text):
+def control_cmd(paths, fmt, window, jobs, scheduler, mapping, calibration, overrides, plot_dir, settle_s, **text):
     """Control performance of the closed-loop welds: T − T_set and T̂ − T_set after
     activation and settling, n_set undershoot, saturation, oscillation, T_corr. Uses the
     logged n_set and T̂ where logged, else the replay's; an open-loop log with a set
     point is a shadow replay ("shadow: not applied"). In a folder, welds without a
     controller are skipped."""
     from fswlog import report as lib
+    from fswlog.parallel import open_workers
 
     overrides = with_calibration(calibration, overrides)
-    rep = lib.control(paths, window=window, overrides=overrides, settle_s=settle_s,
-                      plot=bool(plot_dir), progress=ProgressBar(),
-                      on_result=_on_result(fmt), jobs=jobs, mapping=mapping)
+    with open_workers(jobs, scheduler=scheduler) as workers:
+        rep = lib.control(paths, window=window, overrides=overrides, settle_s=settle_s,
+                          plot=bool(plot_dir), progress=ProgressBar(),
+                          on_result=_on_result(fmt), jobs=workers, mapping=mapping)
     _finish(rep, fmt, plot_dir, text)

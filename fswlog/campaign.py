@@ -3,6 +3,7 @@ Rerun recording. This is the Quick start's main job (``fswlog campaign``)."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from collections.abc import Callable
@@ -16,7 +17,7 @@ from .ingest import ingest
 from .io import load_mapping
 from .io.suffixes import is_mcap, log_stem
 from .outputs import atomic_output, check_unique_outputs
-from .parallel import map_files
+from .parallel import Jobs, map_files, open_workers
 from .replay import replay_file
 
 
@@ -63,28 +64,59 @@ def prepare_one(src: str, out_dir: str, *, overrides: tuple[str, ...] = (),
     return out
 
 
-def _prepare_safe(src: str, *, out_dir: str, overrides: tuple[str, ...],
-                  force: bool, mapping: str | None) -> tuple[str | None, str | None]:
+@dataclass(frozen=True, slots=True)
+class _Weld:
+    """One weld's outcome of the first stage (from a worker): the replay file or the
+    error, and the weld prepared for the recording (with a view)."""
+
+    replay: str | None = None
+    error: str | None = None
+    prepared: view_mod.PreparedLog | None = None
+
+
+def _prepare_safe(src: str, *, out_dir: str, overrides: tuple[str, ...], force: bool,
+                  view: bool, mapping: str | None = None) -> _Weld:
+    """:func:`prepare_one`, then (with *view*) :func:`fswlog.view.prepare_file` of the
+    replay, on the worker; fswlog's errors of the replay are returned, not raised."""
     try:
-        return prepare_one(src, out_dir, overrides=overrides, force=force,
-                           mapping=mapping), None
+        out = prepare_one(src, out_dir, overrides=overrides, force=force, mapping=mapping)
     except FswlogError as err:
-        return None, str(err)
+        return _Weld(error=str(err))
+    return _Weld(out, prepared=view_mod.prepare_file(out) if view else None)
 
 
-def _outcome_text(src: str, outcome: tuple[str | None, str | None]) -> str:
-    what = "ingested + replayed" if outcome[0] is not None else "failed:"
+def _outcome_text(src: str, outcome: _Weld) -> str:
+    what = "ingested + replayed" if outcome.replay is not None else "failed:"
     return f"{what} {os.path.basename(src)}"
+
+
+def warm_up() -> None:
+    """Load the compiled replay kernel (from numba's cache) in this process, so worker
+    processes forked from it start with it (see :class:`fswlog.parallel.LocalWorkers`)."""
+    import numpy as np
+
+    from .engine import ReplayInputs
+    from .engine import run as run_engine
+    from .params import Experiment
+
+    z = np.zeros(2)
+    run_engine(ReplayInputs(z, z, z), Experiment(), 1e-3)
 
 
 def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bool = False,
         view: bool = True, progress: Callable[[str], None] | None = None,
-        jobs: int | None = 0, mapping: str | None = None) -> CampaignResult:
+        jobs: Jobs = 0, scheduler: str | None = None,
+        mapping: str | None = None) -> CampaignResult:
     """Run the pipeline over every weld log of *folder* (see
     :func:`fswlog.report.folder_scan`; the files it skips are named through *progress*)
     and write into *out_dir*: ``<stem>.mcap``, ``<stem>.replay.mcap``, ``rmspe.json``,
     ``rmspe.md``, ``rmspe.csv`` and ``campaign.rrd``. Raw logs are read with the MAP file
-    *mapping*, else each one's :func:`~fswlog.io.mapping.find_mapping`."""
+    *mapping*, else each one's :func:`~fswlog.io.mapping.find_mapping`.
+
+    Every stage runs its files on the same workers: *jobs* (a count, 0 = one per core, or
+    a running :class:`fswlog.parallel.Workers`), or the Dask cluster at *scheduler*. The
+    workers are started once for the whole run; the outputs are the same bytes either
+    way."""
     if not os.path.isdir(folder):
         raise InputError("is not a folder of weld logs", path=folder)
     sources, skipped = report_mod.folder_scan(folder)
@@ -106,32 +138,52 @@ def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bo
         if there:
             more = f" (and {len(there) - 1} more of an earlier run)" if len(there) > 1 else ""
             raise OutputExistsError(f"exists{more}; use --force to overwrite", path=there[0])
+    if isinstance(jobs, int) or jobs is None or scheduler:
+        count = jobs if isinstance(jobs, int) else 0
+        with open_workers(count, scheduler=scheduler, warm=warm_up) as workers:
+            return _stages(sources, out_dir, overrides, force, view, progress, workers,
+                           mapping)
+    return _stages(sources, out_dir, overrides, force, view, progress, jobs, mapping)
+
+
+def _stages(sources: list[str], out_dir: str, overrides: tuple[str, ...], force: bool,
+            view: bool, progress: Callable[[str], None] | None,
+            workers: Jobs, mapping: str | None = None) -> CampaignResult:
     os.makedirs(out_dir, exist_ok=True)  # only once the run can start
     res = CampaignResult(out_dir=out_dir)
-    prepared = map_files(partial(_prepare_safe, out_dir=out_dir, overrides=overrides,
-                                 force=force, mapping=mapping), sources, jobs,
-                         lambda done, total, text: say(f"[{done}/{total}] {text}"),
-                         name=_outcome_text)
-    for out, err in prepared:
-        if out is not None:
-            res.replayed.append(out)
-        elif err is not None:
-            res.errors.append(err)
-    if not res.replayed:
-        return res
-    say("report rmspe …")
-    rep = report_mod.rmspe(res.replayed, jobs=jobs)
-    res.report = rep
-    for fmt, name in zip(("json", "markdown", "csv"), REPORT_FILES, strict=True):
-        path = os.path.join(out_dir, name)
-        text = report_mod.format_rows(rep, fmt)
-        with atomic_output(path, force=force) as f:
-            f.write((text if text.endswith("\n") else text + "\n").encode("utf-8"))
-        res.outputs.append(path)
-    if view:
-        say("Rerun recording …")
-        rrd = os.path.join(out_dir, RECORDING_FILE)
-        view_mod.save(res.replayed, rrd, force=force, jobs=jobs)
+    say = progress or (lambda _msg: None)
+    rrd = os.path.join(out_dir, RECORDING_FILE)
+    with contextlib.ExitStack() as stack:
+        # the recording is written while the welds are replayed (each prepared on its
+        # worker, logged in input order); its name and blueprint come when it closes
+        rec = stack.enter_context(view_mod.RrdStream(rrd, force=force)) if view else None
+
+        def replayed(_src: str, outcome: _Weld) -> None:
+            if outcome.replay is not None:
+                res.replayed.append(outcome.replay)
+                if rec is not None and outcome.prepared is not None:
+                    rec.add(outcome.prepared)
+            elif outcome.error is not None:
+                res.errors.append(outcome.error)
+
+        map_files(partial(_prepare_safe, out_dir=out_dir, overrides=overrides, force=force,
+                          view=view, mapping=mapping),
+                  sources, workers, lambda done, total, text: say(f"[{done}/{total}] {text}"),
+                  name=_outcome_text, on_result=replayed)
+        if not res.replayed:
+            return res
+        say("report rmspe …")
+        rep = report_mod.rmspe(res.replayed, jobs=workers)
+        res.report = rep
+        for fmt, name in zip(("json", "markdown", "csv"), REPORT_FILES, strict=True):
+            path = os.path.join(out_dir, name)
+            text = report_mod.format_rows(rep, fmt)
+            with atomic_output(path, force=force) as f:
+                f.write((text if text.endswith("\n") else text + "\n").encode("utf-8"))
+            res.outputs.append(path)
+        if rec is not None:
+            say("Rerun recording …")
+    if rec is not None:
         res.outputs.append(rrd)
     return res
 

@@ -1,5 +1,4 @@
-"""Prepared logs into one Rerun recording stream, with the default blueprint; a sink is
-attached by the caller (before the data, to stream it; or after, to receive the buffer).
+"""Prepared logs into one Rerun recording stream, with the default blueprint, no sink yet.
 
 Every series goes to Rerun with ``send_columns`` (one call per entity and slice of
 :data:`SEND_ROWS` samples, never a per-sample ``log``) on two timelines, ``weld_time`` (a
@@ -10,7 +9,7 @@ style, the experiment's ``info`` and ``parameters`` documents are static; ``even
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -30,17 +29,25 @@ if TYPE_CHECKING:  # pragma: no cover
     import rerun as rr
 
 
+def unique_root(p: PreparedLog, used: set[str]) -> PreparedLog:
+    """*p* with ``_2``, ``_3`` ... appended to its root if that is in *used*; the root
+    taken is added to *used*."""
+    root, k = p.root, 2
+    while root in used:
+        root, k = f"{p.root}_{k}", k + 1
+    used.add(root)
+    return p if root == p.root else dataclasses.replace(p, root=root)
+
+
 def _unique_roots(prepared: Sequence[PreparedLog]) -> list[PreparedLog]:
     """*prepared* with ``_2``, ``_3`` ... appended to a root already used."""
     used: set[str] = set()
-    out = []
-    for p in prepared:
-        root, k = p.root, 2
-        while root in used:
-            root, k = f"{p.root}_{k}", k + 1
-        used.add(root)
-        out.append(p if root == p.root else dataclasses.replace(p, root=root))
-    return out
+    return [unique_root(p, used) for p in prepared]
+
+
+def recording_name(prepared: Sequence[PreparedLog]) -> str:
+    """The recording's name: ``fswlog view:`` and the experiments' titles."""
+    return "fswlog view: " + ", ".join(p.title for p in prepared)
 
 
 #: Samples per ``send_columns`` call: a long series goes in slices, so the Arrow copies
@@ -107,12 +114,10 @@ def log_prepared(rec: rr.RecordingStream, p: PreparedLog, bar: Task | None = Non
 def record(logs: Iterable[WeldLog | PreparedLog], *, compare: CompareSpec = None,
            overrides: Sequence[str] = (), mode: str | None = None, engine: str = "compiled",
            recording_id: str | None = None,
-           send_blueprint: bool = True, detail: Detail = Detail(),
-           sink: Callable[[rr.RecordingStream], object] | None = None,
-           ) -> tuple[rr.RecordingStream, list[PreparedLog]]:
+           send_blueprint: bool = True,
+           detail: Detail = Detail()) -> tuple[rr.RecordingStream, list[PreparedLog]]:
     """:func:`build_recording`, also returning the prepared logs with the roots they
-    were logged under. *sink* (e.g. ``lambda rec: rec.save(path)``) is attached before
-    anything is sent, so the data streams to it instead of being buffered.
+    were logged under.
 
     Raises
     ------
@@ -130,9 +135,7 @@ def record(logs: Iterable[WeldLog | PreparedLog], *, compare: CompareSpec = None
     prepared = _unique_roots(prepared)
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
     rec.set_log_time_enabled(False)
-    if sink is not None:
-        sink(rec)
-    rec.send_recording_name("fswlog view: " + ", ".join(p.title for p in prepared))
+    rec.send_recording_name(recording_name(prepared))
     total = sum(len(s.values) for p in prepared for s in p.series)
     with progress_task("sending to Rerun", total, unit="sample") as bar:
         for p in prepared:
