@@ -22,6 +22,7 @@ import numpy as np
 from mcap.records import Attachment, Channel, Metadata, Schema
 
 from ..errors import McapError, warn
+from ..progress import task as progress_task
 from .chunks import chunk_data
 from .decode import (
     FSWLOG_SCHEMAS,
@@ -225,25 +226,29 @@ class _Scan:
             self.pool = ThreadPoolExecutor(self.workers, thread_name_prefix="fswlog-mcap-read")
         try:
             walker = iter_records(self.f, self.size)
-            for rec in walker:
-                self.record(rec)
-                if self.stopped():
-                    return None
-                if self.saw_footer:
-                    end = rec.end
-                    self.closing_magic(end)
-                    break
-            else:
-                end = walker.pos
-                if self.footer is not None:
-                    raise McapError(
-                        "the records do not walk to the footer: "
-                        + ("a record length runs past the end of the file" if walker.cut
-                           else "the records stop") + " although the file ends with a "
-                        f"footer (byte {self.footer.offset}) and the closing magic: the "
-                        "file is corrupt, not truncated", where=f"record at byte {end}")
-                if walker.tail[:8] != MAGIC or len(walker.tail) < 9:
-                    self.truncated_at = end  # the records end without a closing magic
+            done = 0
+            with progress_task(f"reading {os.path.basename(self.path)}", self.size) as bar:
+                for rec in walker:
+                    self.record(rec)
+                    bar.update(rec.end - done)
+                    done = rec.end
+                    if self.stopped():
+                        return None
+                    if self.saw_footer:
+                        end = rec.end
+                        self.closing_magic(end)
+                        break
+                else:
+                    end = walker.pos
+                    if self.footer is not None:
+                        raise McapError(
+                            "the records do not walk to the footer: "
+                            + ("a record length runs past the end of the file" if walker.cut
+                               else "the records stop") + " although the file ends with a "
+                            f"footer (byte {self.footer.offset}) and the closing magic: the "
+                            "file is corrupt, not truncated", where=f"record at byte {end}")
+                    if walker.tail[:8] != MAGIC or len(walker.tail) < 9:
+                        self.truncated_at = end  # the records end without a closing magic
             self.drain()
             if self.stopped():
                 return None

@@ -24,7 +24,9 @@ from ..errors import FswlogError, InputError
 from ..io import load_mapping
 from ..outputs import atomic_path, check_not_input, check_output
 from ..parallel import Jobs, map_files
+from ..progress import task as progress_task
 from .compare import variants
+from .detail import DEFAULT_DETAIL, Detail
 from .layout import blueprint
 from .paths import APPLICATION_ID
 from .preparation import prepare_file
@@ -99,7 +101,9 @@ class RrdStream:
             self._rec.set_log_time_enabled(False)
             self._rec.save(self._tmp)
         p = unique_root(p, self._roots)
-        log_prepared(self._rec, p)
+        with progress_task(f"sending /{p.root} to Rerun", sum(len(s.values) for s in p.series),
+                           unit="sample") as bar:
+            log_prepared(self._rec, p, bar)
         self.prepared.append(p)
         return p
 
@@ -135,7 +139,8 @@ def _prepare_files(paths: Sequence[PathLike], *, meta: str | None, overrides: Se
                    compare: str | Sequence[str] | None, mode: str | None, engine: str,
                    jobs: Jobs, progress: Progress | None,
                    on_result: Callable[[PathLike, PreparedLog], object] | None = None,
-                   mapping: str | None = None) -> list[PreparedLog]:
+                   mapping: str | None = None,
+                   detail: Detail = DEFAULT_DETAIL) -> list[PreparedLog]:
     """:func:`~fswlog.view.preparation.prepare_file` of each path, on *jobs*
     (:data:`fswlog.parallel.Jobs`), in input order; *on_result* as each file and the
     ones before it are ready. Bad *compare*, *overrides* and *mapping* fail here,
@@ -148,8 +153,8 @@ def _prepare_files(paths: Sequence[PathLike], *, meta: str | None, overrides: Se
     if mapping:
         load_mapping(mapping)
     return map_files(partial(prepare_file, meta=meta, overrides=overrides, compare=compared,
-                             mode=mode, engine=engine, mapping=mapping), list(paths), jobs,
-                     progress, on_result=on_result)
+                             mode=mode, engine=engine, mapping=mapping, detail=detail),
+                     list(paths), jobs, progress, on_result=on_result)
 
 
 def save(paths: Sequence[PathLike], out: PathLike, *, meta: str | None = None,
@@ -157,11 +162,13 @@ def save(paths: Sequence[PathLike], out: PathLike, *, meta: str | None = None,
          mode: str | None = None, engine: str = "compiled", force: bool = False,
          recording_id: str | None = None, jobs: Jobs = 1,
          progress: Progress | None = None,
-         mapping: str | None = None) -> list[PreparedLog]:
+         mapping: str | None = None, detail: Detail = DEFAULT_DETAIL) -> list[PreparedLog]:
     """Prepare *paths* (on *jobs*: a worker count, 0 = one per core, or a running
     :class:`fswlog.parallel.Workers`), log them into one recording as they are ready
     (:class:`RrdStream`) and write it to *out* (``.rrd``), headless. Returns the
-    prepared logs (with the roots they were logged under).
+    prepared logs (with the roots they were logged under). A long log is recorded as
+    *detail* says (:mod:`fswlog.view.detail`); ``PreparedLog.reduced`` says what was
+    left out.
 
     Raises
     ------
@@ -174,19 +181,20 @@ def save(paths: Sequence[PathLike], out: PathLike, *, meta: str | None = None,
     with RrdStream(out, force=force, recording_id=recording_id) as rrd:
         _prepare_files(paths, meta=meta, overrides=overrides, compare=compare, mode=mode,
                        engine=engine, jobs=jobs, progress=progress, mapping=mapping,
-                       on_result=lambda _path, p: rrd.add(p))
+                       detail=detail, on_result=lambda _path, p: rrd.add(p))
     return rrd.prepared
 
 
 def spawn(paths: Sequence[PathLike], *, meta: str | None = None,
           overrides: Sequence[str] = (), compare: str | Sequence[str] | None = None,
           mode: str | None = None, engine: str = "compiled",
-          port: int = 9876, mapping: str | None = None) -> list[PreparedLog]:
+          port: int = 9876, mapping: str | None = None,
+          detail: Detail = DEFAULT_DETAIL) -> list[PreparedLog]:
     """Prepare *paths* and show them in a Rerun viewer started for them on *port* (needs
     a screen); the data is sent and the stream closed, the viewer keeps running."""
     prepared = _prepare_files(paths, meta=meta, overrides=overrides, compare=compare,
                               mode=mode, engine=engine, jobs=1, progress=None,
-                              mapping=mapping)
+                              mapping=mapping, detail=detail)
     rec, prepared = record(prepared)
     rec.spawn(port=port, connect=True)
     rec.flush()
@@ -208,7 +216,8 @@ def serve(paths: Sequence[PathLike], *, meta: str | None = None,
           overrides: Sequence[str] = (), compare: str | Sequence[str] | None = None,
           mode: str | None = None, engine: str = "compiled", grpc_port: int | None = None,
           web: bool = False, web_port: int | None = None,
-          open_browser: bool = False, mapping: str | None = None
+          open_browser: bool = False, mapping: str | None = None,
+          detail: Detail = DEFAULT_DETAIL
           ) -> tuple[rr.RecordingStream, str, list[PreparedLog]]:
     """Prepare *paths* and serve the recording over gRPC (``rec.serve_grpc``, port
     *grpc_port*, default 9876); with *web* also host the web viewer
@@ -230,7 +239,7 @@ def serve(paths: Sequence[PathLike], *, meta: str | None = None,
         _port_free(web_port or 9090)
     prepared = _prepare_files(paths, meta=meta, overrides=overrides, compare=compare,
                               mode=mode, engine=engine, jobs=1, progress=None,
-                              mapping=mapping)
+                              mapping=mapping, detail=detail)
     rec, prepared = record(prepared)
     uri = rec.serve_grpc(grpc_port=grpc_port)
     if web:
