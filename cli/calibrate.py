@@ -9,6 +9,7 @@ import math
 import click
 
 from fswlog import calibrate as lib
+from fswlog.parallel import open_workers
 from fswlog.params import CORRECTION_MODELS
 
 from ._common import (
@@ -17,7 +18,9 @@ from ._common import (
     force_option,
     handle_errors,
     jobs_option,
+    map_option,
     note,
+    scheduler_option,
     set_option,
     with_calibration,
 )
@@ -73,15 +76,19 @@ def calibrate() -> None:
               show_default=True, help="Output on stdout.")
 @calibration_option
 @set_option
+@map_option
 @jobs_option
+@scheduler_option
 @force_option
 @handle_errors
-def correction(welds, output, model, cross_validate, fmt, calibration, overrides, jobs, force):
+def correction(welds, output, model, cross_validate, fmt, calibration, overrides, mapping,
+               jobs, scheduler, force):
     """Fit a torque correction ΔM(v, F_z) of the twin on WELDS (thermocouple, weld phase
     only, as `report rmspe`), per alloy where the data allow."""
     base = with_calibration(calibration, overrides)
-    fit = lib.fit_correction(list(welds), model=model, cross_validate=cross_validate,
-                             overrides=base, jobs=jobs)
+    with open_workers(jobs, scheduler=scheduler) as workers:
+        fit = lib.fit_correction(list(welds), model=model, cross_validate=cross_validate,
+                                 overrides=base, jobs=workers, mapping=mapping)
     lib.write_fragment(lib.correction_fragment(fit), output, force=force)
     note(f"wrote {output}")
     for text in fit.notes:
@@ -109,12 +116,13 @@ def _nan_none(v: object) -> object:
 @click.argument("air_runs", nargs=-1, required=True, type=click.Path())
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
               metavar="CAL.toml", help="The calibration fragment to write.")
+@map_option
 @force_option
 @handle_errors
-def spindle(air_runs, output, force):
+def spindle(air_runs, output, mapping, force):
     """Fit the idle-torque table and the rotating inertia from AIR_RUNS (the spindle
     turning in air through speed steps and ramps, e.g. `fswlog simulate --air-run`)."""
-    fit = lib.fit_spindle(list(air_runs))
+    fit = lib.fit_spindle(list(air_runs), mapping=mapping)
     lib.write_fragment(lib.spindle_fragment(fit, len(air_runs)), output, force=force)
     note(f"wrote {output}")
     echo(f"inertia_kg_m2 = {fit.inertia_kg_m2:.6g}; rms residual {fit.rms_residual_nm:.3f} N·m")

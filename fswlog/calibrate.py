@@ -29,10 +29,11 @@ from . import analysis, stats
 from . import params as params_mod
 from .dataset import WeldLog, load
 from .errors import InputError, ParameterError
+from .io import load_mapping
 from .model.correction import correction_row, process_point, torque_correction_at
 from .model.spindle import idle_table_arrays
 from .outputs import atomic_output
-from .parallel import map_files
+from .parallel import Jobs, map_files
 from .replay import nominal_period, replay_log
 from .report.compute import report_file, thermocouple_samples
 from .report.records import FileReport, ReportOptions
@@ -92,11 +93,13 @@ def _weld_bias(log: WeldLog, exp: params_mod.Experiment, tc_rows: np.ndarray,
                                   exclude=excl[tc_rows])
 
 
-def weld_offset(path: str, overrides: tuple[str, ...] = ()) -> WeldPoint:
+def weld_offset(path: str, overrides: tuple[str, ...] = (),
+                mapping: str | None = None) -> WeldPoint:
     """The weld of *path* and its own torque offset ΔM_w: the root of its mean error
     (T̂ − T over the weld phase at the thermocouple's samples) in ΔM, by
     :func:`scipy.optimize.brentq` in :data:`OFFSET_BRACKET_NM` (the mean error rises
-    monotonically with ΔM: more model torque, a hotter estimate).
+    monotonically with ΔM: more model torque, a hotter estimate). A raw log is read with
+    the MAP file *mapping* (default: its own, see ``docs/mapping.md``).
 
     Raises
     ------
@@ -105,7 +108,7 @@ def weld_offset(path: str, overrides: tuple[str, ...] = ()) -> WeldPoint:
     ParameterError
         The weld's experiment lacks its nominal welding speed or axial force.
     """
-    log = load(path, overrides=overrides)
+    log = load(path, overrides=overrides, mapping=mapping)
     exp = log.experiment or params_mod.Experiment()
     try:
         v, F = process_point(exp)
@@ -278,8 +281,8 @@ class CorrectionFit:
     cross_validated: bool = False
 
 
-def _report(path: str, sets: tuple[str, ...]) -> tuple[float, float]:
-    r = report_file(path, ReportOptions(kind="rmspe", overrides=sets))
+def _report(path: str, sets: tuple[str, ...], mapping: str | None) -> tuple[float, float]:
+    r = report_file(path, ReportOptions(kind="rmspe", overrides=sets, mapping=mapping))
     if not isinstance(r, FileReport) or r.error_stats is None:
         raise InputError(getattr(r, "message", "cannot be reported"), path=path)
     return float(r.error_stats.rmspe_percent), float(r.error_stats.bias_k)
@@ -298,7 +301,8 @@ def _predicted(cal: params_mod.Calibration, p: WeldPoint) -> float:
 
 
 def fit_correction(paths: list[str], *, model: str = "linear", cross_validate: bool = False,
-                   overrides: tuple[str, ...] = (), jobs: int | None = 1) -> CorrectionFit:
+                   overrides: tuple[str, ...] = (), jobs: Jobs = 1,
+                   mapping: str | None = None) -> CorrectionFit:
     """Fit the torque-correction submodel on the welds of *paths* (docs/calibration.md).
 
     Parameters
@@ -313,11 +317,18 @@ def fit_correction(paths: list[str], *, model: str = "linear", cross_validate: b
     overrides
         ``--set`` assignments applied to every weld first (e.g. a spindle calibration).
     jobs
-        Welds processed in parallel (:func:`fswlog.parallel.map_files`).
+        Where the welds run (:data:`fswlog.parallel.Jobs`): a process count or an open
+        :class:`fswlog.parallel.Workers` (local processes, a Dask cluster), used by both
+        fan-outs (the offsets, then the figures).
+    mapping
+        MAP file of the raw logs (default: each log's own, see ``docs/mapping.md``).
     """
     if cross_validate and len(paths) < 2:
         raise ParameterError("--cross-validate needs at least two welds")
-    points = map_files(partial(weld_offset, overrides=overrides), list(paths), jobs)
+    if mapping:  # a bad MAP file: one error before any work
+        load_mapping(mapping)
+    points = map_files(partial(weld_offset, overrides=overrides, mapping=mapping),
+                       list(paths), jobs)
     cal = fit_submodel(points, model)
     fitted_sets = overrides + calibration_sets(cal)
     held: list[params_mod.Calibration | None] = []
@@ -329,7 +340,7 @@ def fit_correction(paths: list[str], *, model: str = "linear", cross_validate: b
     jobs_list += [(p.path, overrides + calibration_sets(h)) for p, h in zip(points, held,
                                                                               strict=True)
                   if h is not None]
-    figures = map_files(_report_job, jobs_list, jobs,
+    figures = map_files(partial(_report_job, mapping=mapping), jobs_list, jobs,
                         name=lambda item, _r: os.path.basename(item[0]))
     n = len(points)
     rows: list[CorrectionRow] = []
@@ -360,8 +371,9 @@ def fit_correction(paths: list[str], *, model: str = "linear", cross_validate: b
     return CorrectionFit(cal, rows, campaign, notes, cross_validate)
 
 
-def _report_job(item: tuple[str, tuple[str, ...]]) -> tuple[float, float]:
-    return _report(item[0], item[1])
+def _report_job(item: tuple[str, tuple[str, ...]], *,
+                mapping: str | None = None) -> tuple[float, float]:
+    return _report(item[0], item[1], mapping)
 
 
 def correction_fragment(fit: CorrectionFit) -> str:
@@ -402,9 +414,9 @@ class SpindleFit:
 DERIVATIVE_WINDOW_S = 0.021
 
 
-def _air_rows(path: str, overrides: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray,
-                                                                 np.ndarray, params_mod.Experiment]:
-    log = load(path, overrides=overrides)
+def _air_rows(path: str, overrides: tuple[str, ...], mapping: str | None
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, params_mod.Experiment]:
+    log = load(path, overrides=overrides, mapping=mapping)
     for name in ("spindle_torque_nm", "spindle_speed_rpm"):
         if not log.has(name):
             raise InputError(f"has no {name}: not an air run", path=path)
@@ -423,11 +435,13 @@ def _air_rows(path: str, overrides: tuple[str, ...]) -> tuple[np.ndarray, np.nda
     return M[ok], n_s[ok], n_dot[ok], exp
 
 
-def fit_spindle(paths: list[str], *, overrides: tuple[str, ...] = ()) -> SpindleFit:
+def fit_spindle(paths: list[str], *, overrides: tuple[str, ...] = (),
+                mapping: str | None = None) -> SpindleFit:
     """Fit M_s = M_I(n) + I·ṅ·2π/60 (spec §4 steps 3–4 with the idle torque free) to air
     runs by linear least squares (:func:`scipy.linalg.lstsq`): M_I piecewise linear
     between the twin's table speeds (one unknown per speed, hat functions), ṅ from a
     Savitzky–Golay derivative of the measured speed (:func:`scipy.signal.savgol_filter`).
+    Raw logs are read with the MAP file *mapping* (default: each log's own).
 
     Raises
     ------
@@ -437,7 +451,7 @@ def fit_spindle(paths: list[str], *, overrides: tuple[str, ...] = ()) -> Spindle
     Ms, ns, nds = [], [], []
     exp = params_mod.Experiment()
     for path in paths:
-        M, n, nd, exp = _air_rows(path, overrides)
+        M, n, nd, exp = _air_rows(path, overrides, mapping)
         Ms.append(M)
         ns.append(n)
         nds.append(nd)

@@ -3,8 +3,9 @@ values and every weld (docs/calibration.md).
 
 Each (combination, weld) is one :func:`fswlog.report.report_file` call with the
 combination's assignments after the calibration's, so every value is exactly what
-``fswlog report rmspe WELD --calibration CAL.toml --set …`` gives for it alone. The
-files run on :func:`fswlog.parallel.map_files`.
+``fswlog report rmspe WELD --calibration CAL.toml --set …`` gives for it alone (raw logs
+read with the same MAP file). The files run on :func:`fswlog.parallel.map_files`, on local
+processes or a Dask cluster (:func:`fswlog.parallel.open_workers`).
 
 A combination that sets ``controller.*`` keys on a closed-loop weld that fswlog's
 simulator wrote (``[experiment] simulated`` with a ``[plant]`` section) is simulated
@@ -22,6 +23,7 @@ import math
 import os
 import tempfile
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -30,7 +32,8 @@ from . import params as params_mod
 from . import plots, simulate
 from .dataset import load
 from .errors import ParameterError
-from .parallel import Progress, map_files
+from .io import load_mapping
+from .parallel import Jobs, Progress, map_files
 from .report.compute import report_file
 from .report.records import FileError, FileReport, ReportOptions, Skipped
 
@@ -125,35 +128,39 @@ class SweepResult:
     axes: list[tuple[str, list[Any]]]
 
 
-def _simulated_closed_loop(path: str, sets: tuple[str, ...],
-                           combo: dict[str, Any]) -> params_mod.Experiment | None:
+def _simulated_closed_loop(path: str, sets: tuple[str, ...], combo: dict[str, Any],
+                           mapping: str | None) -> params_mod.Experiment | None:
     """The weld's experiment with *sets* applied, if the combination sets controller keys
     and the weld is a closed-loop weld fswlog's simulator wrote; else None."""
     if not any(k.startswith("controller.") for k in combo):
         return None
-    exp = load(path).experiment
+    exp = load(path, mapping=mapping).experiment
     if exp is None or not (exp.controller.enabled and exp.experiment.simulated and exp.plant):
         return None
     return params_mod.with_overrides(exp, list(sets))
 
 
-def _figures(path: str, kind: str, sets: tuple[str, ...]) -> FileReport | FileError | Skipped:
-    return report_file(path, ReportOptions(kind=kind, overrides=sets))
+def _figures(path: str, kind: str, sets: tuple[str, ...],
+             mapping: str | None) -> FileReport | FileError | Skipped:
+    return report_file(path, ReportOptions(kind=kind, overrides=sets, mapping=mapping))
 
 
-def _job(item: tuple[str, tuple[str, ...], dict[str, Any], str]) -> SweepRow:
+def _job(item: tuple[str, tuple[str, ...], dict[str, Any], str], *,
+         mapping: str | None = None) -> SweepRow:
+    """One (weld, assignments, combination, kind) item; a raw log read with *mapping*
+    (None: its own, :func:`fswlog.io.mapping.find_mapping`)."""
     path, sets, combo, kind = item
     method = "replay"
-    exp = _simulated_closed_loop(path, sets, combo)
+    exp = _simulated_closed_loop(path, sets, combo, mapping)
     if exp is None:
-        r = _figures(path, kind, sets)
+        r = _figures(path, kind, sets, mapping)
     else:
         method = "closed-loop simulation"
         res = simulate.simulate(exp, sample_period_s=exp.experiment.sample_period_s
                                 or simulate.DEFAULT_SAMPLE_PERIOD_S)
         with tempfile.TemporaryDirectory(prefix="fswlog-sweep-") as tmp:
             csv, _toml = simulate.write_raw(res, tmp, stem="weld")
-            r = _figures(os.fspath(csv), kind, ())
+            r = _figures(os.fspath(csv), kind, (), None)  # canonical headers: no mapping
             if isinstance(r, FileReport):
                 r = dataclasses.replace(r, path=path)
     nan = math.nan
@@ -177,8 +184,8 @@ def _score(row: SweepRow, kind: str) -> float:
 
 
 def sweep(paths: list[str], grid: tuple[str, ...] | list[str], *,
-          base: tuple[str, ...] = (), jobs: int | None = None, kind: str = "rmspe",
-          progress: Progress | None = None) -> SweepResult:
+          base: tuple[str, ...] = (), jobs: Jobs = None, kind: str = "rmspe",
+          progress: Progress | None = None, mapping: str | None = None) -> SweepResult:
     """Run ``report rmspe`` for every combination of *grid* over every weld of *paths*.
 
     Parameters
@@ -190,16 +197,23 @@ def sweep(paths: list[str], grid: tuple[str, ...] | list[str], *,
     base
         Assignments applied before each combination (a calibration, other ``--set``).
     jobs
-        Processes (:func:`fswlog.parallel.map_files`; 0 or None: one per core).
+        Where the items run (:data:`fswlog.parallel.Jobs`): a process count (0 or None:
+        one per core; 1: serial) or an open :class:`fswlog.parallel.Workers`, such as a
+        Dask cluster's from :func:`fswlog.parallel.open_workers`.
     kind
         ``rmspe`` (the soft sensor) or ``control`` (closed-loop welds: T − T_set).
+    mapping
+        MAP file of the raw logs (default: each log's own, see ``docs/mapping.md``).
     """
     if kind not in KINDS:
         raise ParameterError(f"unknown sweep kind {kind!r}; expected one of {', '.join(KINDS)}")
     axes = parse_grid(grid)
+    if mapping:  # a bad MAP file: one error before any work
+        load_mapping(mapping)
     combos = combinations(axes)
     items = [(p, tuple(base) + assignments(c), c, kind) for c in combos for p in paths]
-    rows = map_files(_job, items, jobs, progress, name=lambda item, _r: item[0])
+    rows = map_files(partial(_job, mapping=mapping), items, jobs, progress,
+                     name=lambda item, _r: item[0])
     summaries = []
     for c in combos:
         mine = [r for r in rows if r.overrides == c and math.isfinite(_score(r, kind))]

@@ -237,6 +237,12 @@ def write_mapped_weld(folder: Path, way: str, stem: str = "weld") -> tuple[Path,
               for k in range(w.n)]
     src.write_text("\n".join(lines) + "\n", encoding="utf-8")
     (folder / f"{stem}.toml").write_text(f'[experiment]\nid = "{stem}"\n', encoding="utf-8")
+    return src, _place_mapping(REAL_MAP, folder, stem, way)
+
+
+def _place_mapping(text: str, folder: Path, stem: str, way: str) -> list[str]:
+    """Write the MAP file *text* where *way* says: beside *folder* (``option``; returns
+    ``["--map", FILE]``), as ``<stem>.map.toml`` or ``fswlog.map.toml`` in *folder*."""
     args: list[str] = []
     if way == "option":
         elsewhere = folder.parent / f"{folder.name}-maps"
@@ -249,8 +255,32 @@ def write_mapped_weld(folder: Path, way: str, stem: str = "weld") -> tuple[Path,
         map_file = folder / "fswlog.map.toml"
     else:
         raise ValueError(f"unknown way {way!r}; expected one of {MAP_WAYS}")
-    map_file.write_text(REAL_MAP, encoding="utf-8")
-    return src, args
+    map_file.write_text(text, encoding="utf-8")
+    return args
+
+
+def write_mapped_copy(src: str | Path, folder: Path, way: str) -> tuple[Path, list[str]]:
+    """A copy of the canonical raw log *src* (e.g. from :func:`short_welds`) in *folder*
+    with every header renamed to ``Kanal <name>``, so that it reads only with its
+    mapping, and its experiment file; the mapping goes where *way* (one of
+    :data:`MAP_WAYS`) says, as in :func:`write_mapped_weld`."""
+    import gzip
+
+    from fswlog.io.suffixes import log_stem
+
+    src = Path(src)
+    stem = log_stem(src.name)
+    raw = gzip.decompress(src.read_bytes()) if src.name.endswith(".gz") else src.read_bytes()
+    lines = raw.decode("utf-8").splitlines()
+    k = next(i for i, ln in enumerate(lines) if ln and not ln.startswith("#"))
+    names = lines[k].split(",")
+    lines[k] = ",".join(f"Kanal {n}" for n in names)
+    folder.mkdir(parents=True, exist_ok=True)
+    out = folder / f"{stem}.csv"
+    out.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    (folder / f"{stem}.toml").write_bytes((src.parent / f"{stem}.toml").read_bytes())
+    text = "[columns]\n" + "".join(f'{n} = "Kanal {n}"\n' for n in names)
+    return out, _place_mapping(text, folder, stem, way)
 
 
 # --- short simulated welds (calibration and sweep tests) ------------------------------------

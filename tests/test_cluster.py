@@ -47,13 +47,6 @@ def serial(welds, tmp_path_factory) -> Path:
     return out
 
 
-@pytest.fixture(scope="module")
-def local_cluster():
-    with distributed.LocalCluster(processes=True, n_workers=2, threads_per_worker=1,
-                                  dashboard_address=":0", host="127.0.0.1") as c:
-        yield c
-
-
 def _same_outputs(a: Path, b: Path) -> None:
     """Every file of *a* and *b* byte for byte (the output folder's own path, written in
     the report's ``path`` fields, replaced)."""
