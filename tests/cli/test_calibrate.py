@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import json
 
-from tests.helpers import cli, cli_ok, one_error_line, short_welds
+import pytest
+
+from tests.helpers import cli, cli_ok, one_error_line, short_welds, write_mapped_copy
 
 
 def test_correction_then_report_with_calibration(tmp_path):
@@ -86,3 +88,51 @@ def test_correction_json(tmp_path):
     assert [row["id"] for row in doc["rows"]] == ["paper-exp-01-simulated",
                                                   "paper-exp-02-simulated"]
     assert all(row["bias_held_out_k"] is not None for row in doc["rows"])
+
+
+@pytest.mark.parametrize("way", ["option", "stem"])
+def test_correction_reads_raw_logs_with_their_mapping(tmp_path, way):
+    paths = short_welds(tmp_path / "sim", (1, 2))
+    mapped = []
+    for p in paths:
+        log, args = write_mapped_copy(p, tmp_path / "in", way)
+        mapped.append(log)
+    doc = json.loads(cli_ok("calibrate", "correction", *mapped, "-o", tmp_path / "m.toml",
+                            "--model", "constant", "--format", "json", "-j", "1",
+                            *args).stdout)
+    want = json.loads(cli_ok("calibrate", "correction", *paths, "-o", tmp_path / "c.toml",
+                             "--model", "constant", "--format", "json", "-j", "1").stdout)
+    assert doc["calibration"] == want["calibration"]
+    assert [r["offset_nm"] for r in doc["rows"]] == [r["offset_nm"] for r in want["rows"]]
+    assert (tmp_path / "m.toml").read_text() == (tmp_path / "c.toml").read_text()
+
+
+def test_correction_with_a_bad_map_file_is_one_error(tmp_path):
+    paths = short_welds(tmp_path, (1,))
+    bad = tmp_path / "bad.map.toml"
+    bad.write_text("[columns]\ntime_s = 5\n")
+    line = one_error_line(cli("calibrate", "correction", *paths, "-o", tmp_path / "c.toml",
+                              "--map", bad))
+    assert str(bad) in line
+    assert not (tmp_path / "c.toml").exists()
+
+
+def test_correction_on_a_local_cluster_gives_the_serial_fit(local_cluster, tmp_path):
+    paths = short_welds(tmp_path, (1, 2))
+    args = ("calibrate", "correction", *paths, "--model", "constant", "--cross-validate",
+            "--format", "json")
+    serial = cli_ok(*args, "-o", tmp_path / "a.toml", "-j", "1")
+    cluster = cli_ok(*args, "-o", tmp_path / "b.toml", "--scheduler",
+                     local_cluster.scheduler_address)
+    assert cluster.stdout == serial.stdout
+    assert (tmp_path / "a.toml").read_bytes() == (tmp_path / "b.toml").read_bytes()
+
+
+@pytest.mark.parametrize("way", ["option", "stem"])
+def test_spindle_reads_an_air_run_with_its_mapping(tmp_path, way):
+    cli_ok("simulate", "--air-run", "-o", tmp_path / "sim")
+    csv = next((tmp_path / "sim").glob("*.csv.gz"))
+    log, args = write_mapped_copy(csv, tmp_path / "in", way)
+    cli_ok("calibrate", "spindle", csv, "-o", tmp_path / "a.toml")
+    cli_ok("calibrate", "spindle", log, "-o", tmp_path / "b.toml", *args)
+    assert (tmp_path / "a.toml").read_text() == (tmp_path / "b.toml").read_text()
