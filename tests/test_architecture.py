@@ -4,6 +4,8 @@
   ``fswlog.cli``), counting imports inside functions too: a function-level import is
   for a heavy optional dependency, never to dodge a cycle.
 - The library never imports click; only the command layer does.
+- Tests mirror modules: ``fswlog/<pkg>/<mod>.py`` has ``tests/<pkg>/test_<mod>.py`` and
+  ``cli/<cmd>.py`` has ``tests/cli/test_<cmd>.py``.
 """
 
 from __future__ import annotations
@@ -130,3 +132,36 @@ def test_the_library_never_imports_click():
         names |= {(n.module or "").split(".")[0] for n in ast.walk(tree)
                   if isinstance(n, ast.ImportFrom) and n.level == 0}
         assert "click" not in names, mod
+
+
+#: cli/ modules that are not commands.
+NOT_COMMANDS = {"__init__", "_common", "main"}
+
+
+def missing_test_files() -> list[str]:
+    """The mirrored test files that do not exist, relative to the repository."""
+    want = []
+    for path in sorted((REPO / "fswlog").rglob("*.py")):
+        rel = path.relative_to(REPO / "fswlog")
+        if rel.name != "__init__.py":
+            want.append(Path("tests", *rel.parts[:-1], f"test_{rel.name}"))
+    want += [Path("tests", "cli", f"test_{p.name}") for p in sorted((REPO / "cli").glob("*.py"))
+             if p.stem not in NOT_COMMANDS]
+    return [str(t) for t in want if not (REPO / t).is_file()]
+
+
+def test_every_module_and_command_has_its_test_file():
+    assert missing_test_files() == []
+
+
+def test_a_missing_test_file_would_be_found(tmp_path, monkeypatch):
+    import tests.test_architecture as me
+
+    for d in ("fswlog/mcap", "cli", "tests/mcap"):
+        (tmp_path / d).mkdir(parents=True)
+    for f in ("fswlog/__init__.py", "fswlog/a.py", "fswlog/mcap/__init__.py",
+              "fswlog/mcap/b.py", "cli/__init__.py", "cli/_common.py", "cli/main.py",
+              "cli/c.py", "tests/mcap/test_b.py"):
+        (tmp_path / f).write_text("")
+    monkeypatch.setattr(me, "REPO", tmp_path)
+    assert missing_test_files() == ["tests/test_a.py", "tests/cli/test_c.py"]

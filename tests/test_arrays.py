@@ -30,7 +30,7 @@ def test_all_true_is_one_run():
 
 def test_non_boolean_input_counts_nonzero():
     assert runs(np.array([0.0, 2.5, -1.0, 0.0])) == [(1, 3)]
-    assert runs([0, 1]) == [(1, 2)]
+    assert runs(np.array([0, 1])) == [(1, 2)]
 
 
 def test_runs_are_plain_ints():

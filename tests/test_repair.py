@@ -1,4 +1,4 @@
-"""`fswlog repair`: a valid file from a truncated or damaged one, and what was lost."""
+"""fswlog.repair: a valid file from a truncated or damaged one, and what was lost."""
 
 from __future__ import annotations
 
@@ -7,10 +7,8 @@ import warnings
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 
 from fswlog import dataset, mcap
-from fswlog.cli import main
 from fswlog.errors import McapError, OutputExistsError
 from fswlog.outputs import atomic_output
 from fswlog.repair import repair
@@ -123,17 +121,12 @@ def test_unrecoverable(tmp_path, good, content, message):
     assert sorted(x.name for x in tmp_path.iterdir()) == ["good.mcap", "x.mcap"]
 
 
-def test_existing_output_and_cli(tmp_path, good):
+def test_existing_output_is_kept(tmp_path, good):
     out = tmp_path / "o.mcap"
     out.write_bytes(b"keep me")
     with pytest.raises(OutputExistsError):
         repair(str(good), str(out))
     assert out.read_bytes() == b"keep me"
-    r = CliRunner().invoke(main, ["repair", str(good), "-o", str(out), "--force"])
-    assert r.exit_code == 0 and "nothing was lost" in r.stdout
-    r = CliRunner().invoke(main, ["repair", str(tmp_path / "missing.mcap"), "-o",
-                                  str(tmp_path / "z.mcap")])
-    assert r.exit_code == 1 and r.stderr.startswith("error: ") and "Traceback" not in r.stderr
 
 
 def _metadata_flip(raw: bytes, old: bytes, new: bytes) -> bytes:

@@ -25,13 +25,14 @@ def test_dtype_of_a_channel_with_a_double_and_a_packed_field():
     assert lay.dtype["v1"].shape == (3,) and lay.dtype["v1"].base == np.dtype("<f8")
     # packed: header, key + double, key + length + 3 doubles
     assert lay.dtype.itemsize == 31 + (1 + 8) + (1 + 1 + 24)
-    assert lay.dtype.fields["v1"][1] == 31 + 9 + 2
+    fields = lay.dtype.fields
+    assert fields is not None and fields["v1"][1] == 31 + 9 + 2
 
 
 def test_empty_packed_field_has_a_length_and_no_values():
     lay = Layout(["values"], [2], ["p0"])
     assert lay.lens == [b"\x00"]
-    assert "v0" not in lay.dtype.names and lay.dtype.itemsize == 31 + 1 + 1
+    assert "v0" not in (lay.dtype.names or ()) and lay.dtype.itemsize == 31 + 1 + 1
 
 
 def test_a_two_byte_field_key():
