@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import sys
 
 import click
@@ -46,7 +47,7 @@ def campaign(folder, out_dir, calibration, overrides, mapping, no_view, jobs, sc
     if res.report is not None:
         for r in res.report.errors:
             click.echo(f"error: {r.message}", err=True)
-        echo(report.format_rows(res.report, "table"))
+        echo(report.format_rows(res.report, "table", width=shutil.get_terminal_size().columns))
         for text in res.report.notes:
             note(f"note: {text}")
     for p in res.outputs:

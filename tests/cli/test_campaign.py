@@ -91,3 +91,18 @@ def test_an_unreachable_scheduler_is_one_error_line_and_no_output(welds, tmp_pat
     assert r.exit_code == 1
     assert "cannot reach the Dask scheduler at tcp://127.0.0.1:" in one_error_line(r)
     assert not out.exists()
+
+
+@pytest.mark.parametrize("width", [80, 120])
+def test_the_campaign_table_fits_the_terminal(welds, tmp_path, width):
+    from click.testing import CliRunner
+
+    from fswlog.cli import main
+    from fswlog.report.tables import text_width
+
+    r = CliRunner().invoke(main, ["campaign", str(welds), "-o", str(tmp_path / "out"),
+                                  "--no-view", "-j", "1"], env={"COLUMNS": str(width)})
+    assert r.exit_code == 0, r.output
+    lines = [ln for ln in r.stdout.splitlines() if ln.strip()]
+    assert any(ln.startswith("legend: ") for ln in lines)
+    assert max(text_width(ln) for ln in lines) <= width
