@@ -16,10 +16,15 @@ import os
 from typing import Any
 
 
+def display_path(path: str | bytes | os.PathLike[str] | os.PathLike[bytes]) -> str:
+    """*path* as text for a message: bytes that are not UTF-8 are written ``\\xff``."""
+    return os.fsencode(path).decode("utf-8", "backslashreplace")
+
+
 def _location(path: str | os.PathLike[str] | None, where: str | None) -> str:
     parts = []
     if path is not None:
-        parts.append(os.fspath(path))
+        parts.append(display_path(path))
     if where:
         parts.append(str(where))
     return ": ".join(parts)

@@ -60,14 +60,33 @@ def detect_format(path: str | os.PathLike[str]) -> str:
     raise InputError(f"unknown file type {ext} (fswlog reads {known})", path=p)
 
 
+def check_name(path: str | bytes | os.PathLike[str] | os.PathLike[bytes]) -> str:
+    """*path* as text, refusing a file name that is not UTF-8 (MCAP stores names as UTF-8).
+
+    Raises
+    ------
+    InputError
+        Naming the first byte that is not UTF-8.
+    """
+    raw = os.fsencode(path)
+    try:
+        raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise InputError(f"the file name is not UTF-8 text (byte 0x{raw[err.start]:02x}): "
+                         "rename the file", path=os.fsdecode(raw)) from None
+    return os.fsdecode(raw)
+
+
 def check_file(path: str) -> os.stat_result:
-    """Refuse a missing path, a directory, a special file, an empty or unreadable file.
+    """Refuse a file name that is not UTF-8, a missing path, a directory, a special file,
+    an empty or unreadable file.
 
     Raises
     ------
     InputError
         Saying which of these it is.
     """
+    check_name(path)
     try:
         st = os.stat(path)
     except FileNotFoundError:
@@ -132,7 +151,7 @@ def read_table(
     ParameterError
         If *mapping* is a path to an invalid MAP file.
     """
-    p = os.fspath(path)
+    p = check_name(path)
     for name in required:
         if name not in LOG_BY_NAME:
             raise ValueError(f"required signal {name!r} is not a canonical log signal")

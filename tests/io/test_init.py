@@ -7,6 +7,7 @@ import os
 
 import pytest
 
+from fswlog.errors import InputError
 from fswlog.io import read_table
 from tests.helpers import DATA, strict_warnings
 from tests.helpers import TWIN_HEADER as TWIN
@@ -97,3 +98,14 @@ def test_io_imports_no_other_part_of_fswlog_and_has_no_cycle():
 
     cyclic = [n for n in graph if n != "fswlog.io" and reaches(n, n, set())]
     assert cyclic == []
+
+
+@pytest.mark.parametrize("as_bytes", [True, False])
+def test_file_name_that_is_not_utf8_is_one_error(tmp_path, as_bytes):
+    name = os.fsencode(tmp_path) + b"/w\xff.csv"
+    with open(name, "w") as f:
+        f.write(TWIN + "\n" + rows())
+    with pytest.raises(InputError) as info:
+        read_table(name if as_bytes else os.fsdecode(name))  # type: ignore[arg-type]
+    assert str(info.value) == (f"{tmp_path}/w\\xff.csv: the file name is not UTF-8 text "
+                               "(byte 0xff): rename the file")

@@ -611,6 +611,14 @@ def _(tmp, big):
     return ["info", src], [f"{src}: is not an MCAP file (bad magic bytes at byte 0)"]
 
 
+@bad("csv: a file name that is not UTF-8")
+def _(tmp, big):
+    src = good_csv(tmp / "w.csv", n=20)
+    name = tmp / os.fsdecode(b"w\xff.csv")
+    src.rename(name)
+    return _ingest(name, tmp), [f"{tmp}/w\\xff.csv: the file name is not UTF-8 text (byte 0xff)"]
+
+
 def test_corpus_is_large_enough():
     assert len(CORPUS) >= 30
     assert len({c.name for c in CORPUS}) == len(CORPUS)
