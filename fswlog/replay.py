@@ -124,6 +124,10 @@ class ReplayReport:
 #: streaming replay sees the same rows first, so both paths agree to the bit.
 PERIOD_ESTIMATE_ROWS = 65536
 
+#: The shortest sample period estimated from the timestamps: MCAP's log-time resolution
+#: [s]. A shorter step (a denormal 5e-324 s, say) is not a weld log's clock.
+MIN_PERIOD_S = 1e-9
+
 #: Rows per block of the streaming replay.
 STREAM_BLOCK_ROWS = 65536
 
@@ -135,6 +139,11 @@ def nominal_period(exp: params_mod.Experiment | None, time_s: np.ndarray,
     ``[experiment] sample_period_s`` if given; else the mean step of the first
     :data:`PERIOD_ESTIMATE_ROWS` samples when they are uniform (the median of jittery
     steps is not the nominal period), else their median step.
+
+    Raises
+    ------
+    InputError
+        For fewer than two samples, or an estimate below :data:`MIN_PERIOD_S`.
     """
     if exp is not None and exp.experiment.sample_period_s:
         return float(exp.experiment.sample_period_s), "experiment"
@@ -144,8 +153,14 @@ def nominal_period(exp: params_mod.Experiment | None, time_s: np.ndarray,
     d = np.diff(t)
     med = float(np.median(d))
     if np.all(np.abs(d - med) <= JITTER_TOLERANCE * med):
-        return float((t[-1] - t[0]) / (len(t) - 1)), "mean step"
-    return med, "median step"
+        ts, source = float((t[-1] - t[0]) / (len(t) - 1)), "mean step"
+    else:
+        ts, source = med, "median step"
+    if not ts >= MIN_PERIOD_S:
+        raise InputError(f"time_s steps by {ts!r} s ({source}), less than MCAP's 1 ns "
+                         "log-time resolution: not a sample period; is the time column "
+                         "in seconds?", path=path, where="column 'time_s'")
+    return ts, source
 
 
 class _ClockCheck:

@@ -619,6 +619,14 @@ def _(tmp, big):
     return _ingest(name, tmp), [f"{tmp}/w\\xff.csv: the file name is not UTF-8 text (byte 0xff)"]
 
 
+@bad("report: denormal time steps (5e-324 s)", allow=REPORT_SUMMARY)
+def _(tmp, big):
+    src = write(tmp / "den.csv", csv_text(weld_columns(400, 5e-324)))
+    return ["report", "rmspe", src], [
+        f"{src}: column 'time_s': time_s steps by 5e-324 s (mean step), less than MCAP's "
+        "1 ns log-time resolution"]
+
+
 def test_corpus_is_large_enough():
     assert len(CORPUS) >= 30
     assert len({c.name for c in CORPUS}) == len(CORPUS)
