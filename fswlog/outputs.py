@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import shutil
 import time
 import uuid
 from collections.abc import Iterable
@@ -87,6 +88,30 @@ def check_output(path: PathArg, *, force: bool = False,
     if not os.path.isdir(d):
         raise OutputExistsError(f"output folder {d} does not exist", path=p)
     return p
+
+
+def check_writable(path: PathArg, *, min_free_bytes: int = 0) -> None:
+    """Refuse an output whose folder cannot be written (a temporary file is created there
+    and removed at once) or has less than *min_free_bytes* free: for writers that cannot
+    stop cleanly once writing (the Rerun SDK blocks on a full disk).
+
+    Raises
+    ------
+    FswlogError
+        Naming *path* and the folder.
+    """
+    p = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(p))
+    probe = os.path.join(folder, f".fswlog-{os.getpid()}-{uuid.uuid4().hex}.part")
+    try:
+        os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+        os.remove(probe)
+    except OSError as err:
+        raise FswlogError(f"cannot write in {folder}: {err.strerror or err}", path=p) from None
+    free = shutil.disk_usage(folder).free
+    if free < min_free_bytes:
+        raise FswlogError(f"{free} bytes free in {folder}, less than the {min_free_bytes} "
+                          "bytes of the inputs: free some space", path=p)
 
 
 class AtomicPath:
@@ -243,5 +268,5 @@ def remove_stale_parts(folder: str) -> list[str]:
 
 
 __all__ = ["check_not_input", "check_output", "check_unique_outputs", "atomic_path",
-           "atomic_output", "AtomicPath",
+           "atomic_output", "AtomicPath", "check_writable",
            "AtomicOutput", "remove_stale_parts"]

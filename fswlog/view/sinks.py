@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 from .. import params as params_mod
 from ..errors import FswlogError, InputError
 from ..io import load_mapping
-from ..outputs import atomic_path, check_not_input, check_output
+from ..outputs import atomic_path, check_not_input, check_output, check_writable
 from ..parallel import Jobs, map_files
 from ..progress import task as progress_task
 from .compare import variants
@@ -77,12 +77,15 @@ class RrdStream:
     OutputExistsError
         *out* exists and not *force* (checked at once).
     FswlogError
-        The file cannot be written, or Rerun wrote nothing (logging disabled).
+        The folder cannot be written or has less than *min_free_bytes* free (checked at
+        once: the Rerun SDK blocks on a full disk), the file cannot be written, or Rerun
+        wrote nothing (logging disabled).
     """
 
     def __init__(self, out: PathLike, *, force: bool = False,
-                 recording_id: str | None = None) -> None:
+                 recording_id: str | None = None, min_free_bytes: int = 0) -> None:
         self.out = check_output(out, force=force)
+        check_writable(self.out, min_free_bytes=min_free_bytes)
         self._force, self._recording_id = force, recording_id
         self._files = contextlib.ExitStack()
         self._rec: rr.RecordingStream | None = None
@@ -174,11 +177,16 @@ def save(paths: Sequence[PathLike], out: PathLike, *, meta: str | None = None,
     ------
     OutputExistsError
         *out* exists and not *force* (checked before the replays), or it is an input.
+    FswlogError
+        *out*'s folder cannot be written or has less free space than the inputs' size
+        (checked before the replays).
     ParameterError, InputError
         As :func:`~fswlog.view.preparation.prepare`.
     """
     check_not_input(out, [*paths, meta])
-    with RrdStream(out, force=force, recording_id=recording_id) as rrd:
+    inputs = sum(os.path.getsize(p) for p in paths if os.path.isfile(p))
+    with RrdStream(out, force=force, recording_id=recording_id,
+                   min_free_bytes=inputs) as rrd:
         _prepare_files(paths, meta=meta, overrides=overrides, compare=compare, mode=mode,
                        engine=engine, jobs=jobs, progress=progress, mapping=mapping,
                        detail=detail, on_result=lambda _path, p: rrd.add(p))

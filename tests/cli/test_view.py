@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import errno
+import os
+import shutil
+
 import pytest
 from rerun.chunk import RrdReader
 
@@ -164,3 +168,51 @@ def test_view_passes_the_map_to_spawn_and_serve(monkeypatch, tmp_path):
     r = run("view", src, "--spawn", *args)
     assert r.exit_code == 0, r.output
     assert seen["kw"]["mapping"] == args[1]
+
+
+def _no_replay(monkeypatch):
+    def refuse(*_a, **_k):
+        raise AssertionError("a file was replayed before the output was checked")
+
+    monkeypatch.setattr("fswlog.view.sinks.prepare_file", refuse)
+
+
+def test_save_into_a_read_only_folder_is_one_error_line_before_any_replay(tmp_path,
+                                                                            monkeypatch):
+    """As root ``chmod`` does not stop writes: then ``os.open`` refuses with the error the
+    system gives a normal user (EACCES) for that folder."""
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    folder.chmod(0o555)
+    real_open = os.open
+
+    def refusing_open(path, flags, *args, **kwargs):
+        if os.path.dirname(os.fspath(path)) == str(folder) and flags & os.O_CREAT:
+            raise PermissionError(errno.EACCES, "Permission denied")
+        return real_open(path, flags, *args, **kwargs)
+
+    if os.geteuid() == 0:
+        monkeypatch.setattr(os, "open", refusing_open)
+    _no_replay(monkeypatch)
+    try:
+        r = run("view", CANONICAL, "--save", folder / "v.rrd")
+    finally:
+        folder.chmod(0o755)
+    assert r.exit_code == 1, r.output
+    assert one_error_line(r) == (f"error: {folder / 'v.rrd'}: cannot write in {folder}: "
+                                 "Permission denied")
+    assert list(folder.iterdir()) == []
+
+
+def test_save_with_too_little_free_space_is_one_error_line_before_any_replay(tmp_path,
+                                                                               monkeypatch):
+    usage = shutil.disk_usage(tmp_path)
+    monkeypatch.setattr("fswlog.outputs.shutil.disk_usage",
+                        lambda _p: usage._replace(free=100))
+    _no_replay(monkeypatch)
+    r = run("view", CANONICAL, "--save", tmp_path / "v.rrd")
+    assert r.exit_code == 1, r.output
+    size = CANONICAL.stat().st_size
+    assert one_error_line(r) == (f"error: {tmp_path / 'v.rrd'}: 100 bytes free in {tmp_path}, "
+                                 f"less than the {size} bytes of the inputs: free some space")
+    assert list(tmp_path.iterdir()) == []
