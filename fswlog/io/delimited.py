@@ -40,7 +40,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.csv as pacsv
 
-from ..errors import InputError
+from ..errors import InputError, warn
 from ..limits import decompression_limit
 from ..progress import task as progress_task
 from ..signals import LOG_BY_NAME, TWIN_REQUIRED
@@ -757,6 +757,7 @@ def read_csv(
     table = parse_body(path, raw, pre, dialect, ncols, as_string, lines)
     check_multiline_cells(path, table, lines, dialect.delimiter)
 
+    cut = cut_last_field(raw, dialect.delimiter)
     # the raw bytes are no longer needed unless error messages must count lines the hard
     # way (quotes or blank lines): let them go before the columns are converted
     if lines.simple:
@@ -765,6 +766,10 @@ def read_csv(
     n_rows = table.num_rows
     if n_rows == 0:
         raise InputError(f"no data rows after the header (line {pre.header_line})", path=path)
+    if cut is not None:
+        warn(f"the last line ends without a line break in {cut!r}, a number cut short: "
+             "the file is probably truncated (written while the logger crashed?)",
+             path=path, where=lines.where(n_rows - 1))
     clock = None
     if t_index is not None and t_index in as_string and (
             time_format is not None or _first_is_datetime(table.column(t_index))):
@@ -782,6 +787,21 @@ def read_csv(
     table_out.detected.update(encoding=enc, delimiter=dialect.delimiter,
                               decimal=dialect.decimal, header_line=str(pre.header_line))
     return table_out
+
+
+#: A number cut short: digits (or none) ending in a decimal mark, an exponent or a sign.
+_CUT_NUMBER = re.compile(rb"[-+]?[0-9]*([.,][0-9]*)?([eE][-+]?)?")
+
+
+def cut_last_field(raw: bytes, delimiter: str) -> str | None:
+    """The last field of *raw* if the text ends without a line break in what looks like a
+    number cut short (``157.``, ``1.5e``, ``-``), else None."""
+    if not raw or raw.endswith(b"\n"):
+        return None
+    field = raw[raw.rfind(b"\n") + 1:].rsplit(delimiter.encode(), 1)[-1].strip()
+    if field[-1:] in (b".", b",", b"e", b"E", b"-", b"+") and _CUT_NUMBER.fullmatch(field):
+        return field.decode("ascii")
+    return None
 
 
 def known_headers(mapping: Mapping | None) -> frozenset[str]:
@@ -823,6 +843,7 @@ __all__ = [
     "parse_body",
     "number_columns",
     "check_unnamed",
+    "cut_last_field",
     "Preamble",
     "Dialect",
     "MAX_HEADER_LINE_BYTES",

@@ -419,3 +419,28 @@ def test_table_start_keeps_the_first_line_of_a_plain_table():
     assert table_start(["Logger:;TC-08", "Zeit;TC1", "0;1", "1;2", "2;3"],
                        frozenset({"Zeit"})) == 1
     assert table_start(["Anlage:\tK", "Zeit\tM\tn", "0\t1\t2", "1\t2\t3", "2\t3\t4"]) == 1
+
+
+@pytest.mark.parametrize("cut, sep", [("157.", ","), ("1.5e", ","), ("1.5E-", ","),
+                                      ("-", ","), ("157,", ";")])
+def test_a_number_cut_short_on_the_last_line_is_a_warning_naming_the_line(tmp_path, cut,
+                                                                           sep):
+    """The logger crashed mid-field: the last line lacks its line break and its last field
+    is a number cut after its decimal mark, exponent or sign."""
+    rows = [TWIN.split(",") + ["temperature_c"], ["0", "10", "1000", "5000", "150"],
+            ["0.01", "10", "1000", "5000", cut]]
+    p = write(tmp_path, "\n".join(sep.join(r) for r in rows))
+    with pytest.warns(FswlogWarning) as caught:
+        try:
+            read_table(p)
+        except InputError:
+            pass  # '1.5e' is not a number: an error, after the warning
+    msgs = "\n".join(str(w.message) for w in caught)
+    assert (f"{p}: line 3: the last line ends without a line break in {cut!r}, a number "
+            "cut short: the file is probably truncated") in msgs, msgs
+
+
+@pytest.mark.parametrize("last", ["157.5", "157.\n", "157"])
+def test_a_complete_last_line_is_not_called_cut(tmp_path, last):
+    read_table(write(tmp_path, TWIN + ",temperature_c\n0,10,1000,5000,150\n"
+                     "0.01,10,1000,5000," + last))  # strict: no warning
