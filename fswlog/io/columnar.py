@@ -109,17 +109,23 @@ def read_parquet(path: str, *, mapping: Mapping | None = None,
                  required: Sequence[str] = ("time_s",), guess_time: bool = False) -> RawTable:
     """Read a Parquet weld log. See :func:`fswlog.io.read_table`."""
     try:
-        table = pq.read_table(path)
+        schema = pq.read_schema(path)
     except (pa.ArrowException, OSError, ValueError) as err:
         raise InputError(f"not a readable Parquet file: {err}", path=path) from err
-    headers = [str(n) for n in table.column_names]
+    headers = [str(n) for n in schema.names]
     units: list[str | None] = []
-    for f in table.schema:
+    for f in schema:
         meta = f.metadata or {}
         unit = meta.get(b"unit")
         units.append(unit.decode("utf-8", errors="replace") if unit is not None else None)
+    # the columns are resolved from the schema first: pyarrow cannot read a table with
+    # duplicate column names, which resolve_columns names in one line
     res = resolve_columns(headers, path=path, mapping=mapping, required=required,
                           header_units=units, time_index=0 if guess_time else None)
+    try:
+        table = pq.read_table(path)
+    except (pa.ArrowException, OSError, ValueError) as err:
+        raise InputError(f"not a readable Parquet file: {err}", path=path) from err
     clock = _arrow_clock(table.column(res.signals["time_s"].index), path,
                          mapping.time_format if mapping is not None else None)
     data = {name: _arrow_numbers(table.column(r.index), r.header, path)

@@ -251,3 +251,12 @@ def test_mf4_slow_group_off_the_base_clock(tmp_path):
     with pytest.raises(InputError, match=r"sample 1, channel 'temperature_c': sample at "
                                          r"t = 2\.0 s \(group 1\) is not on the base clock"):
         read_table(p)
+
+
+def test_parquet_with_duplicate_column_names_is_one_error_naming_the_column(tmp_path):
+    p = tmp_path / "dup.parquet"
+    cols = ["time_s", "spindle_torque_nm", "axial_force_n", "spindle_speed_rpm", "axial_force_n"]
+    pq.write_table(pa.table([pa.array([0.0, 0.01])] * len(cols), names=cols), p)
+    with pytest.raises(InputError) as info:
+        read_table(p)
+    assert str(info.value) == f"{p}: duplicate column header 'axial_force_n' (columns 3 and 5)"
