@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
+from mcap.records import Attachment
 
 from . import mcap, schema
 from . import params as params_mod
@@ -448,7 +449,7 @@ _BlockWriter = Callable[[int, int, float, float, bool, bool], None]
 
 
 def write_mcap(log: WeldLog, stream: IO[bytes], *,
-               attachments: Sequence[tuple[str, bytes, str]] = (),
+               attachments: Sequence[tuple[str, bytes, str] | Attachment] = (),
                extra_metadata: dict[str, dict[str, str]] | None = None,
                replay_channel_metadata: dict[str, str] | None = None) -> None:
     """Write *log* to an open binary stream as MCAP (deterministic bytes).
@@ -520,13 +521,16 @@ def write_mcap(log: WeldLog, stream: IO[bytes], *,
         writers.append(text)
     replay = log.replay
     if replay:
-        rsid = w.add_schema(schema.REPLAY, fds)
+        # the replay's schema and channel take the id after every other one, as in the
+        # streaming replay (fswlog.replay), so both write the same ids
+        rid = max(w.schema_ids() + w.channel_ids()) + 1
+        rsid = w.add_schema(schema.REPLAY, fds, id=rid)
         rnames = ["time_s"] + [s.name for s in REPLAY_SIGNALS[1:] if s.name in replay]
         rmeta = {"fswlog.role": "replay", "fields": ",".join(rnames),
                  "units": json.dumps({n: REPLAY_BY_NAME[n].unit for n in rnames},
                                      ensure_ascii=False)}
         rmeta.update(replay_channel_metadata or {})
-        rc = w.add_channel(REPLAY_TOPIC, rsid, metadata=rmeta)
+        rc = w.add_channel(REPLAY_TOPIC, rsid, metadata=rmeta, id=rid)
         writers.append(lambda a, b, *_: w.write_columns(
             rc, lt[a:b], [("time_s", 1, log.time_s[a:b])] + [
                 (n, REPLAY_BY_NAME[n].field_number, replay[n][a:b]) for n in rnames[1:]]))
@@ -546,8 +550,12 @@ def write_mcap(log: WeldLog, stream: IO[bytes], *,
             job(a, b, ta, tb, a == 0, b >= n)
     if trailing is not None:
         w.add_metadata("replay", trailing)
-    for name, data, media in attachments:
-        w.add_attachment(name, data, media_type=media)
+    for att in attachments:
+        if isinstance(att, Attachment):
+            w.add_attachment(att.name, att.data, media_type=att.media_type,
+                             log_time=att.log_time, create_time=att.create_time)
+        else:
+            w.add_attachment(att[0], att[1], media_type=att[2])
     w.finish()
 
 

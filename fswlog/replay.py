@@ -37,7 +37,15 @@ from .dataset import (
 )
 from .errors import FswlogError, InputError, VerificationError
 from .io.suffixes import is_mcap, log_stem
-from .mcap import FSWLOG_SCHEMAS, ChannelInfo, McapContents, ScanHooks, Writer, scan
+from .mcap import (
+    FSWLOG_SCHEMAS,
+    ChannelInfo,
+    McapContents,
+    ScanHooks,
+    Writer,
+    read_attachments,
+    scan,
+)
 from .model import stability
 from .outputs import atomic_output, check_unique_outputs
 from .parallel import Jobs, Progress, map_files
@@ -716,7 +724,9 @@ class _ReplayStream(ScanHooks):
             if info.schema_id not in sids:
                 sids[info.schema_id] = w.add_schema(info.schema_name, fds, id=info.schema_id)
             w.add_channel(topic, info.schema_id, metadata=info.metadata, id=info.id)
-        used_ids = set(sids) | {i.id for i in self.channels.values()} | self.old_replay_ids
+        # the replay's schema and channel take the id after every other one (an older
+        # replay's is free again: its chunks are not copied), as in dataset.write_mcap
+        used_ids = set(sids) | {i.id for i in self.channels.values()}
         next_id = max(used_ids, default=0) + 1
         self.replay_names = ["time_s"] + [s.name for s in REPLAY_SIGNALS[1:]
                                           if mode != "off" or s.name not in _CONTROLLER_ONLY]
@@ -790,8 +800,11 @@ def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
 
 
 def write_replay(log: WeldLog, report: ReplayReport, output: str, *, force: bool = False) -> None:
-    """Write the input channels, the replay channel and the metadata atomically."""
+    """Write the input channels, the replay channel, the metadata and the input's
+    attachments (the source log of ``ingest --attach-source``) atomically."""
     check_not_input(output, [log.path])
+    kept = (read_attachments(log.path)
+            if log.path and is_mcap(log.path) and os.path.isfile(log.path) else [])
     chan_meta = {"mode": report.mode,
                  "controller_applied": "true" if report.mode == "closed_loop" else "false"}
     if report.mode == "shadow":
@@ -800,7 +813,7 @@ def write_replay(log: WeldLog, report: ReplayReport, output: str, *, force: bool
     log.metadata = {k: v for k, v in log.metadata.items() if not k.startswith("_")}
     log.metadata["replay"] = report.record()
     with atomic_output(output, force=force) as f:
-        write_mcap(log, f, replay_channel_metadata=chan_meta)
+        write_mcap(log, f, attachments=kept, replay_channel_metadata=chan_meta)
 
 
 @dataclass(frozen=True, slots=True)

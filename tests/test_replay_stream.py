@@ -155,3 +155,45 @@ def test_one_verify_path_streamed_or_in_memory(closed_loop_mcap):
     assert streamed.verify == in_memory.verify and not streamed.verify.ok
     assert str(streamed.verify_error) == str(in_memory.verify_error)
     assert streamed.info()["verify"] == in_memory.info()["verify"]
+
+
+def _ids(path):
+    """(schema name, schema id) and (topic, channel id) of an MCAP file, and its
+    attachments (name, bytes), read by the official mcap reader."""
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        r = make_reader(f)
+        s = r.get_summary()
+        atts = [(a.name, a.data) for a in r.iter_attachments()]
+    return (sorted((sc.name, sc.id) for sc in s.schemas.values()),
+            sorted((c.topic, c.id) for c in s.channels.values()), atts)
+
+
+def _both_ways(src, d):
+    """The streaming replay of *src* and the in-memory one (replay.write_replay)."""
+    s, m = d / "s.mcap", d / "m.mcap"
+    assert replay.replay_file(str(src), str(s)).streamed
+    log, rep = replay.replay_log(dataset.load(str(src)))
+    replay.write_replay(log, rep, str(m))
+    return _ids(s), _ids(m)
+
+
+@pytest.mark.parametrize("attach", [False, True])
+def test_streaming_and_in_memory_replay_write_the_same_ids_and_attachments(
+        tmp_path, closed_loop_mcap, attach):
+    raw = tmp_path / "raw"
+    raw.mkdir()
+    csv, toml = simulate.write_raw(simulate.simulate(11, duration_s=2.0), raw, stem="w")
+    src = tmp_path / "w.mcap"
+    ingest(str(csv), str(src), meta=str(toml), attach_source=attach)
+    streamed, in_memory_ = _both_ways(src, tmp_path)
+    assert streamed == in_memory_
+    assert ("fswlog.ReplaySample", 3) in streamed[0] and ("/replay", 3) in streamed[1]
+    assert [a[0] for a in streamed[2]] == (["w.csv.gz"] if attach else [])
+    if attach:
+        assert streamed[2][0][1] == csv.read_bytes()
+    # a replay of that replay: the older /replay is replaced, with the same ids
+    again = tmp_path / "again"
+    again.mkdir()
+    assert _both_ways(tmp_path / "s.mcap", again) == (streamed, streamed)

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from .chunks import ChunkHeader, chunk_data
 from .decode import FSWLOG_SCHEMAS, ChannelInfo
-from .reader import McapContents, ScanHooks, read, scan
+from .reader import McapContents, ScanHooks, read, read_attachments, scan
 from .records import (
     MAGIC,
     Opcode,
@@ -50,5 +50,6 @@ __all__ = [
     "iter_records",
     "parse",
     "read",
+    "read_attachments",
     "scan",
 ]

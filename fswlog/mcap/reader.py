@@ -142,6 +142,22 @@ def scan(path: str | os.PathLike[str], hooks: ScanHooks, *,
 T = TypeVar("T")
 
 
+class _Attachments(ScanHooks):
+    def __init__(self) -> None:
+        self.found: list[Attachment] = []
+
+    def attachment(self, record: Attachment) -> None:
+        self.found.append(record)
+
+
+def read_attachments(path: str | os.PathLike[str]) -> list[Attachment]:
+    """The CRC-checked attachments of an MCAP file, in file order (no channel is
+    decoded). Raises :class:`~fswlog.errors.McapError` as :func:`read`."""
+    hooks = _Attachments()
+    scan(path, hooks, topics=set())
+    return hooks.found
+
+
 def _with_file(path: str | os.PathLike[str], fn: Callable[[IO[bytes], str], T]) -> T:
     """Open *path* for reading and run ``fn(file, path)``; every McapError raised names
     the file."""

@@ -114,6 +114,14 @@ class Writer:
         self._crc = zlib.crc32(data, self._crc)
         self._pos += len(data)
 
+    def schema_ids(self) -> list[int]:
+        """The ids of the schemas written so far."""
+        return [r.id for r in self._schemas]
+
+    def channel_ids(self) -> list[int]:
+        """The ids of the channels written so far."""
+        return [r.id for r in self._channels]
+
     def add_schema(self, name: str, data: bytes, encoding: str = "protobuf", *,
                    id: int | None = None) -> int:  # noqa: A002 - the MCAP field's name
         """Write a Schema record; returns its id (the next free one unless *id*)."""
