@@ -389,6 +389,10 @@ class _Plan:
     def copy(self, w: mcap.Writer) -> None:
         res, declared_s, declared_c = self.res, set(), set()
         lost_msgs: dict[int, int] = {}
+        # when data was lost, a channel is declared with its first kept message: one
+        # whose messages are all lost is left out, as a salvaging reader leaves it out
+        # (a multi-rate channel without samples would read as an all-NaN column)
+        lazy = bool(res.dropped) or (res.truncated_at is not None and not res.summary_only)
 
         def declare_schema(sid: int) -> None:
             s = self.schemas.get(sid)
@@ -413,7 +417,8 @@ class _Plan:
             if k.opcode == Opcode.SCHEMA:
                 declare_schema(mcap.parse(Schema, body).id)
             elif k.opcode == Opcode.CHANNEL:
-                declare(mcap.parse(Channel, body).id)
+                if not lazy:
+                    declare(mcap.parse(Channel, body).id)
             elif k.opcode == Opcode.CHUNK:
                 _h, data = mcap.chunk_data(body, rec.where, self.size)
                 index = message_index(data)
@@ -455,6 +460,9 @@ class _Plan:
                 w.add_attachment(a.name, a.data, media_type=a.media_type, log_time=a.log_time,
                                  create_time=a.create_time)
                 res.kept_attachments += 1
+        for cid in sorted(set(self.channels) - declared_c):
+            res.dropped.append(f"channel {cid} ({self.channels[cid].topic!r}): none of its "
+                               "messages is kept: the channel is left out")
         for cid, n in sorted(lost_msgs.items()):
             res.dropped.append(f"{n} message(s) outside chunks on channel {cid}, which is not "
                                "defined (or lost its schema): not kept")

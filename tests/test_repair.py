@@ -12,6 +12,7 @@ from fswlog import dataset, mcap
 from fswlog.errors import McapError, OutputExistsError
 from fswlog.outputs import atomic_output
 from fswlog.repair import repair
+from tests.conformance.builders import record_offsets
 from tests.helpers import rerun_check
 
 
@@ -237,3 +238,20 @@ def test_loss_is_reported_per_channel(tmp_path, good):
     res = repair(str(cut), str(tmp_path / "fixed.mcap"))
     text = "\n".join(res.lines())
     assert "s on /weld," in text and "s on /weld/temperature_c is lost" in text
+
+
+def test_a_channel_whose_messages_are_all_lost_is_left_out(tmp_path, good):
+    """Cut after the first /weld chunk, before any thermocouple chunk: the repaired file
+    reads like the salvaged one, without an all-NaN temperature_c column."""
+    raw = good.read_bytes()
+    off, _op, n = next(r for r in record_offsets(raw) if r[1] == mcap.Opcode.CHUNK)
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(raw[:off + 9 + n + 5])
+    salvaged = read_quiet(cut)
+    assert "temperature_c" not in salvaged.sparse and salvaged.n_rows > 0
+    res = repair(str(cut), str(tmp_path / "fixed.mcap"))
+    assert "channel 2 ('/weld/temperature_c'): none of its messages is kept: the channel " \
+           "is left out" in res.dropped
+    fixed = dataset.read_mcap(tmp_path / "fixed.mcap")
+    assert "temperature_c" not in fixed.sparse and "temperature_c" not in fixed.signals
+    assert np.array_equal(fixed.time_s, salvaged.time_s)
