@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 import warnings
@@ -9,8 +10,10 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
+from fswlog import params
 from fswlog.errors import FswlogWarning, InputError
 
 REPO = Path(__file__).resolve().parent.parent
@@ -307,3 +310,26 @@ def short_welds(out_dir: Path, numbers=(1, 2, 9), mismatch: str = "smooth") -> l
         csv, _toml = simulate.write_raw(res, out_dir, stem=f"exp{n:02d}", force=True)
         paths.append(str(csv))
     return paths
+
+
+SAMPLE_LOGS = REPO / "sample_logs"
+
+
+def decimated_exp01(tmp_path: Path, every: int) -> str:
+    """exp01_simulated with every *every*-th base-clock row (every thermocouple sample
+    kept on the row before it) and its experiment file at the matching sample period;
+    the CSV's path."""
+    df = pd.read_csv(SAMPLE_LOGS / "exp01_simulated.csv.gz", comment="#")
+    rows = df.iloc[::every].copy()
+    tc, t = df["temperature_c"].to_numpy(), df["time_s"].to_numpy()
+    idx = np.flatnonzero(np.isfinite(tc))
+    col = np.full(len(rows), np.nan)
+    col[np.searchsorted(rows["time_s"].to_numpy(), t[idx], side="right") - 1] = tc[idx]
+    rows["temperature_c"] = col  # every thermocouple sample kept
+    out = tmp_path / f"exp01_{every}.csv"
+    rows.to_csv(out, index=False)
+    exp = params.load(SAMPLE_LOGS / "exp01_simulated.toml")
+    exp = dataclasses.replace(exp, experiment=dataclasses.replace(
+        exp.experiment, sample_period_s=0.001 * every))
+    (tmp_path / f"exp01_{every}.toml").write_text(params.to_toml(exp))
+    return str(out)

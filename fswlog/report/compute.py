@@ -27,7 +27,7 @@ from ..arrays import runs
 from ..dataset import WeldLog, load
 from ..errors import FswlogError, FswlogWarning, InputError, ParameterError
 from ..io.suffixes import folder_raw_stem, is_mcap
-from ..model.stability import replay_loop_gain
+from ..model.stability import LoopGain, replay_loop_gain
 from ..phases import Phases
 from ..plots import PlotSeries
 from ..replay import controller_mode, nominal_period
@@ -309,25 +309,28 @@ def _file_report(kind: str, path: str, b: _Base, rinfo: ReplayInfo, thermo: Ther
                  steps: list[stats.StepStats] | None = None,
                  control: stats.ControlStats | None = None,
                  control_T_hat: stats.ControlStats | None = None,
-                 control_info: ControlInfo | None = None) -> FileReport:
+                 control_info: ControlInfo | None = None,
+                 observer: LoopGain | None = None) -> FileReport:
     return FileReport(kind=kind, path=path, id=b.id, info=b.info, window=b.window,
                       window_source=b.window_source, phases=b.phases,
                       parameters=b.parameters, replay=rinfo, thermocouple=thermo,
                       notes=b.notes, series=series, error_stats=error_stats,
                       steps=steps or [], control=control, control_T_hat=control_T_hat,
-                      control_info=control_info, sample_period_s=b.sample_period_s)
+                      control_info=control_info, sample_period_s=b.sample_period_s,
+                      observer=observer)
 
 
-def _loop_gain_note(log: WeldLog, window: tuple[float, float]) -> str | None:
-    """The observer's stability warning over *window* (None when the loop gain stays
-    below :data:`fswlog.model.stability.WARN_GAIN` or the replay has no sensitivity)."""
+def _loop_gain(log: WeldLog, window: tuple[float, float]) -> LoopGain | None:
+    """The observer's largest loop gain and sub-steps N over *window*
+    (:func:`fswlog.model.stability.replay_loop_gain`); None if the replay has no
+    sensitivity output."""
     sens = (log.replay or {}).get("torque_sensitivity_nm_per_k")
     if sens is None:
         return None
     exp = log.experiment or params_mod.Experiment()
     T_s, _ = nominal_period(exp, log.time_s, log.path)
     sat = (log.replay or {}).get("observer_saturated")
-    return replay_loop_gain(exp, T_s, sens, _in(log.time_s, window), sat).warning
+    return replay_loop_gain(exp, T_s, sens, _in(log.time_s, window), sat)
 
 
 def _file_rmspe(log: WeldLog, path: str, options: ReportOptions) -> FileReport:
@@ -345,9 +348,9 @@ def _file_rmspe(log: WeldLog, path: str, options: ReportOptions) -> FileReport:
     if tc.n_before_log:
         b.notes.append(f"{tc.n_before_log} thermocouple sample(s) before the log's first "
                           "row left out")
-    unstable = _loop_gain_note(log, b.window)
-    if unstable:
-        b.notes.append(unstable)
+    observer = _loop_gain(log, b.window)
+    if observer is not None and observer.warning:
+        b.notes.append(observer.warning)
     es = stats.error_statistics(
         tc.time_s, T_hat[tc.rows], tc.T_c, window=b.window,
         exclude=None if excl_rows is None else excl_rows[tc.rows],
@@ -362,7 +365,8 @@ def _file_rmspe(log: WeldLog, path: str, options: ReportOptions) -> FileReport:
                f"{format_fixed(es.bias_k, 1)} K, n = {es.n_used}")
         series = _plot_series(log, "rmspe", b.id, tc, T_hat, "T̂ (replay)", excl_rows,
                               b.phases, b.window, subtitle=sub)
-    return _file_report("rmspe", path, b, rinfo, thermo, series, error_stats=es)
+    return _file_report("rmspe", path, b, rinfo, thermo, series, error_stats=es,
+                        observer=observer)
 
 
 def _on_base_clock(log: WeldLog, tc: Thermocouple) -> np.ndarray:

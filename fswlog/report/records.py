@@ -11,6 +11,7 @@ from typing import Any
 
 from .. import stats
 from ..analysis import ReplayInfo
+from ..model.stability import LoopGain
 from ..phases import Phases
 from ..plots import PlotSeries
 from ..sampling import Window
@@ -149,7 +150,8 @@ class FileReport:
     results: ``error_stats`` (rmspe), ``steps`` (steps), ``control`` and
     ``control_T_hat`` (control; the latter with T_corr = 0, i.e. T̂ − T_set).
     ``sample_period_s`` is the log's nominal sample period [s] (the text formats round
-    times to it).
+    times to it). ``observer`` (rmspe) is the observer's largest loop gain over the window
+    and its sub-steps N (spec §9; None if the replay has no sensitivity output).
     """
 
     kind: str
@@ -170,6 +172,7 @@ class FileReport:
     control_info: ControlInfo | None = None
     series: PlotSeries | None = None
     sample_period_s: float = math.nan
+    observer: LoopGain | None = None
 
 
 @dataclass

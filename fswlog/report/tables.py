@@ -47,7 +47,7 @@ _SUFFIX_DECIMALS: tuple[tuple[str, int | None], ...] = (
     ("_s", None),          # time: the sample period
 )
 #: Keys whose meaning is finer than their suffix's.
-_KEY_DECIMALS: dict[str, int] = {"n_set_oscillation_rpm": 1}
+_KEY_DECIMALS: dict[str, int] = {"n_set_oscillation_rpm": 1, "observer_loop_gain_max": 2}
 #: Subtrees of the JSON document that are inputs, not results: never rounded.
 _VERBATIM = frozenset({"parameters", "window_option", "overrides", "settle_s"})
 
@@ -157,6 +157,9 @@ def _rmspe_row(f: FileReport) -> dict[str, Any]:
         row[k] = d[k]
     row.update({k: v for k, v in f.thermocouple.as_dict().items()
                 if k != "thermocouple_source"})
+    obs = f.observer
+    row["observer_loop_gain_max"] = None if obs is None else obs.max_gain
+    row["observer_substeps"] = None if obs is None else obs.substeps
     row["n_experiments"] = None
     return row
 
@@ -412,6 +415,11 @@ def _rmspe_cols(kelvin: bool, td: int, fx: _Fmt) -> list[Column]:
                else f"{r['thermocouple_dropouts']}/"
                     f"{fx(r['thermocouple_dropout_s'], td)}", priority=4,
                legend="thermocouple gaps and the time lost to them"),
+        Column("g_max", "", _num("observer_loop_gain_max", 2, only=exp), priority=9,
+               legend="largest observer loop gain K_i·T_s/N·|∂M_p/∂T| in the window"),
+        Column("N", "", lambda r: "" if r["row_type"] != exp or r["observer_substeps"] is None
+               else str(r["observer_substeps"]), priority=9,
+               legend="observer sub-steps per logged sample"),
     ]
 
 

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from fswlog import engine, params
@@ -14,6 +12,7 @@ from fswlog.model import stability
 from fswlog.params import Experiment, Twin
 from fswlog.report.compute import report_file
 from fswlog.report.records import ReportOptions
+from tests.helpers import decimated_exp01
 
 SAMPLE = Path(__file__).resolve().parents[2] / "sample_logs"
 
@@ -54,28 +53,11 @@ def test_held_speed_step_gives_no_acceleration_spike():
     assert np.all(np.isfinite(out[0.1]))
 
 
-def _decimated(tmp_path: Path, every: int) -> str:
-    df = pd.read_csv(SAMPLE / "exp01_simulated.csv.gz", comment="#")
-    rows = df.iloc[::every].copy()
-    tc, t = df["temperature_c"].to_numpy(), df["time_s"].to_numpy()
-    idx = np.flatnonzero(np.isfinite(tc))
-    col = np.full(len(rows), np.nan)
-    col[np.searchsorted(rows["time_s"].to_numpy(), t[idx], side="right") - 1] = tc[idx]
-    rows["temperature_c"] = col  # every thermocouple sample kept
-    out = tmp_path / f"exp01_{every}.csv"
-    rows.to_csv(out, index=False)
-    exp = params.load(SAMPLE / "exp01_simulated.toml")
-    exp = dataclasses.replace(exp, experiment=dataclasses.replace(
-        exp.experiment, sample_period_s=0.001 * every))
-    (tmp_path / f"exp01_{every}.toml").write_text(params.to_toml(exp))
-    return str(out)
-
-
 def test_decimated_exp01_replays_like_1_khz(tmp_path):
     full = report_file(str(SAMPLE / "exp01_simulated.csv.gz"), ReportOptions())
     ref = full.error_stats.rmspe_percent
     for every in (10, 100):
-        path = _decimated(tmp_path, every)
+        path = decimated_exp01(tmp_path, every)
         r = report_file(path, ReportOptions())
         assert r.error_stats.rmspe_percent < 8.0
         assert abs(r.error_stats.rmspe_percent - ref) < 1.5
@@ -87,7 +69,7 @@ def test_replay_reports_substeps_and_loop_gain(tmp_path):
     from fswlog.dataset import load
     from fswlog.replay import replay_log
 
-    path = _decimated(tmp_path, 100)
+    path = decimated_exp01(tmp_path, 100)
     _, rep = replay_log(load(path))
     assert rep.substeps > 1 and rep.loop_gain_max <= stability.AUTO_TARGET
     assert rep.record()["observer_substeps"] == str(rep.substeps)

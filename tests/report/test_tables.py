@@ -11,6 +11,7 @@ import pytest
 from fswlog import report
 from fswlog.errors import ParameterError
 from fswlog.report import tables
+from tests.helpers import decimated_exp01
 
 
 def test_json_document(hand_path):
@@ -128,3 +129,23 @@ def test_unknown_precision_and_columns(hand_path):
         report.format_rows(rep, "csv", precision="exact")
     with pytest.raises(ParameterError, match="unknown column set 'some'"):
         report.format_rows(rep, "table", columns="some")
+
+
+def test_decimated_weld_reports_substeps_and_loop_gain(tmp_path):
+    """A 100 Hz weld: ``auto`` takes N > 1 sub-steps; the row, the JSON document, the
+    CSV and the full table carry N and the largest loop gain."""
+    rep = report.rmspe([decimated_exp01(tmp_path, 10)])
+    row = report.rows(rep)[0]
+    n, g = row["observer_substeps"], row["observer_loop_gain_max"]
+    assert n > 1 and 0.0 < g <= 1.0
+    e = json.loads(report.format_rows(rep, "json"))["experiments"][0]
+    assert e["observer_substeps"] == n and e["observer_loop_gain_max"] == round(g, 2)
+    first = next(csv.DictReader(io.StringIO(report.format_rows(rep, "csv"))))
+    assert (first["observer_substeps"], first["observer_loop_gain_max"]) == (str(n),
+                                                                             str(round(g, 2)))
+    text = report.format_rows(rep, "table", columns="all")
+    head = next(ln for ln in text.splitlines() if ln.split()[:1] == ["id"])
+    line = next(ln for ln in text.splitlines() if ln.startswith(row["id"]))
+    assert "g_max" in head.split() and "N" in head.split()
+    assert str(n) in line.split() and f"{g:.2f}" in line.split()
+    assert "N = observer sub-steps per logged sample" in text
