@@ -11,7 +11,9 @@ A combination that sets ``controller.*`` keys on a closed-loop weld that fswlog'
 simulator wrote (``[experiment] simulated`` with a ``[plant]`` section) is simulated
 again in closed loop with the plant (:func:`fswlog.simulate.simulate`, same seed) and the
 new log reported: a replay of the logged inputs could not show how the plant responds to
-another controller. Each row says which (``method``).
+another controller. On any other closed-loop weld (a measured log), kind ``control``
+replays the controller in shadow mode (computed from the logged inputs, not applied) and
+scores its T̂ − T_set and n_set. Each row says which (``method``).
 """
 
 from __future__ import annotations
@@ -34,14 +36,17 @@ from .dataset import load
 from .errors import ParameterError
 from .io import load_mapping
 from .parallel import Jobs, Progress, map_files
+from .replay import controller_mode
 from .report.compute import report_file
 from .report.records import FileError, FileReport, ReportOptions, Skipped
 
 FORMATS = ("table", "csv", "json")
 #: Report kinds a sweep evaluates.
 KINDS = ("rmspe", "control")
-#: How a row was computed.
-METHODS = ("replay", "closed-loop simulation")
+#: How a row was computed: a replay of the logged inputs, a closed-loop simulation with
+#: the weld's plant, or a shadow replay of the controller (not applied).
+METHODS = ("replay", "simulated with the plant", "shadow replay: not applied")
+REPLAY, SIMULATED, SHADOW = METHODS
 
 
 def parse_grid(specs: tuple[str, ...] | list[str]) -> list[tuple[str, list[Any]]]:
@@ -87,9 +92,11 @@ def assignments(combo: dict[str, Any]) -> tuple[str, ...]:
 @dataclass(frozen=True, slots=True)
 class SweepRow:
     """One (combination, weld): the overrides, how it was computed (:data:`METHODS`),
-    the ``report rmspe`` figures [%], [K] or, for kind ``control``, the deviation
-    T − T_set after settling [K] (NaN and *error* set when the weld could not be
-    reported)."""
+    the ``report rmspe`` figures [%], [K] or, for kind ``control``, the deviations
+    T − T_set and T̂ − T_set after settling [K] and the median n_set [1/min] (NaN and
+    *error* set when the weld could not be reported). A ``shadow replay: not applied``
+    row is scored by T̂ − T_set: the plant did not respond to its n_set, so its
+    T − T_set is the logged controller's."""
 
     overrides: dict[str, Any]
     id: str
@@ -102,6 +109,9 @@ class SweepRow:
     n_used: int
     deviation_T_mean_k: float = math.nan
     deviation_T_max_abs_k: float = math.nan
+    deviation_T_hat_mean_k: float = math.nan
+    deviation_T_hat_max_abs_k: float = math.nan
+    n_set_steady_rpm: float = math.nan
     error: str | None = None
 
 
@@ -128,21 +138,26 @@ class SweepResult:
     axes: list[tuple[str, list[Any]]]
 
 
-def _simulated_closed_loop(path: str, sets: tuple[str, ...], combo: dict[str, Any],
-                           mapping: str | None) -> params_mod.Experiment | None:
-    """The weld's experiment with *sets* applied, if the combination sets controller keys
-    and the weld is a closed-loop weld fswlog's simulator wrote; else None."""
+def _method(path: str, sets: tuple[str, ...], combo: dict[str, Any], kind: str,
+            mapping: str | None) -> tuple[str, params_mod.Experiment | None]:
+    """How to evaluate *combo* on the weld (:data:`METHODS`) and, for a closed-loop
+    simulation, the weld's experiment with *sets* applied. Only combinations that set
+    ``controller.*`` keys on a closed-loop weld are not replayed as logged."""
     if not any(k.startswith("controller.") for k in combo):
-        return None
-    exp = load(path, mapping=mapping).experiment
-    if exp is None or not (exp.controller.enabled and exp.experiment.simulated and exp.plant):
-        return None
-    return params_mod.with_overrides(exp, list(sets))
+        return REPLAY, None
+    log = load(path, mapping=mapping)
+    exp = log.experiment
+    if exp is None or controller_mode(log, exp) != "closed_loop":
+        return REPLAY, None
+    if exp.controller.enabled and exp.experiment.simulated and exp.plant:
+        return SIMULATED, params_mod.with_overrides(exp, list(sets))
+    return (SHADOW, None) if kind == "control" else (REPLAY, None)
 
 
-def _figures(path: str, kind: str, sets: tuple[str, ...],
-             mapping: str | None) -> FileReport | FileError | Skipped:
-    return report_file(path, ReportOptions(kind=kind, overrides=sets, mapping=mapping))
+def _figures(path: str, kind: str, sets: tuple[str, ...], mapping: str | None,
+             mode: str | None = None) -> FileReport | FileError | Skipped:
+    return report_file(path, ReportOptions(kind=kind, overrides=sets, mapping=mapping,
+                                           mode=mode))
 
 
 def _job(item: tuple[str, tuple[str, ...], dict[str, Any], str], *,
@@ -150,12 +165,8 @@ def _job(item: tuple[str, tuple[str, ...], dict[str, Any], str], *,
     """One (weld, assignments, combination, kind) item; a raw log read with *mapping*
     (None: its own, :func:`fswlog.io.mapping.find_mapping`)."""
     path, sets, combo, kind = item
-    method = "replay"
-    exp = _simulated_closed_loop(path, sets, combo, mapping)
-    if exp is None:
-        r = _figures(path, kind, sets, mapping)
-    else:
-        method = "closed-loop simulation"
+    method, exp = _method(path, sets, combo, kind, mapping)
+    if exp is not None:
         res = simulate.simulate(exp, sample_period_s=exp.experiment.sample_period_s
                                 or simulate.DEFAULT_SAMPLE_PERIOD_S)
         with tempfile.TemporaryDirectory(prefix="fswlog-sweep-") as tmp:
@@ -163,9 +174,11 @@ def _job(item: tuple[str, tuple[str, ...], dict[str, Any], str], *,
             r = _figures(os.fspath(csv), kind, (), None)  # canonical headers: no mapping
             if isinstance(r, FileReport):
                 r = dataclasses.replace(r, path=path)
+    else:
+        r = _figures(path, kind, sets, mapping, "shadow" if method == SHADOW else None)
     nan = math.nan
     if isinstance(r, FileReport) and (r.error_stats is not None or r.control is not None):
-        es, cs = r.error_stats, r.control
+        es, cs, cs0 = r.error_stats, r.control, r.control_T_hat
         return SweepRow(combo, r.id, path, method,
                         nan if es is None else float(es.rmspe_percent),
                         nan if es is None else float(es.bias_k),
@@ -173,14 +186,20 @@ def _job(item: tuple[str, tuple[str, ...], dict[str, Any], str], *,
                         nan if es is None else float(es.mae_k),
                         int(es.n_used) if es is not None else int(cs.n_used_T if cs else 0),
                         nan if cs is None else float(cs.deviation_T_mean_k),
-                        nan if cs is None else float(cs.deviation_T_max_abs_k))
+                        nan if cs is None else float(cs.deviation_T_max_abs_k),
+                        nan if cs0 is None else float(cs0.deviation_controlled_mean_k),
+                        nan if cs0 is None else float(cs0.deviation_controlled_max_abs_k),
+                        nan if cs is None else float(cs.n_set_steady_rpm))
     msg = r.message if isinstance(r, FileError) else (
         r.reason if isinstance(r, Skipped) else "no statistics")
     return SweepRow(combo, path, path, method, nan, nan, nan, nan, 0, error=msg)
 
 
 def _score(row: SweepRow, kind: str) -> float:
-    return row.rmspe_percent if kind == "rmspe" else abs(row.deviation_T_mean_k)
+    """RMSPE [%]; kind ``control``: |T − T_set| mean [K], |T̂ − T_set| for a shadow row."""
+    if kind == "rmspe":
+        return row.rmspe_percent
+    return abs(row.deviation_T_hat_mean_k if row.method == SHADOW else row.deviation_T_mean_k)
 
 
 def sweep(paths: list[str], grid: tuple[str, ...] | list[str], *,
@@ -248,21 +267,30 @@ def format_sweep(result: SweepResult, fmt: str = "table", kind: str = "rmspe") -
     if fmt == "csv":
         lines = [",".join(names + ["id", "method", "rmspe_percent", "bias_k", "std_k",
                                    "mae_k", "n_used", "deviation_T_mean_k",
-                                   "deviation_T_max_abs_k", "error"])]
+                                   "deviation_T_max_abs_k", "deviation_T_hat_mean_k",
+                                   "deviation_T_hat_max_abs_k", "n_set_steady_rpm", "error"])]
         for r in result.rows:
             lines.append(",".join([repr(r.overrides[n]) for n in names] + [
                 r.id, r.method, repr(r.rmspe_percent), repr(r.bias_k), repr(r.std_k),
                 repr(r.mae_k), str(r.n_used), repr(r.deviation_T_mean_k),
-                repr(r.deviation_T_max_abs_k), json.dumps(r.error or "")]))
+                repr(r.deviation_T_max_abs_k), repr(r.deviation_T_hat_mean_k),
+                repr(r.deviation_T_hat_max_abs_k), repr(r.n_set_steady_rpm),
+                json.dumps(r.error or "")]))
         return "\n".join(lines)
     if fmt != "table":
         raise ParameterError(f"unknown format {fmt!r}; expected one of {', '.join(FORMATS)}")
+    control = kind == "control"
+    extra = " T̂ − T_set mean [K] | n_set [1/min] |" if control else ""
     out = ["| " + " | ".join(names) + " | weld | method | RMSPE [%] | mean error [K] | "
-           "T − T_set mean [K] |", "|" + "---|" * (len(names) + 5)]
+           "T − T_set mean [K] |" + extra,
+           "|" + "---|" * (len(names) + 5 + 2 * control)]
     for r in result.rows:
+        more = (f" {_num(r.deviation_T_hat_mean_k, '+.1f')} | {_num(r.n_set_steady_rpm, '.0f')} |"
+                if control else "")
         out.append("| " + " | ".join(str(r.overrides[n]) for n in names)
                    + f" | {r.id} | {r.method} | {_num(r.rmspe_percent)} | "
-                     f"{_num(r.bias_k, '+.1f')} | {_num(r.deviation_T_mean_k, '+.1f')} |")
+                     f"{_num(r.bias_k, '+.1f')} | {_num(r.deviation_T_mean_k, '+.1f')} |"
+                   + more)
     score = "RMSPE [%]" if kind == "rmspe" else "|T − T_set| [K]"
     out += ["", "| " + " | ".join(names) + f" | mean {score} | worst {score} | "
             "mean error [K] | welds |", "|" + "---|" * (len(names) + 4)]
@@ -274,6 +302,10 @@ def format_sweep(result: SweepResult, fmt: str = "table", kind: str = "rmspe") -
         b = result.best
         out += ["", "best: " + ", ".join(f"{k} = {v}" for k, v in b.overrides.items())
                 + f" (mean {score} {_num(b.mean_rmspe_percent)})"]
+    if control and any(r.method == SHADOW for r in result.rows):
+        out += ["", f"{SHADOW}: the controller replayed on the logged inputs, its n_set not "
+                "applied; those rows are scored by |T̂ − T_set| (their T − T_set is the "
+                "logged controller's)"]
     return "\n".join(out)
 
 

@@ -298,10 +298,13 @@ def _base(log: WeldLog, path: str, options: ReportOptions) -> _Base:
                  notes=[], sample_period_s=log.sample_period_s())
 
 
-def _policy(options: ReportOptions, mode: str, need: Sequence[str]) -> ReplayPolicy:
-    """The report's replay rule: the stored replay if it has *need* and no ``--set`` was
-    given, else a replay in *mode*; a failed replay is the file's error."""
-    return ReplayPolicy(need=tuple(need), overrides=options.overrides, mode=mode)
+def _policy(options: ReportOptions, mode: str, need: Sequence[str], *,
+            recompute: bool = False) -> ReplayPolicy:
+    """The report's replay rule: the stored replay if it has *need*, no ``--set`` was
+    given and not *recompute*, else a replay in *mode*; a failed replay is the file's
+    error."""
+    return ReplayPolicy(need=tuple(need), overrides=options.overrides, mode=mode,
+                        recompute=recompute)
 
 
 def _file_report(kind: str, path: str, b: _Base, rinfo: ReplayInfo, thermo: ThermocoupleStats,
@@ -410,11 +413,15 @@ def _file_control(log: WeldLog, path: str, options: ReportOptions, mode: str) ->
     c = exp.controller
     tc = thermocouple_samples(log)
     shadow = mode == "shadow"
+    # shadow replay of a closed-loop log: its logged T̂ is the online estimate, not
+    # the one the replayed controller saw
+    closed_log = controller_mode(log, exp) == "closed_loop"
     logged_all = all(log.has(s) for s in ("spindle_speed_set_rpm", "temperature_hat_c",
                                           "controller_active"))
     if shadow or not logged_all:
         need = [_T_HAT, "spindle_speed_set_replay_rpm", "controller_active_replay"]
-        log, rinfo = ensure_replay(log, _policy(options, mode, need))
+        log, rinfo = ensure_replay(log, _policy(options, mode, need,
+                                                recompute=shadow and closed_log))
     else:
         rinfo = ReplayInfo("none", None,
                            "logged n_set, T̂ and controller_active used (no replay needed)")
@@ -433,7 +440,7 @@ def _file_control(log: WeldLog, path: str, options: ReportOptions, mode: str) ->
 
     n_set, n_src = pick("spindle_speed_set_rpm", "spindle_speed_set_replay_rpm")
     active, a_src = pick("controller_active", "controller_active_replay")
-    if log.has("temperature_hat_c"):
+    if log.has("temperature_hat_c") and not (shadow and closed_log):
         T_hat, th_src = log.signal("temperature_hat_c")[0], "logged"
     else:
         T_hat, th_src = np.asarray(rep[_T_HAT], dtype=float), "replay"
@@ -456,7 +463,12 @@ def _file_control(log: WeldLog, path: str, options: ReportOptions, mode: str) ->
     cs = performance(c.T_corr_k)
     cs0 = cs if c.T_corr_k == 0 else performance(0.0)
     label = "shadow: not applied" if shadow else "closed loop"
-    if shadow:
+    if shadow and closed_log:
+        b.notes.append("shadow: not applied — closed-loop log replayed with the controller "
+                       "not applied; n_set is what this controller would have commanded, "
+                       "the plant followed the logged n_set, so T − T_set is not its "
+                       "control result")
+    elif shadow:
         b.notes.append("shadow: not applied — open-loop log; n_set is what the controller "
                        "would have commanded, the plant did not respond to it, so T − T_set "
                        "is not a control result")
@@ -518,6 +530,9 @@ def report_file(source: Source | str, options: ReportOptions) -> FileReport | Fi
     if options.kind not in KINDS:
         raise ParameterError(f"unknown report kind {options.kind!r}; expected one of "
                              f"{', '.join(KINDS)}")
+    if options.mode not in (None, "closed_loop", "shadow"):
+        raise ParameterError(f"unknown controller mode {options.mode!r}; expected "
+                             "closed_loop or shadow")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
@@ -530,6 +545,8 @@ def report_file(source: Source | str, options: ReportOptions) -> FileReport | Fi
                 result: FileReport | FileError | Skipped = _file_rmspe(log, path, options)
             else:
                 mode = controller_mode(log, log.experiment or params_mod.Experiment())
+                if options.kind == "control" and mode != "off" and options.mode:
+                    mode = options.mode
                 if options.kind == "steps":
                     if mode == "closed_loop":
                         reason = ("closed-loop weld: n_set is the controller's output, not "

@@ -46,6 +46,10 @@ class ReportOptions:
     mapping
         MAP file for raw logs (``--map``); None: each log's
         :func:`~fswlog.io.mapping.find_mapping`.
+    mode
+        ``control``: ``shadow`` replays the controller without applying it also on a
+        closed-loop log (n_set and T̂ from the replay); None: the log's
+        :func:`~fswlog.replay.controller_mode`.
     """
 
     kind: str = "rmspe"
@@ -55,6 +59,7 @@ class ReportOptions:
     settle_s: float = 10.0
     plot: bool = False
     mapping: str | None = None
+    mode: str | None = None
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ import pytest
 
 from fswlog import params, report
 from fswlog.dataset import WeldLog
+from fswlog.errors import ParameterError
 from tests.report.builders import (
     T_BASE,
     control_log,
@@ -254,3 +255,8 @@ def test_control_shadow_mode_is_labelled(simulated):
     assert f.control_info.mode_label == "shadow: not applied"
     assert "shadow: not applied" in report.format_rows(rep, "table")
     assert any(n.startswith("shadow: not applied") for n in f.notes)
+
+
+def test_unknown_controller_mode_is_a_parameter_error(hand_path):
+    with pytest.raises(ParameterError, match="unknown controller mode 'nope'"):
+        report.report_file(hand_path, report.ReportOptions(kind="control", mode="nope"))
