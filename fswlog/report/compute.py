@@ -27,7 +27,7 @@ from ..arrays import runs
 from ..dataset import WeldLog, load
 from ..errors import FswlogError, FswlogWarning, InputError, ParameterError
 from ..io.suffixes import folder_raw_stem, is_mcap
-from ..model.stability import replay_loop_gain
+from ..model.stability import LoopGain, replay_loop_gain
 from ..phases import Phases
 from ..plots import PlotSeries
 from ..replay import controller_mode, nominal_period
@@ -298,10 +298,13 @@ def _base(log: WeldLog, path: str, options: ReportOptions) -> _Base:
                  notes=[], sample_period_s=log.sample_period_s())
 
 
-def _policy(options: ReportOptions, mode: str, need: Sequence[str]) -> ReplayPolicy:
-    """The report's replay rule: the stored replay if it has *need* and no ``--set`` was
-    given, else a replay in *mode*; a failed replay is the file's error."""
-    return ReplayPolicy(need=tuple(need), overrides=options.overrides, mode=mode)
+def _policy(options: ReportOptions, mode: str, need: Sequence[str], *,
+            recompute: bool = False) -> ReplayPolicy:
+    """The report's replay rule: the stored replay if it has *need*, no ``--set`` was
+    given and not *recompute*, else a replay in *mode*; a failed replay is the file's
+    error."""
+    return ReplayPolicy(need=tuple(need), overrides=options.overrides, mode=mode,
+                        recompute=recompute)
 
 
 def _file_report(kind: str, path: str, b: _Base, rinfo: ReplayInfo, thermo: ThermocoupleStats,
@@ -309,25 +312,28 @@ def _file_report(kind: str, path: str, b: _Base, rinfo: ReplayInfo, thermo: Ther
                  steps: list[stats.StepStats] | None = None,
                  control: stats.ControlStats | None = None,
                  control_T_hat: stats.ControlStats | None = None,
-                 control_info: ControlInfo | None = None) -> FileReport:
+                 control_info: ControlInfo | None = None,
+                 observer: LoopGain | None = None) -> FileReport:
     return FileReport(kind=kind, path=path, id=b.id, info=b.info, window=b.window,
                       window_source=b.window_source, phases=b.phases,
                       parameters=b.parameters, replay=rinfo, thermocouple=thermo,
                       notes=b.notes, series=series, error_stats=error_stats,
                       steps=steps or [], control=control, control_T_hat=control_T_hat,
-                      control_info=control_info, sample_period_s=b.sample_period_s)
+                      control_info=control_info, sample_period_s=b.sample_period_s,
+                      observer=observer)
 
 
-def _loop_gain_note(log: WeldLog, window: tuple[float, float]) -> str | None:
-    """The observer's stability warning over *window* (None when the loop gain stays
-    below :data:`fswlog.model.stability.WARN_GAIN` or the replay has no sensitivity)."""
+def _loop_gain(log: WeldLog, window: tuple[float, float]) -> LoopGain | None:
+    """The observer's largest loop gain and sub-steps N over *window*
+    (:func:`fswlog.model.stability.replay_loop_gain`); None if the replay has no
+    sensitivity output."""
     sens = (log.replay or {}).get("torque_sensitivity_nm_per_k")
     if sens is None:
         return None
     exp = log.experiment or params_mod.Experiment()
     T_s, _ = nominal_period(exp, log.time_s, log.path)
     sat = (log.replay or {}).get("observer_saturated")
-    return replay_loop_gain(exp, T_s, sens, _in(log.time_s, window), sat).warning
+    return replay_loop_gain(exp, T_s, sens, _in(log.time_s, window), sat)
 
 
 def _file_rmspe(log: WeldLog, path: str, options: ReportOptions) -> FileReport:
@@ -345,9 +351,9 @@ def _file_rmspe(log: WeldLog, path: str, options: ReportOptions) -> FileReport:
     if tc.n_before_log:
         b.notes.append(f"{tc.n_before_log} thermocouple sample(s) before the log's first "
                           "row left out")
-    unstable = _loop_gain_note(log, b.window)
-    if unstable:
-        b.notes.append(unstable)
+    observer = _loop_gain(log, b.window)
+    if observer is not None and observer.warning:
+        b.notes.append(observer.warning)
     es = stats.error_statistics(
         tc.time_s, T_hat[tc.rows], tc.T_c, window=b.window,
         exclude=None if excl_rows is None else excl_rows[tc.rows],
@@ -362,7 +368,8 @@ def _file_rmspe(log: WeldLog, path: str, options: ReportOptions) -> FileReport:
                f"{format_fixed(es.bias_k, 1)} K, n = {es.n_used}")
         series = _plot_series(log, "rmspe", b.id, tc, T_hat, "T̂ (replay)", excl_rows,
                               b.phases, b.window, subtitle=sub)
-    return _file_report("rmspe", path, b, rinfo, thermo, series, error_stats=es)
+    return _file_report("rmspe", path, b, rinfo, thermo, series, error_stats=es,
+                        observer=observer)
 
 
 def _on_base_clock(log: WeldLog, tc: Thermocouple) -> np.ndarray:
@@ -406,11 +413,15 @@ def _file_control(log: WeldLog, path: str, options: ReportOptions, mode: str) ->
     c = exp.controller
     tc = thermocouple_samples(log)
     shadow = mode == "shadow"
+    # shadow replay of a closed-loop log: its logged T̂ is the online estimate, not
+    # the one the replayed controller saw
+    closed_log = controller_mode(log, exp) == "closed_loop"
     logged_all = all(log.has(s) for s in ("spindle_speed_set_rpm", "temperature_hat_c",
                                           "controller_active"))
     if shadow or not logged_all:
         need = [_T_HAT, "spindle_speed_set_replay_rpm", "controller_active_replay"]
-        log, rinfo = ensure_replay(log, _policy(options, mode, need))
+        log, rinfo = ensure_replay(log, _policy(options, mode, need,
+                                                recompute=shadow and closed_log))
     else:
         rinfo = ReplayInfo("none", None,
                            "logged n_set, T̂ and controller_active used (no replay needed)")
@@ -429,7 +440,7 @@ def _file_control(log: WeldLog, path: str, options: ReportOptions, mode: str) ->
 
     n_set, n_src = pick("spindle_speed_set_rpm", "spindle_speed_set_replay_rpm")
     active, a_src = pick("controller_active", "controller_active_replay")
-    if log.has("temperature_hat_c"):
+    if log.has("temperature_hat_c") and not (shadow and closed_log):
         T_hat, th_src = log.signal("temperature_hat_c")[0], "logged"
     else:
         T_hat, th_src = np.asarray(rep[_T_HAT], dtype=float), "replay"
@@ -452,7 +463,12 @@ def _file_control(log: WeldLog, path: str, options: ReportOptions, mode: str) ->
     cs = performance(c.T_corr_k)
     cs0 = cs if c.T_corr_k == 0 else performance(0.0)
     label = "shadow: not applied" if shadow else "closed loop"
-    if shadow:
+    if shadow and closed_log:
+        b.notes.append("shadow: not applied — closed-loop log replayed with the controller "
+                       "not applied; n_set is what this controller would have commanded, "
+                       "the plant followed the logged n_set, so T − T_set is not its "
+                       "control result")
+    elif shadow:
         b.notes.append("shadow: not applied — open-loop log; n_set is what the controller "
                        "would have commanded, the plant did not respond to it, so T − T_set "
                        "is not a control result")
@@ -514,6 +530,9 @@ def report_file(source: Source | str, options: ReportOptions) -> FileReport | Fi
     if options.kind not in KINDS:
         raise ParameterError(f"unknown report kind {options.kind!r}; expected one of "
                              f"{', '.join(KINDS)}")
+    if options.mode not in (None, "closed_loop", "shadow"):
+        raise ParameterError(f"unknown controller mode {options.mode!r}; expected "
+                             "closed_loop or shadow")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
@@ -526,6 +545,8 @@ def report_file(source: Source | str, options: ReportOptions) -> FileReport | Fi
                 result: FileReport | FileError | Skipped = _file_rmspe(log, path, options)
             else:
                 mode = controller_mode(log, log.experiment or params_mod.Experiment())
+                if options.kind == "control" and mode != "off" and options.mode:
+                    mode = options.mode
                 if options.kind == "steps":
                     if mode == "closed_loop":
                         reason = ("closed-loop weld: n_set is the controller's output, not "

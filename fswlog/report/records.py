@@ -11,6 +11,7 @@ from typing import Any
 
 from .. import stats
 from ..analysis import ReplayInfo
+from ..model.stability import LoopGain
 from ..phases import Phases
 from ..plots import PlotSeries
 from ..sampling import Window
@@ -45,6 +46,10 @@ class ReportOptions:
     mapping
         MAP file for raw logs (``--map``); None: each log's
         :func:`~fswlog.io.mapping.find_mapping`.
+    mode
+        ``control``: ``shadow`` replays the controller without applying it also on a
+        closed-loop log (n_set and T̂ from the replay); None: the log's
+        :func:`~fswlog.replay.controller_mode`.
     """
 
     kind: str = "rmspe"
@@ -54,6 +59,7 @@ class ReportOptions:
     settle_s: float = 10.0
     plot: bool = False
     mapping: str | None = None
+    mode: str | None = None
 
 
 @dataclass(frozen=True)
@@ -149,7 +155,8 @@ class FileReport:
     results: ``error_stats`` (rmspe), ``steps`` (steps), ``control`` and
     ``control_T_hat`` (control; the latter with T_corr = 0, i.e. T̂ − T_set).
     ``sample_period_s`` is the log's nominal sample period [s] (the text formats round
-    times to it).
+    times to it). ``observer`` (rmspe) is the observer's largest loop gain over the window
+    and its sub-steps N (spec §9; None if the replay has no sensitivity output).
     """
 
     kind: str
@@ -170,6 +177,7 @@ class FileReport:
     control_info: ControlInfo | None = None
     series: PlotSeries | None = None
     sample_period_s: float = math.nan
+    observer: LoopGain | None = None
 
 
 @dataclass
