@@ -43,12 +43,14 @@ def test_bad_grid_is_a_parameter_error():
 
 def test_controller_sweep_of_a_simulated_closed_loop_weld_resimulates(tmp_path):
     exp = params.with_overrides(simulate.paper_experiment(11),
-                                ["plant.weld_s=8.0", "plant.plunge_s=3.0", "plant.dwell_s=2.0"])
+                                ["plant.weld_s=30.0", "plant.plunge_s=3.0", "plant.dwell_s=2.0"])
     csv, _ = simulate.write_raw(simulate.simulate(exp), tmp_path, stem="exp11")
     res = sweep.sweep([str(csv)], ["controller.omega_c_rad_s=1.5,3.0"], kind="control", jobs=1)
     assert [r.method for r in res.rows] == ["simulated with the plant"] * 2
     assert all(r.error is None for r in res.rows)
     a, b = res.rows
+    # the controller is on for long enough to be scored (30 s weld, switched on at 15 s)
+    assert np.isfinite(a.deviation_T_mean_k) and np.isfinite(b.deviation_T_mean_k)
     assert a.deviation_T_mean_k != b.deviation_T_mean_k
     # the default ω_c re-simulated is the logged weld itself
     again = simulate.simulate(params.with_overrides(exp, ["controller.omega_c_rad_s=3.0"]))
