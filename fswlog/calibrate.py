@@ -14,6 +14,7 @@ applies as parameter overrides (:func:`fswlog.params.calibration_assignments`).
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -484,7 +485,73 @@ def spindle_fragment(fit: SpindleFit, n_files: int) -> str:
                          header)
 
 
+# --- output -------------------------------------------------------------------------------
+
+
+def _f(v: float, spec: str) -> str:
+    return "-" if not math.isfinite(v) else format(v, spec)
+
+
+def _correction_table(fit: CorrectionFit) -> str:
+    head = ["weld", "alloy", "v [mm/min]", "F_z [kN]", "ΔM_w [N·m]", "RMSPE before [%]",
+            "mean error before [K]", "RMSPE fitted [%]", "mean error fitted [K]"]
+    if fit.cross_validated:
+        head += ["ΔM held-out [N·m]", "RMSPE held-out [%]", "mean error held-out [K]",
+                 "inside range", "generalises"]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in fit.rows:
+        cells = [r.id, r.alloy, f"{r.v_mm_min:g}", f"{r.F_z_n / 1000:g}",
+                 f"{r.offset_nm:+.2f}", _f(r.rmspe_before_percent, ".2f"),
+                 _f(r.bias_before_k, "+.1f"), _f(r.rmspe_fitted_percent, ".2f"),
+                 _f(r.bias_fitted_k, "+.1f")]
+        if fit.cross_validated:
+            cells += [_f(r.predicted_nm, "+.2f"), _f(r.rmspe_held_out_percent, ".2f"),
+                      _f(r.bias_held_out_k, "+.1f"), "yes" if r.inside_range else "no",
+                      "yes" if r.generalises else "NO"]
+        out.append("| " + " | ".join(cells) + " |")
+    c = fit.campaign
+    cells = ["campaign (mean)", "", "", "", "", _f(c["rmspe_before_percent"], ".2f"),
+             _f(c["bias_before_k"], "+.1f"), _f(c["rmspe_fitted_percent"], ".2f"),
+             _f(c["bias_fitted_k"], "+.1f")]
+    if fit.cross_validated:
+        cells += ["", _f(c["rmspe_held_out_percent"], ".2f"), _f(c["bias_held_out_k"], "+.1f"),
+                  "", ""]
+    out.append("| " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+def _vars_of(obj: object) -> dict[str, object]:
+    return {f.name: _nan_none(getattr(obj, f.name)) for f in dataclasses.fields(obj)}  # type: ignore[arg-type]
+
+
+def _nan_none(v: object) -> object:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def format_correction(fit: CorrectionFit, fmt: str = "table") -> str:
+    """A correction fit as a markdown ``table`` (before / fitted / held-out per weld and
+    the campaign row) or as ``json`` (non-finite numbers as null)."""
+    if fmt == "json":
+        doc = {"calibration": dict(_vars_of(fit.calibration)),
+               "rows": [_vars_of(r) for r in fit.rows], "campaign": fit.campaign,
+               "notes": fit.notes}
+        return json.dumps(doc, indent=2, ensure_ascii=False, default=_nan_none)
+    return _correction_table(fit)
+
+
+def format_spindle(fit: SpindleFit) -> str:
+    """A spindle fit: the inertia and the residual, then the idle-torque table."""
+    out = [f"inertia_kg_m2 = {fit.inertia_kg_m2:.6g}; rms residual "
+           f"{fit.rms_residual_nm:.3f} N·m", "| n [1/min] | M_I [N·m] | samples |", "|---|---|---|"]
+    for (n, m), c in zip(fit.idle_torque_table, fit.samples_per_speed, strict=True):
+        out.append(f"| {n:g} | {m:.4f} | {c} |")
+    return "\n".join(out)
+
+
 __all__ = ["OFFSET_BRACKET_NM", "GENERALISE_TOLERANCE_K", "DERIVATIVE_WINDOW_S", "WeldPoint",
            "weld_offset", "fit_submodel", "calibration_sets", "fragment_toml",
            "write_fragment", "CorrectionRow", "CorrectionFit", "fit_correction",
-           "correction_fragment", "SpindleFit", "fit_spindle", "spindle_fragment"]
+           "correction_fragment", "SpindleFit", "fit_spindle", "spindle_fragment",
+           "format_correction", "format_spindle"]
