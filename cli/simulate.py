@@ -2,13 +2,9 @@
 
 from __future__ import annotations
 
-import os
-
 import click
 
-from fswlog import params
 from fswlog import simulate as sim
-from fswlog.ingest import ingest
 
 from ._common import echo, handle_errors, note, set_option
 
@@ -85,30 +81,9 @@ def simulate(paper, exp_file, out_dir, duration, sample_period, seed, write_mcap
         for written in sim.write_sample_logs(out_dir, force=force):
             echo(f"wrote {written}")
         return
-    jobs: list[tuple[str | None, int | params.Experiment]] = []
-    if paper:
-        for n in _numbers(paper):
-            jobs.append((sim.paper_stem(n), n))  # the same names with --set
-    else:
-        exp = params.load(exp_file)
-        stem = os.path.splitext(os.path.basename(exp_file))[0]
-        jobs.append((stem, exp))
-    for i, (stem, what) in enumerate(jobs, 1):
-        if len(jobs) > 1:
-            note(f"[{i}/{len(jobs)}] simulating {stem or f'experiment {what}'} …")
-        if isinstance(what, int) and mismatch != "table":
-            what = sim.paper_experiment(what, mismatch)
-        if overrides:
-            what = params.with_overrides(
-                sim.paper_experiment(what) if isinstance(what, int) else what, list(overrides))
-        res = sim.simulate(what, duration_s=duration, sample_period_s=sample_period, seed=seed,
-                           path=exp_file)
-        paths = [str(p) for p in sim.write_raw(res, out_dir, stem=stem, force=force)]
-        stem = os.path.basename(paths[0])[: -len(".csv.gz")]
-        if write_mcap:
-            csv = next(p for p in paths if p.endswith(".csv.gz"))
-            toml = next(p for p in paths if p.endswith(".toml"))
-            ingest(csv, os.path.join(out_dir, stem + ".mcap"), meta=toml, force=force)
-            paths.append(os.path.join(out_dir, stem + ".mcap"))
-        for p in paths:
-            echo(f"wrote {p}")
+    for p in sim.simulate_files(out_dir, numbers=_numbers(paper) if paper else (),
+                                exp_file=exp_file, overrides=tuple(overrides),
+                                mismatch=mismatch, duration_s=duration,
+                                sample_period_s=sample_period, seed=seed,
+                                write_mcap=write_mcap, force=force, progress=note):
+        echo(f"wrote {p}")

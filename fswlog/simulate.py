@@ -32,7 +32,7 @@ import io
 import math
 import os
 import sys
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -43,6 +43,7 @@ from . import __version__
 from . import params as params_mod
 from . import plant as pl
 from .errors import FswlogError, OutputExistsError, ParameterError
+from .ingest import ingest
 from .model.parameters import ReplayParameters
 from .model.spindle import idle_table_arrays, idle_table_slopes
 from .params import Experiment
@@ -896,7 +897,46 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-__all__ = [
+def simulate_files(out_dir: str | os.PathLike[str], *, numbers: Iterable[int] = (),
+                   exp_file: str | None = None, overrides: tuple[str, ...] = (),
+                   mismatch: str = "table", duration_s: float | None = None,
+                   sample_period_s: float = 0.001, seed: int | None = None,
+                   write_mcap: bool = False, force: bool = False,
+                   progress: Callable[[str], None] | None = None) -> list[str]:
+    """Simulate the paper's experiments *numbers* (with the *mismatch* plant), or the
+    experiment file *exp_file*, with *overrides*, and write each weld's raw CSV and
+    experiment file into *out_dir* (with *write_mcap* also an ingested ``.mcap``).
+    Output names are the experiment's stem whatever the overrides
+    (``exp03_simulated``). Returns the files written, in order; *progress* gets one line
+    per weld when there are several."""
+    jobs: list[tuple[str | None, int | Experiment]] = []
+    for n in numbers:
+        jobs.append((paper_stem(n), n))  # the same names with --set
+    if exp_file is not None:
+        jobs.append((os.path.splitext(os.path.basename(exp_file))[0], params_mod.load(exp_file)))
+    written: list[str] = []
+    for i, (stem, what) in enumerate(jobs, 1):
+        if progress is not None and len(jobs) > 1:
+            progress(f"[{i}/{len(jobs)}] simulating {stem or f'experiment {what}'} …")
+        if isinstance(what, int) and mismatch != "table":
+            what = paper_experiment(what, mismatch)
+        if overrides:
+            what = params_mod.with_overrides(
+                paper_experiment(what) if isinstance(what, int) else what, list(overrides))
+        res = simulate(what, duration_s=duration_s, sample_period_s=sample_period_s, seed=seed,
+                       path=exp_file)
+        paths = [str(p) for p in write_raw(res, out_dir, stem=stem, force=force)]
+        if write_mcap:
+            csv = next(p for p in paths if p.endswith(".csv.gz"))
+            toml = next(p for p in paths if p.endswith(".toml"))
+            mcap_path = os.path.join(os.fspath(out_dir),
+                                     os.path.basename(csv)[: -len(".csv.gz")] + ".mcap")
+            ingest(csv, mcap_path, meta=toml, force=force)
+            paths.append(mcap_path)
+        written += paths
+    return written
+
+__all__ = ["simulate_files",
     "TABLE_1",
     "TABLE_2",
     "PAPER_RESULTS",

@@ -6,6 +6,7 @@ from __future__ import annotations
 import gzip
 import math
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -284,3 +285,18 @@ def test_air_run_has_no_contact_and_visits_every_table_speed():
         assert np.any(n_set == speed)
     assert np.all(res.columns["axial_force_n"] == 0.0)
     assert "temperature_c" not in res.columns
+
+
+def test_simulate_files_keeps_the_names_under_overrides_and_ingests_on_request(tmp_path):
+    from fswlog import simulate as sim
+
+    lines: list[str] = []
+    written = sim.simulate_files(tmp_path, numbers=(1, 2), duration_s=3.0,
+                                 overrides=("twin.K_i=800",), write_mcap=True,
+                                 progress=lines.append)
+    names = [Path(p).name for p in written]
+    assert names == ["exp01_simulated.csv.gz", "exp01_simulated.toml", "exp01_simulated.mcap",
+                     "exp02_simulated.csv.gz", "exp02_simulated.toml", "exp02_simulated.mcap"]
+    assert all(Path(p).is_file() for p in written)
+    assert lines == ["[1/2] simulating exp01_simulated …", "[2/2] simulating exp02_simulated …"]
+    assert "K_i = 800.0" in (tmp_path / "exp01_simulated.toml").read_text()
