@@ -333,3 +333,22 @@ def decimated_exp01(tmp_path: Path, every: int) -> str:
         exp.experiment, sample_period_s=0.001 * every))
     (tmp_path / f"exp01_{every}.toml").write_text(params.to_toml(exp))
     return str(out)
+
+
+def write_multi_rate_torque_mcap(path: Path) -> Path:
+    """A 300-row MCAP weld log whose spindle torque is multi-rate (every third row), so
+    replay cannot stream it and falls back to the in-memory path."""
+    import numpy as np
+
+    from fswlog import dataset
+    from fswlog.outputs import atomic_output
+
+    n = 300
+    log = dataset.WeldLog(time_s=np.arange(n) * 0.001)
+    log.signals["spindle_speed_rpm"] = np.full(n, 1000.0)
+    log.signals["axial_force_n"] = np.full(n, 8300.0)
+    keep = np.arange(0, n, 3)
+    log.sparse["spindle_torque_nm"] = (log.time_s[keep], np.full(len(keep), 110.0))
+    with atomic_output(path) as f:
+        dataset.write_mcap(log, f)
+    return path

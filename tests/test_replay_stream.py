@@ -11,6 +11,7 @@ from fswlog import dataset, mcap, replay, simulate
 from fswlog.errors import InputError, VerificationError
 from fswlog.ingest import ingest
 from fswlog.outputs import atomic_output
+from tests.helpers import write_multi_rate_torque_mcap
 
 
 @pytest.fixture(scope="module")
@@ -79,15 +80,7 @@ def test_stream_is_deterministic(tmp_path, closed_loop_mcap):
 
 
 def test_multi_rate_input_falls_back(tmp_path):
-    n = 300
-    log = dataset.WeldLog(time_s=np.arange(n) * 0.001)
-    log.signals["spindle_speed_rpm"] = np.full(n, 1000.0)
-    log.signals["axial_force_n"] = np.full(n, 8300.0)
-    keep = np.arange(0, n, 3)
-    log.sparse["spindle_torque_nm"] = (log.time_s[keep], np.full(len(keep), 110.0))
-    p = tmp_path / "m.mcap"
-    with atomic_output(p) as f:
-        dataset.write_mcap(log, f)
+    p = write_multi_rate_torque_mcap(tmp_path / "m.mcap")
     assert replay.stream_replay(str(p), str(tmp_path / "o.mcap")) is None
     assert not (tmp_path / "o.mcap").exists()
     assert [x.name for x in tmp_path.iterdir()] == ["m.mcap"]  # no temp file left

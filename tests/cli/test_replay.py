@@ -5,13 +5,18 @@ from __future__ import annotations
 
 import json
 
-import numpy as np
 import pytest
 
 from fswlog import dataset, simulate
 from fswlog.ingest import ingest
-from fswlog.outputs import atomic_output
-from tests.helpers import MAP_WAYS, cli, cli_ok, one_error_line, write_mapped_weld
+from tests.helpers import (
+    MAP_WAYS,
+    cli,
+    cli_ok,
+    one_error_line,
+    write_mapped_weld,
+    write_multi_rate_torque_mcap,
+)
 
 
 @pytest.fixture(scope="module")
@@ -39,18 +44,10 @@ def test_failed_verify_text_report(weld):
 
 
 def test_multi_rate_input_is_replayed_in_memory(tmp_path):
-    n = 300
-    log = dataset.WeldLog(time_s=np.arange(n) * 0.001)
-    log.signals["spindle_speed_rpm"] = np.full(n, 1000.0)
-    log.signals["axial_force_n"] = np.full(n, 8300.0)
-    keep = np.arange(0, n, 3)
-    log.sparse["spindle_torque_nm"] = (log.time_s[keep], np.full(len(keep), 110.0))
-    p = tmp_path / "m.mcap"
-    with atomic_output(p) as f:
-        dataset.write_mcap(log, f)
+    p = write_multi_rate_torque_mcap(tmp_path / "m.mcap")
     info = json.loads(cli_ok("replay", p, "-o", tmp_path / "o.mcap", "--format",
                              "json").stdout)
-    assert not info["streamed"] and info["steps"] == n
+    assert not info["streamed"] and info["steps"] == 300
     assert info["zero_order_hold_rows"] == {"spindle_torque_nm": 200}
     assert info["verify"] is None
 
