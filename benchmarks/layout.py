@@ -1,16 +1,18 @@
 #!/usr/bin/env python
 """The MCAP storage layout, measured: where the bytes of a replayed file go, and what the
-layout options would give.
+layout options give.
 
     .venv/bin/python benchmarks/layout.py FILE.replay.mcap [--json out.json]
 
 For each topic: messages, chunk bytes (compressed records), message-index bytes, and the
-chunk data recompressed with zstd levels 1, 3, 6 and lz4 (frame, default level), with the
-time each takes on one core. Then two alternatives, written with fswlog's own writer:
-``/replay`` with the main outputs only (T̂, M̂_s, M_p, the replay n_set, controller on),
-and the same columns stored column-wise (Arrow IPC, zstd level 1) as a comparator.
-Everything is per base-clock sample (B/sample). Read-only on FILE; temporary files live
-in a ``tempfile.TemporaryDirectory``.
+chunk data recompressed with zstd levels 1, -1, 3, 6 and lz4 (frame, default level), with
+the time each takes on one core. Then the layout options, each written with fswlog's own
+writer from FILE's columns (FILE must hold every replay output: ``fswlog replay
+--outputs all``): the output sets ``all`` and ``main`` (``fswlog.signals.
+MAIN_REPLAY_OUTPUTS``), with and without message indexes, at zstd level 1 and -1; and the
+same columns stored column-wise (Arrow IPC, zstd level 1) as a comparator. Everything is
+per base-clock sample (B/sample). Read-only on FILE; temporary files live in a
+``tempfile.TemporaryDirectory``.
 """
 
 from __future__ import annotations
@@ -36,10 +38,18 @@ from fswlog import mcap
 from fswlog.dataset import load, write_mcap
 from fswlog.mcap.chunks import chunk_data
 from fswlog.mcap.records import Opcode, iter_buffer_records, iter_records
+from fswlog.signals import MAIN_REPLAY_OUTPUTS
 
-#: The replay outputs the main views and the reports read.
-MAIN_REPLAY = ("temperature_hat_replay_c", "spindle_torque_model_nm", "process_torque_model_nm",
-               "spindle_speed_set_replay_rpm", "controller_active_replay")
+#: The layout options written: (name, output set, message indexes, zstd level).
+OPTIONS = (
+    ("all, message indexes, zstd 1 (the previous layout)", "all", True, 1),
+    ("all, no message indexes, zstd 1", "all", False, 1),
+    ("main, message indexes, zstd 1", "main", True, 1),
+    ("main, no message indexes, zstd 1", "main", False, 1),
+    ("main, no message indexes, zstd -1 (fswlog replay's default)", "main", False, -1),
+)
+
+LEVELS = (1, -1, 3, 6)
 
 
 def _timed(fn: Any) -> tuple[Any, float]:
@@ -62,7 +72,7 @@ def per_topic(path: Path) -> dict[str, dict[str, float]]:
                 (n,) = struct.unpack_from("<I", rec.body, 4)
                 topics[cid] = rec.body[8:8 + n].decode()
             elif rec.opcode == Opcode.CHUNK:
-                _head, data = chunk_data(rec.body, "")
+                _head, data = chunk_data(rec.body, "", size)
                 cid = None
                 msgs = 0
                 for op, start, _length in iter_buffer_records(data):
@@ -72,13 +82,13 @@ def per_topic(path: Path) -> dict[str, dict[str, float]]:
                             (cid,) = struct.unpack_from("<H", data, start)
                 topic = topics.get(cid, "?") if cid is not None else "(definitions)"
                 d = out.setdefault(topic, {"messages": 0, "chunk_bytes": 0, "raw_bytes": 0,
-                                           "index_bytes": 0, "zstd1": 0, "zstd3": 0, "zstd6": 0,
-                                           "lz4": 0, "zstd1_cpu_s": 0.0, "zstd3_cpu_s": 0.0,
-                                           "zstd6_cpu_s": 0.0, "lz4_cpu_s": 0.0})
+                                           "index_bytes": 0, "lz4": 0, "lz4_cpu_s": 0.0,
+                                           **{f"zstd{lv}": 0 for lv in LEVELS},
+                                           **{f"zstd{lv}_cpu_s": 0.0 for lv in LEVELS}})
                 d["messages"] += msgs
                 d["chunk_bytes"] += len(rec.body) + 9
                 d["raw_bytes"] += len(data)
-                for lv in (1, 3, 6):
+                for lv in LEVELS:
                     c, s = _timed(lambda lv=lv: zstandard.ZstdCompressor(level=lv).compress(data))
                     d[f"zstd{lv}"] += len(c)
                     d[f"zstd{lv}_cpu_s"] += s
@@ -93,16 +103,25 @@ def per_topic(path: Path) -> dict[str, dict[str, float]]:
     return out
 
 
-def alternatives(path: Path, tmp: Path) -> dict[str, float]:
-    """Bytes of the file with /replay holding the main outputs only, and of the /weld and
-    /replay columns stored column-wise (Arrow IPC, zstd 1)."""
+def alternatives(path: Path, tmp: Path) -> dict[str, Any]:
+    """Bytes of the file written in each layout option of :data:`OPTIONS` (with the CPU
+    seconds of writing it), and of the /weld and /replay columns stored column-wise
+    (Arrow IPC, zstd 1)."""
     log = load(path)
     assert log.replay, "not a replayed file"
-    full = {k: v for k, v in log.replay.items()}
-    log.replay = {k: v for k, v in full.items() if k in MAIN_REPLAY}
-    lean = tmp / "lean.mcap"
-    with open(lean, "wb") as f:
-        write_mcap(log, f)
+    full = dict(log.replay)
+    assert len(full) == 16, "replay FILE with --outputs all: every output is needed here"
+    options: dict[str, Any] = {}
+    for name, outputs, indexes, level in OPTIONS:
+        keep = full if outputs == "all" else {k: v for k, v in full.items()
+                                              if k in MAIN_REPLAY_OUTPUTS}
+        log.replay = keep
+        out = tmp / "option.mcap"
+        with open(out, "wb") as f:
+            _, cpu = _timed(lambda f=f: write_mcap(log, f, message_indexes=indexes,
+                                                   level=level))
+        options[name] = {"bytes": out.stat().st_size, "write_cpu_s": cpu}
+    log.replay = full
     c = mcap.read(path)
     cols: dict[str, Any] = {}
     for topic in ("/weld", "/replay"):
@@ -121,8 +140,7 @@ def alternatives(path: Path, tmp: Path) -> dict[str, float]:
                           options=ipc.IpcWriteOptions(compression=pa.Codec("zstd", 1))) as w:
             w.write_table(table, max_chunksize=1 << 16)
         sizes[name] = len(sink.getvalue())
-    return {"rows": n, "file_bytes": path.stat().st_size,
-            "lean_replay_file_bytes": lean.stat().st_size, **sizes}
+    return {"rows": n, "file_bytes": path.stat().st_size, "options": options, **sizes}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -136,15 +154,16 @@ def main(argv: list[str] | None = None) -> int:
     n = alt["rows"]
     doc = {"file": os.fspath(args.file), "alternatives": alt, "topics": topics}
     print(f"{args.file}: {alt['file_bytes'] / n:.1f} B/sample ({n} rows)")
-    print(f"{'topic':<22}{'chunks':>8}{'index':>8}{'raw':>8}{'zstd1':>8}{'zstd3':>8}"
-          f"{'zstd6':>8}{'lz4':>8}   B/sample; CPU s zstd1/3/6/lz4")
+    print(f"{'topic':<22}{'chunks':>8}{'index':>8}{'raw':>8}{'zstd1':>8}{'zstd-1':>8}"
+          f"{'zstd3':>8}{'zstd6':>8}{'lz4':>8}   B/sample; CPU s zstd1/-1/3/6/lz4")
     for topic, t in topics.items():
         print(f"{topic:<22}" + "".join(f"{t[k] / n:8.1f}" for k in (
-            "chunk_bytes", "index_bytes", "raw_bytes", "zstd1", "zstd3", "zstd6", "lz4"))
-            + f"   {t['zstd1_cpu_s']:.2f}/{t['zstd3_cpu_s']:.2f}/{t['zstd6_cpu_s']:.2f}/"
-              f"{t['lz4_cpu_s']:.2f}")
-    print(f"/replay with the main outputs only: file {alt['lean_replay_file_bytes'] / n:.1f} "
-          "B/sample")
+            "chunk_bytes", "index_bytes", "raw_bytes", "zstd1", "zstd-1", "zstd3", "zstd6",
+            "lz4")) + "   " + "/".join(f"{t[f'zstd{lv}_cpu_s']:.2f}" for lv in LEVELS)
+            + f"/{t['lz4_cpu_s']:.2f}")
+    for name, o in alt["options"].items():
+        print(f"{name:<62} file {o['bytes'] / n:6.1f} B/sample, written in "
+              f"{o['write_cpu_s']:.2f} CPU s")
     print(f"column-wise (Arrow IPC, zstd 1): /weld {alt['columnar_weld'] / n:.1f}, /replay "
           f"{alt['columnar_replay'] / n:.1f}, both {alt['columnar_all'] / n:.1f} B/sample")
     if args.json:

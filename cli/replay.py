@@ -51,6 +51,11 @@ if TYPE_CHECKING:
               help="Largest allowed absolute deviation for --verify (0 = bit-exact).")
 @click.option("--engine", type=click.Choice(["compiled", "reference"]), default="compiled",
               show_default=True, help="Compiled kernel (numba) or the plain reference path.")
+@click.option("--outputs", default="main", show_default=True, metavar="main|all|NAMES",
+              help="Replay outputs written to /replay: main (what report, export and the "
+                   "test vectors read: T̂, the observer error, M_a, |∂M_p/∂T|, the four "
+                   "flags, the replayed n_set and controller state), all (also M_p, M_I, "
+                   "M̂_s and the L1 internals), or comma-separated output names.")
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
               show_default=True, help="Report format on stdout.")
 @jobs_option
@@ -58,24 +63,26 @@ if TYPE_CHECKING:
 @force_option
 @handle_errors
 def replay(files, output, meta, mapping, calibration, overrides, resample, mode, do_verify,
-           tolerance, engine, fmt, jobs, scheduler, force):
+           tolerance, engine, outputs, fmt, jobs, scheduler, force):
     """Replay the digital twin (and the L1 controller) step-exact over FILES.
 
     Each FILE is an MCAP weld log (or a raw log with its experiment file). Parameters
     come from the stored experiment, --meta, and --set overrides, in that order. Writes
-    the input channels plus the replay outputs (temperature_hat_replay_c, the torque
-    terms, the observer flags and, with the controller, spindle_speed_set_replay_rpm and
-    the L1 internals) and a metadata record with every parameter used. An MCAP file is
-    replayed block by block, so memory does not grow with the log.
+    the input channels plus the replay outputs chosen by --outputs (by default
+    temperature_hat_replay_c, torque_error_nm, acceleration_torque_nm, the sensitivity,
+    the observer flags and, with the controller, spindle_speed_set_replay_rpm and
+    controller_active_replay) and a metadata record with every parameter used. An MCAP
+    file is replayed block by block, so memory does not grow with the log.
     """
     from fswlog.errors import FswlogError
     from fswlog.parallel import open_workers
-    from fswlog.replay import replay_file, replay_files
+    from fswlog.replay import replay_file, replay_files, select_outputs
 
     if not output and not do_verify:
         raise click.UsageError("give -o OUT.mcap (or --verify to only compare)")
+    select_outputs(outputs)  # an unknown name: one line, before any work
     kwargs = dict(meta=meta, mapping=mapping, overrides=with_calibration(calibration, overrides),
-                  engine=engine,
+                  engine=engine, outputs=outputs,
                   mode=None if mode == "auto" else mode, resample=resample,
                   do_verify=do_verify, tolerance=tolerance, force=force)
     outcomes: list[ReplayOutcome | FswlogError]

@@ -19,7 +19,7 @@ import numpy as np
 from .dataset import WeldLog
 from .errors import InputError, ParameterError, warn
 from .phases import Phases, PhaseSettings, detect_phases
-from .replay import ReplayReport, replay_log
+from .replay import ReplayReport, full_outputs, replay_log
 
 #: What :func:`ensure_replay` does when a replay here fails with an
 #: :class:`~fswlog.errors.InputError` (e.g. the controller needs a signal the log
@@ -82,6 +82,12 @@ class ReplayPolicy:
         Replay even if a stored replay would do (``view --mode``).
     engine
         Replay engine (``compiled`` or ``reference``).
+    complete
+        The stored replay must also hold every output of its mode that ``fswlog replay
+        --outputs all`` writes (``view``, which shows them all): a replay file written
+        with the default ``--outputs main`` is then replayed here (deterministic: the
+        same values to the bit). A stored replay without a ``replay`` record (mode
+        unknown) is taken as complete.
     fallback
         If the replay here fails with an InputError: ``raise`` it (report; also
         ``view --mode``); ``twin`` — replay the twin alone (mode ``off``) and raise the
@@ -96,6 +102,7 @@ class ReplayPolicy:
     recompute: bool = False
     engine: str = "compiled"
     fallback: Fallback = "raise"
+    complete: bool = False
 
     def __post_init__(self) -> None:
         if self.fallback not in FALLBACKS:
@@ -160,15 +167,31 @@ def _check_stored(log: WeldLog) -> None:
                          f"row ({log.n_rows} rows)", path=log.path)
 
 
+def _needed(log: WeldLog, policy: ReplayPolicy) -> tuple[str, ...]:
+    """The outputs a stored replay must hold for *policy*: its ``need`` and, when it asks
+    for a complete replay, every output of the stored replay's mode."""
+    if not policy.complete:
+        return policy.need
+    rec = log.metadata.get("replay", {}) if isinstance(log.metadata, dict) else {}
+    mode = rec.get("mode") if isinstance(rec, dict) else None
+    if mode is None:
+        return policy.need
+    return (*policy.need, *(n for n in full_outputs(mode) if n not in policy.need))
+
+
 def _replayed_text(log: WeldLog, policy: ReplayPolicy, rep: ReplayReport) -> tuple[str, str]:
     stored = log.replay or {}
     sets = " ".join(f"--set {o}" for o in policy.overrides)
     if stored and (policy.overrides or policy.recompute):
         how = f"with {sets}" if sets else f"in mode {rep.mode}"
         source, text = "recomputed", f"stored replay recomputed {how}"
-    elif stored:
+    elif stored and any(k not in stored for k in policy.need):
         missing = ", ".join(k for k in policy.need if k not in stored)
         source, text = "replayed", f"stored replay lacks {missing}: replayed on the fly"
+    elif stored:
+        source, text = "replayed", ("stored replay holds the main outputs only (fswlog "
+                                    "replay --outputs all stores every one): replayed on "
+                                    "the fly")
     else:
         source = "replayed"
         text = "replayed on the fly" + (f" with {sets}" if sets else "")
@@ -195,12 +218,15 @@ def ensure_replay(log: WeldLog, policy: ReplayPolicy) -> tuple[WeldLog, ReplayIn
     _check_stored(log)
     stored = log.replay or {}
     rec = log.metadata.get("replay", {}) if isinstance(log.metadata, dict) else {}
-    if (stored and all(k in stored for k in policy.need) and not policy.overrides
+    if (stored and all(k in stored for k in _needed(log, policy)) and not policy.overrides
             and not policy.recompute):
         return log, ReplayInfo("stored", rec.get("mode"), "T̂ from the stored replay")
     bare = dataclasses.replace(log, replay=None)
+    mode = policy.mode
+    if mode is None and stored and policy.complete and not policy.overrides:
+        mode = rec.get("mode")  # completing a stored replay: in the mode it was made in
     try:
-        work, rep = replay_log(bare, engine=policy.engine, mode=policy.mode)
+        work, rep = replay_log(bare, engine=policy.engine, mode=mode)
     except InputError as err:
         if policy.fallback == "raise":
             raise

@@ -451,14 +451,18 @@ _BlockWriter = Callable[[int, int, float, float, bool, bool], None]
 def write_mcap(log: WeldLog, stream: IO[bytes], *,
                attachments: Sequence[tuple[str, bytes, str] | Attachment] = (),
                extra_metadata: dict[str, dict[str, str]] | None = None,
-               replay_channel_metadata: dict[str, str] | None = None) -> None:
-    """Write *log* to an open binary stream as MCAP (deterministic bytes).
+               replay_channel_metadata: dict[str, str] | None = None,
+               message_indexes: bool = True, level: int = 1) -> None:
+    """Write *log* to an open binary stream as MCAP (deterministic bytes), its chunks
+    compressed at zstd *level*; without *message_indexes* the per-chunk message indexes
+    are left out (the replay output's layout, :data:`fswlog.replay.REPLAY_LAYOUT`).
 
     Record order: schemas and channels, then the metadata (parameters, provenance), then
     the data, then the ``replay`` record — so a reader meets everything it needs to
     interpret the data before the data (the streaming replay relies on it).
     """
-    w = mcap.Writer(stream, library=f"fswlog {__version__}")
+    w = mcap.Writer(stream, library=f"fswlog {__version__}", message_indexes=message_indexes,
+                    level=level)
     fds = schema.file_descriptor_set()
     sid = w.add_schema(schema.WELD, fds)
     origin = log_time_origin(log)

@@ -10,6 +10,7 @@ writes the result. The arithmetic itself lives in :mod:`fswlog.engine` and
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import math
 import os
@@ -35,7 +36,7 @@ from .dataset import (
     write_mcap,
     zero_order_hold,
 )
-from .errors import FswlogError, InputError, VerificationError
+from .errors import FswlogError, InputError, ParameterError, VerificationError
 from .io.suffixes import is_mcap, log_stem
 from .mcap import (
     FSWLOG_SCHEMAS,
@@ -50,8 +51,10 @@ from .model import stability
 from .outputs import atomic_output, check_unique_outputs
 from .parallel import Jobs, Progress, map_files
 from .signals import (
+    CONTROLLER_OUTPUTS,
     CONTROLLER_REQUIRED,
     LOG_SIGNALS,
+    MAIN_REPLAY_OUTPUTS,
     REPLAY_BY_NAME,
     REPLAY_SIGNALS,
     TWIN_REQUIRED,
@@ -136,8 +139,87 @@ PERIOD_ESTIMATE_ROWS = 65536
 #: [s]. A shorter step (a denormal 5e-324 s, say) is not a weld log's clock.
 MIN_PERIOD_S = 1e-9
 
-#: Rows per block of the streaming replay.
-STREAM_BLOCK_ROWS = 65536
+#: Rows per block of the streaming replay (the blocks the reader delivers are gathered to
+#: at least this many rows; fewer, larger blocks only cost copies). The first block is at
+#: least :data:`PERIOD_ESTIMATE_ROWS` rows, so the period estimate sees the same rows as
+#: the in-memory replay's.
+STREAM_BLOCK_ROWS = 16384
+
+#: How a replay output is written (:class:`fswlog.mcap.Writer` options): no message
+#: indexes (optional in MCAP; chunk indexes, statistics and summary offsets stay) and
+#: zstd level -1 (the noisy float mantissas do not compress at any level; -1 costs
+#: ≈ 40 % less CPU than 1 for < 1 % more bytes). Measured in ``docs/architecture.md``.
+REPLAY_LAYOUT: dict[str, Any] = {"message_indexes": False, "level": -1}
+
+#: The named output sets of ``--outputs`` (besides a list of output names).
+OUTPUT_SETS = ("main", "all")
+
+#: What a replay writes unless told otherwise (:data:`fswlog.signals.MAIN_REPLAY_OUTPUTS`).
+DEFAULT_OUTPUTS = "main"
+
+#: A replay's output selection: ``"main"``, ``"all"`` or output names.
+Outputs = str | tuple[str, ...] | list[str]
+
+
+@dataclass(frozen=True, slots=True)
+class OutputSelection:
+    """The replay outputs a file gets: :attr:`label` as recorded in the ``/replay``
+    channel's ``outputs`` metadata (``main``, ``all`` or the names, comma-separated) and
+    :attr:`names` in schema order (``time_s`` is always written and not listed)."""
+
+    label: str
+    names: tuple[str, ...]
+
+    def for_mode(self, mode: str) -> tuple[str, ...]:
+        """The names a replay in *mode* writes: a twin-only replay has no controller
+        outputs."""
+        return tuple(n for n in self.names if mode != "off" or n not in CONTROLLER_OUTPUTS)
+
+
+def select_outputs(outputs: Outputs | None = None) -> OutputSelection:
+    """The replay outputs *outputs* asks for: ``"main"`` (the default,
+    :data:`fswlog.signals.MAIN_REPLAY_OUTPUTS`), ``"all"`` (every replay output), or
+    canonical output names (a sequence, or one comma-separated text).
+
+    Raises
+    ------
+    ParameterError
+        An unknown name, or no name at all.
+    """
+    if outputs is None:
+        outputs = DEFAULT_OUTPUTS
+    if isinstance(outputs, str):
+        if outputs.strip() in OUTPUT_SETS:
+            key = outputs.strip()
+            wanted = (set(MAIN_REPLAY_OUTPUTS) if key == "main"
+                      else {s.name for s in REPLAY_SIGNALS[1:]})
+            return OutputSelection(key, tuple(s.name for s in REPLAY_SIGNALS[1:]
+                                              if s.name in wanted))
+        outputs = [p for p in outputs.split(",")]
+    asked = [str(p).strip() for p in outputs]
+    asked = [p for p in asked if p and p != "time_s"]
+    unknown = [p for p in asked if p not in REPLAY_BY_NAME]
+    if unknown:
+        raise ParameterError(
+            f"unknown replay output(s) {', '.join(unknown)}: give main, all or names of "
+            f"{', '.join(s.name for s in REPLAY_SIGNALS[1:])}")
+    if not asked:
+        raise ParameterError("no replay output named: give main, all or output names")
+    names = tuple(s.name for s in REPLAY_SIGNALS[1:] if s.name in set(asked))
+    for key in OUTPUT_SETS:
+        if names == select_outputs(key).names:
+            return OutputSelection(key, names)
+    return OutputSelection(",".join(names), names)
+
+
+def full_outputs(mode: str) -> tuple[str, ...]:
+    """Every output a replay in *mode* writes with ``--outputs all``."""
+    return select_outputs("all").for_mode(mode)
+
+
+def _outputs_metadata(sel: OutputSelection) -> dict[str, str]:
+    """The ``/replay`` channel's metadata naming the output selection."""
+    return {"outputs": sel.label}
 
 
 def nominal_period(exp: params_mod.Experiment | None, time_s: np.ndarray,
@@ -536,10 +618,6 @@ def verify(log: WeldLog, tolerance: float = 0.0) -> VerifyResult:
     return result
 
 
-_CONTROLLER_ONLY = frozenset({"spindle_speed_set_replay_rpm", "l1_sigma_hat_rpm",
-                              "l1_predictor_c", "l1_filter_output_rpm",
-                              "controller_active_replay"})
-
 #: Base-clock inputs of a replay: as separate multi-rate channels they need the
 #: in-memory replay (zero-order hold onto the base clock).
 _REPLAY_INPUTS = (*TWIN_REQUIRED, "spindle_speed_set_rpm", "controller_active",
@@ -570,8 +648,10 @@ class _ReplayStream(ScanHooks):
 
     def __init__(self, in_path: str, exp_file: params_mod.Experiment | None,
                  overrides: tuple[str, ...] | list[str], engine: str, mode: str | None,
-                 do_verify: bool, tolerance: float, block_rows: int) -> None:
+                 do_verify: bool, tolerance: float, block_rows: int,
+                 outputs: OutputSelection | None = None) -> None:
         self.in_path, self.exp_file, self.overrides = in_path, exp_file, overrides
+        self.outputs = outputs or select_outputs()
         self.engine, self.mode, self.block_rows = engine, mode, block_rows
         self.do_verify, self.tolerance = do_verify, tolerance
         self.records: dict[str, dict[str, str]] = {}  # metadata met before the data
@@ -640,7 +720,8 @@ class _ReplayStream(ScanHooks):
                 return
             self.buf.append(columns)
             self.rows += len(columns["log_time_ns"])
-            if self.rows >= self.block_rows:
+            if self.rows >= (self.block_rows if self.started is not None
+                             else max(self.block_rows, PERIOD_ESTIMATE_ROWS)):
                 self.process()
 
     # --- replaying ----------------------------------------------------------------------
@@ -717,7 +798,7 @@ class _ReplayStream(ScanHooks):
     def start_output(self, out: IO[bytes], exp: params_mod.Experiment, mode: str) -> Writer:
         """A writer with the input's channels (same ids: their chunks are copied byte for
         byte), the replay channel, and the metadata."""
-        w = Writer(out, library=f"fswlog {__version__}")
+        w = Writer(out, library=f"fswlog {__version__}", **REPLAY_LAYOUT)
         fds = schema.file_descriptor_set()
         sids: dict[int, int] = {}
         for topic, info in self.channels.items():
@@ -728,13 +809,13 @@ class _ReplayStream(ScanHooks):
         # replay's is free again: its chunks are not copied), as in dataset.write_mcap
         used_ids = set(sids) | {i.id for i in self.channels.values()}
         next_id = max(used_ids, default=0) + 1
-        self.replay_names = ["time_s"] + [s.name for s in REPLAY_SIGNALS[1:]
-                                          if mode != "off" or s.name not in _CONTROLLER_ONLY]
+        self.replay_names = ["time_s", *self.outputs.for_mode(mode)]
         rsid = w.add_schema(schema.REPLAY, fds, id=next_id)
         rmeta = {"fswlog.role": "replay", "fields": ",".join(self.replay_names),
                  "units": json.dumps({n: REPLAY_BY_NAME[n].unit for n in self.replay_names},
                                      ensure_ascii=False),
                  "mode": mode, "controller_applied": "true" if mode == "closed_loop" else "false"}
+        rmeta.update(_outputs_metadata(self.outputs))
         if mode == "shadow":
             rmeta["note"] = ("shadow mode: what the controller would have commanded; "
                              "NOT applied to the plant")
@@ -773,15 +854,17 @@ def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
                   overrides: tuple[str, ...] | list[str] = (), engine: str = "compiled",
                   mode: str | None = None, do_verify: bool = False, tolerance: float = 0.0,
                   force: bool = False, block_rows: int = STREAM_BLOCK_ROWS,
-                  ) -> ReplayOutcome | None:
+                  outputs: Outputs | None = None) -> ReplayOutcome | None:
     """Replay an MCAP file block by block with constant memory, writing *output* as it
-    goes. Returns the outcome, or None when the file cannot be streamed (nothing is
-    written; the caller then uses :func:`replay_log`). The replay outputs are
-    bit-identical to the in-memory path (chunked replay, spec §7)."""
+    goes (the replay *outputs* of :func:`select_outputs`). Returns the outcome, or None
+    when the file cannot be streamed (nothing is written; the caller then uses
+    :func:`replay_log`). The replay outputs are bit-identical to the in-memory path
+    (chunked replay, spec §7)."""
     check_not_input(output, [in_path])
+    sel = select_outputs(outputs)
     exp_file = params_mod.load(meta) if meta else None
     stream = _ReplayStream(in_path, exp_file, overrides, engine, mode, do_verify, tolerance,
-                           block_rows)
+                           block_rows, sel)
     with contextlib.ExitStack() as stack:
         target = atomic_output(output, force=force) if output else None
         if target is not None:
@@ -799,10 +882,14 @@ def stream_replay(in_path: str, output: str | None, *, meta: str | None = None,
     return ReplayOutcome(in_path, output, rep, params_mod.flat(exp), ver, streamed=True)
 
 
-def write_replay(log: WeldLog, report: ReplayReport, output: str, *, force: bool = False) -> None:
-    """Write the input channels, the replay channel, the metadata and the input's
-    attachments (the source log of ``ingest --attach-source``) atomically."""
+def write_replay(log: WeldLog, report: ReplayReport, output: str, *, force: bool = False,
+                 outputs: Outputs | None = None) -> None:
+    """Write the input channels, the replay channel (the replay *outputs* of
+    :func:`select_outputs`), the metadata and the input's attachments (the source log of
+    ``ingest --attach-source``) atomically, without message indexes. *log* keeps all its
+    replay outputs."""
     check_not_input(output, [log.path])
+    sel = select_outputs(outputs)
     kept = (read_attachments(log.path)
             if log.path and is_mcap(log.path) and os.path.isfile(log.path) else [])
     chan_meta = {"mode": report.mode,
@@ -810,10 +897,15 @@ def write_replay(log: WeldLog, report: ReplayReport, output: str, *, force: bool
     if report.mode == "shadow":
         chan_meta["note"] = ("shadow mode: what the controller would have commanded; "
                              "NOT applied to the plant")
+    chan_meta.update(_outputs_metadata(sel))
     log.metadata = {k: v for k, v in log.metadata.items() if not k.startswith("_")}
     log.metadata["replay"] = report.record()
+    names = set(sel.for_mode(report.mode))
+    lean = dataclasses.replace(log, replay={k: v for k, v in (log.replay or {}).items()
+                                            if k in names})
     with atomic_output(output, force=force) as f:
-        write_mcap(log, f, attachments=kept, replay_channel_metadata=chan_meta)
+        write_mcap(lean, f, attachments=kept, replay_channel_metadata=chan_meta,
+                   **REPLAY_LAYOUT)
 
 
 @dataclass(frozen=True, slots=True)
@@ -854,26 +946,28 @@ def replay_file(file: str, output: str | None, *, meta: str | None = None,
                 overrides: tuple[str, ...] | list[str] = (), engine: str = "compiled",
                 mode: str | None = None, resample: bool = False, do_verify: bool = False,
                 tolerance: float = 0.0, force: bool = False,
-                mapping: str | None = None) -> ReplayOutcome:
+                mapping: str | None = None, outputs: Outputs | None = None) -> ReplayOutcome:
     """Replay one file: an MCAP file streams block by block (constant memory); a raw log,
     ``resample`` or a layout the stream cannot take use the in-memory replay. Both give
     the same outputs to the bit. A raw log is read with the MAP file *mapping* (default:
-    :func:`~fswlog.io.mapping.find_mapping`). A verification failure is returned
-    (``outcome.verify_error``), not raised."""
+    :func:`~fswlog.io.mapping.find_mapping`). *outputs* selects the replay outputs
+    written (:func:`select_outputs`: ``"main"`` by default, ``"all"``, or names). A
+    verification failure is returned (``outcome.verify_error``), not raised."""
     if output is None and not do_verify:
         raise InputError("nothing to do: give an output file or ask to verify", path=file)
+    select_outputs(outputs)  # an unknown name fails before any work
     check_not_input(output, [file, meta, None if is_mcap(file) else sidecar_toml(file)])
     if is_mcap(file) and not resample:
         streamed = stream_replay(file, output, meta=meta, overrides=overrides, engine=engine,
                                  mode=mode, do_verify=do_verify, tolerance=tolerance,
-                                 force=force)
+                                 force=force, outputs=outputs)
         if streamed is not None:
             return streamed
     log = load(file, meta=meta, overrides=overrides, mapping=mapping)
     log, rep = replay_log(log, engine=engine, resample=resample, mode=mode)
     ver = compare(log, tolerance) if do_verify else None
     if output:
-        write_replay(log, rep, output, force=force)
+        write_replay(log, rep, output, force=force, outputs=outputs)
     return ReplayOutcome(file, output, rep,
                          params_mod.flat(log.experiment or params_mod.Experiment()), ver)
 
@@ -903,6 +997,13 @@ def replay_files(files: list[str], out_dir: str | None, *, jobs: Jobs = 0,
 __all__ = [
     "JITTER_TOLERANCE",
     "MODES",
+    "OUTPUT_SETS",
+    "DEFAULT_OUTPUTS",
+    "REPLAY_LAYOUT",
+    "Outputs",
+    "OutputSelection",
+    "select_outputs",
+    "full_outputs",
     "Timebase",
     "ReplayReport",
     "ReplayOutcome",

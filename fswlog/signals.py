@@ -135,6 +135,20 @@ CONTROLLER_OUTPUTS: tuple[str, ...] = (
 )
 
 
+#: Replay outputs written by default (``fswlog replay --outputs main``): every field that
+#: something downstream reads back from a replay file — T̂, the observer error and M_a
+#: (the spec's test vectors after ``export``), |∂M_p/∂T| and the four flags (``report``:
+#: held-input exclusion, ill-conditioned and saturated samples, the loop gain), the
+#: replayed n_set and controller state (``report control``). The rest (M_p, M_I, M̂_s,
+#: the L1 internals σ̂, ŷ, u) is written with ``--outputs all``; a consumer that shows
+#: them (``view``) replays the log when the stored replay lacks them.
+MAIN_REPLAY_OUTPUTS: tuple[str, ...] = (
+    "temperature_hat_replay_c", "acceleration_torque_nm", "torque_error_nm",
+    "torque_sensitivity_nm_per_k", "soft_sensor_ill_conditioned", "observer_saturated",
+    "input_held", "step_skipped", "spindle_speed_set_replay_rpm", "controller_active_replay",
+)
+
+
 def is_canonical(name: str) -> bool:
     """True if *name* is a canonical log signal."""
     return name in LOG_BY_NAME
@@ -150,5 +164,6 @@ __all__ = [
     "CONTROLLER_REQUIRED",
     "MAGNITUDE_SIGNALS",
     "CONTROLLER_OUTPUTS",
+    "MAIN_REPLAY_OUTPUTS",
     "is_canonical",
 ]

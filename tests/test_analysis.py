@@ -90,3 +90,52 @@ def test_fallback_to_the_stored_replay_when_even_the_twin_fails():
 def test_unknown_fallback():
     with pytest.raises(ParameterError, match="unknown replay fallback"):
         ReplayPolicy(fallback="retry")  # type: ignore[arg-type]
+
+
+# --- a stored replay of the main outputs only (fswlog replay's default) ------------------
+
+
+@pytest.fixture(scope="module")
+def lean_and_full(tmp_path_factory):
+    """A short closed-loop weld replayed twice: the default outputs and --outputs all."""
+    from fswlog import replay, simulate
+    from fswlog.ingest import ingest
+
+    d = tmp_path_factory.mktemp("lean")
+    csv, toml = simulate.write_raw(simulate.simulate(11, duration_s=4.0), d, stem="w")
+    ingest(str(csv), str(d / "w.mcap"), meta=str(toml))
+    replay.replay_file(str(d / "w.mcap"), str(d / "main.mcap"))
+    replay.replay_file(str(d / "w.mcap"), str(d / "all.mcap"), outputs="all")
+    return load(str(d / "main.mcap")), load(str(d / "all.mcap"))
+
+
+def test_a_complete_replay_is_asked_for_and_a_lean_one_is_replayed_bit_for_bit(
+        lean_and_full):
+    lean, full = lean_and_full
+    assert len(lean.replay) < len(full.replay) == 16
+    # what the lean file holds is enough for a consumer that needs only those
+    got, info = ensure_replay(lean, ReplayPolicy(need=("temperature_hat_replay_c",)))
+    assert got is lean and info.source == "stored"
+    # a consumer that shows every output (view) gets them: replayed here, in the stored
+    # replay's mode, to the bit what --outputs all stores
+    got, info = ensure_replay(lean, ReplayPolicy(complete=True))
+    assert info.source == "replayed" and info.mode == "closed_loop"
+    assert "main outputs only" in info.text and "--outputs all" in info.text
+    assert sorted(got.replay) == sorted(full.replay)
+    for k, v in full.replay.items():
+        assert got.replay[k].tobytes() == v.tobytes(), k
+    # a complete stored replay is used as it is
+    same, info = ensure_replay(full, ReplayPolicy(complete=True))
+    assert same is full and info.source == "stored"
+
+
+def test_a_twin_only_stored_replay_is_complete_without_controller_outputs(lean_and_full):
+    lean, _full = lean_and_full
+    from fswlog.replay import full_outputs
+
+    twin = dataclasses.replace(lean, replay={k: v for k, v in lean.replay.items()}
+                               | {k: lean.replay["temperature_hat_replay_c"]
+                                  for k in full_outputs("off") if k not in lean.replay},
+                               metadata={**lean.metadata, "replay": {"mode": "off"}})
+    got, info = ensure_replay(twin, ReplayPolicy(complete=True))
+    assert got is twin and info.source == "stored"

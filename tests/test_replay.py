@@ -7,6 +7,7 @@ import pytest
 
 from fswlog import dataset, mcap, params, replay
 from fswlog.errors import InputError, VerificationError
+from fswlog.mcap.validate import validate
 
 
 def make_log(n=2000, ts=0.001, *, jitter=None, closed=False, seed=3):
@@ -137,3 +138,70 @@ def test_overrides_are_recorded(tmp_path):
     back = dataset.read_mcap(tmp_path / "o.mcap")
     assert back.experiment.twin.K_i == 800.0
     assert back.metadata["replay"]["engine"] == "compiled"
+
+
+# --- the output selection (--outputs) ---------------------------------------------------
+
+
+def test_output_selection_by_set_and_by_name():
+    from fswlog.errors import ParameterError
+    from fswlog.signals import MAIN_REPLAY_OUTPUTS, REPLAY_SIGNALS
+
+    main = replay.select_outputs()
+    assert main == replay.select_outputs("main")
+    assert main.label == "main" and set(main.names) == set(MAIN_REPLAY_OUTPUTS)
+    every = replay.select_outputs("all")
+    assert every.names == tuple(s.name for s in REPLAY_SIGNALS[1:]) and every.label == "all"
+    # names come back in schema order; the sets by name are labelled as the sets
+    picked = replay.select_outputs("torque_error_nm, temperature_hat_replay_c,time_s")
+    assert picked.names == ("temperature_hat_replay_c", "torque_error_nm")
+    assert picked.label == "temperature_hat_replay_c,torque_error_nm"
+    assert replay.select_outputs(list(reversed(MAIN_REPLAY_OUTPUTS))).label == "main"
+    # a twin-only replay has no controller outputs
+    assert "controller_active_replay" not in main.for_mode("off")
+    assert "controller_active_replay" in main.for_mode("shadow")
+    assert replay.full_outputs("off") == every.for_mode("off")
+    with pytest.raises(ParameterError, match="unknown replay output.*nothing_c"):
+        replay.select_outputs("temperature_hat_replay_c,nothing_c")
+    with pytest.raises(ParameterError, match="no replay output named"):
+        replay.select_outputs(" , ")
+
+
+@pytest.mark.parametrize("outputs", [None, "all", "temperature_hat_replay_c,l1_predictor_c"])
+def test_write_replay_writes_the_selected_outputs_and_names_them(tmp_path, outputs):
+    log, rep = replay.replay_log(make_log(closed=True))
+    every = dict(log.replay)
+    out = tmp_path / "o.mcap"
+    replay.write_replay(log, rep, str(out), outputs=outputs)
+    assert log.replay == every  # the log keeps every output
+    sel = replay.select_outputs(outputs)
+    back = dataset.read_mcap(out)
+    assert sorted(back.replay) == sorted(sel.names)
+    for k, v in back.replay.items():
+        assert v.view(np.uint64).tolist() == every[k].view(np.uint64).tolist(), k
+    c = mcap.read(out)
+    ch = next(ch for ch in c.channels.values() if ch.topic == "/replay")
+    assert ch.metadata["outputs"] == sel.label
+    assert ch.metadata["fields"] == ",".join(["time_s", *sel.names])
+
+
+def test_a_file_of_the_previous_layout_reads_as_before(tmp_path):
+    """Every output and message indexes, as fswlog wrote replays before ``--outputs``:
+    it reads with all its outputs, and a consumer that needs them all uses it as it is."""
+    from fswlog.analysis import ReplayPolicy, ensure_replay
+
+    log, rep = replay.replay_log(make_log(closed=True))
+    log.metadata["replay"] = rep.record()
+    old = tmp_path / "old.mcap"
+    with open(old, "wb") as f:
+        dataset.write_mcap(log, f)  # the writer's defaults: the previous layout
+    with open(old, "rb") as f:
+        from mcap.reader import make_reader
+
+        summ = make_reader(f).get_summary()
+    assert all(ci.message_index_offsets for ci in summ.chunk_indexes)
+    back = dataset.read_mcap(old)
+    assert sorted(back.replay) == sorted(log.replay) and len(back.replay) == 16
+    got, info = ensure_replay(back, ReplayPolicy(complete=True))
+    assert got is back and info.source == "stored"
+    validate(old)

@@ -11,6 +11,7 @@ from fswlog import dataset, mcap, replay, simulate
 from fswlog.errors import InputError, VerificationError
 from fswlog.ingest import ingest
 from fswlog.outputs import atomic_output
+from fswlog.signals import MAIN_REPLAY_OUTPUTS
 from tests.helpers import write_multi_rate_torque_mcap
 
 
@@ -30,10 +31,12 @@ def in_memory(path):
     return replay.replay_log(log)
 
 
-@pytest.mark.parametrize("block_rows", [997, 4096, 1 << 20])
-def test_stream_equals_in_memory_bit_for_bit(tmp_path, closed_loop_mcap, block_rows):
+@pytest.mark.parametrize(("block_rows", "outputs"), [(997, "main"), (4096, "all"),
+                                                     (1 << 20, None)])
+def test_stream_equals_in_memory_bit_for_bit(tmp_path, closed_loop_mcap, block_rows, outputs):
     out = tmp_path / "s.mcap"
-    res = replay.stream_replay(str(closed_loop_mcap), str(out), block_rows=block_rows)
+    res = replay.stream_replay(str(closed_loop_mcap), str(out), block_rows=block_rows,
+                               outputs=outputs)
     assert res is not None and res.streamed
     rep = res.report
     mem_log, mem_rep = in_memory(closed_loop_mcap)
@@ -41,8 +44,11 @@ def test_stream_equals_in_memory_bit_for_bit(tmp_path, closed_loop_mcap, block_r
     assert rep.mode == mem_rep.mode == "closed_loop"
     assert rep.timebase.sample_period_s == mem_rep.timebase.sample_period_s
     assert (rep.held_steps, rep.skipped_steps) == (mem_rep.held_steps, mem_rep.skipped_steps)
-    assert set(got.replay) == set(mem_log.replay)
-    for k, v in mem_log.replay.items():
+    want = set(mem_log.replay) if outputs == "all" else set(MAIN_REPLAY_OUTPUTS)
+    assert set(got.replay) == want
+    assert len(mem_log.replay) == 16 and want <= set(mem_log.replay)
+    for k in want:
+        v = mem_log.replay[k]
         assert got.replay[k].view(np.uint64).tolist() == v.view(np.uint64).tolist(), k
     # the input channels travel unchanged
     src = dataset.read_mcap(closed_loop_mcap)
@@ -134,8 +140,9 @@ def test_replaying_a_replayed_file_replaces_its_replay(tmp_path, closed_loop_mca
     ref = dataset.read_mcap(closed_loop_mcap)
     ref.experiment = replay.params_mod.with_overrides(ref.experiment, ["twin.K_i=900"])
     mem, _ = replay.replay_log(ref)
-    for k, v in mem.replay.items():
-        assert np.array_equal(got.replay[k], v, equal_nan=True), k
+    assert set(got.replay) == set(MAIN_REPLAY_OUTPUTS)
+    for k, v in got.replay.items():
+        assert np.array_equal(v, mem.replay[k], equal_nan=True), k
 
 
 def test_one_verify_path_streamed_or_in_memory(closed_loop_mcap):

@@ -1,10 +1,11 @@
 """Chunk records: their header, decompression with the CRC check, and the message
-index of a decompressed chunk."""
+index (or only the message counts) of a decompressed chunk."""
 
 from __future__ import annotations
 
 import struct
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -115,12 +116,12 @@ def _header_dtype(size: int) -> np.dtype:
     return dt
 
 
-def message_index(data: bytes) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-    """Channel → (log times, offsets) of the Message records of a decompressed chunk.
-    Runs of equal-size records of one channel are indexed with numpy, not per message."""
+def _message_runs(data: bytes) -> Iterator[tuple[int, int, int, np.ndarray]]:
+    """Runs of equal-size Message records of one channel in a decompressed chunk:
+    ``(channel, first offset, record size, header view of the run)``, found with numpy,
+    not per message. Other records are stepped over."""
     buf = np.frombuffer(data, dtype=np.uint8)
     n = len(data)
-    parts: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
     pos = 0
     while pos + 9 <= n:
         op = data[pos]
@@ -134,8 +135,25 @@ def message_index(data: bytes) -> dict[int, tuple[np.ndarray, np.ndarray]]:
         view = np.ndarray((count,), dtype=_header_dtype(size), buffer=buf, offset=pos)
         ok = (view["op"] == Opcode.MESSAGE) & (view["len"] == length) & (view["ch"] == ch)
         run = count if ok.all() else max(1, int(np.argmin(ok)))
-        offs = pos + np.arange(run, dtype="<u8") * np.uint64(size)
-        parts.setdefault(ch, []).append((view["lt"][:run].astype("<u8"), offs))
+        yield ch, pos, size, view[:run]
         pos += run * size
+
+
+def message_index(data: bytes) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Channel → (log times, offsets) of the Message records of a decompressed chunk.
+    Runs of equal-size records of one channel are indexed with numpy, not per message."""
+    parts: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
+    for ch, pos, size, view in _message_runs(data):
+        offs = pos + np.arange(len(view), dtype="<u8") * np.uint64(size)
+        parts.setdefault(ch, []).append((view["lt"].astype("<u8"), offs))
     return {ch: (np.concatenate([p[0] for p in ps]), np.concatenate([p[1] for p in ps]))
             for ch, ps in parts.items()}
+
+
+def message_counts(data: bytes) -> dict[int, int]:
+    """Channel → number of Message records of a decompressed chunk (the same walk as
+    :func:`message_index`, without building the index)."""
+    counts: dict[int, int] = {}
+    for ch, _pos, _size, view in _message_runs(data):
+        counts[ch] = counts.get(ch, 0) + len(view)
+    return counts

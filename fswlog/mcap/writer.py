@@ -3,8 +3,10 @@
 Every chunk holds one run of messages of one channel, all of one byte layout
 (:mod:`fswlog.mcap.layout`), so a chunk is encoded from numpy arrays in one step. Chunks
 are zstd-compressed with their CRC on worker threads and emitted in order (the bytes are
-deterministic); message indexes, chunk indexes, statistics, metadata and attachment
-indexes and summary offsets are written, so generic MCAP tools read the file normally.
+deterministic); chunk indexes, statistics, metadata and attachment indexes and summary
+offsets are written, so generic MCAP tools read the file normally. The per-chunk message
+indexes are optional in the MCAP specification (a reader finds a chunk by its chunk index
+and walks its records): ``message_indexes=False`` leaves them out (16 B per message).
 """
 
 from __future__ import annotations
@@ -37,19 +39,23 @@ from mcap.records import (
     SummaryOffset,
 )
 
-from .chunks import ChunkHeader, message_index
+from .chunks import ChunkHeader, message_counts, message_index
 from .layout import MESSAGE_HEADER_SIZE, Layout
 from .records import MAGIC, Opcode
 
 
 @dataclass(frozen=True, slots=True)
 class _ChunkJob:
-    """One chunk waiting for its CRC and compression."""
+    """One chunk waiting for its CRC and compression: its records (*data*), their
+    channel, first and last log time, count, and the message index pairs (log times and
+    offsets; None when the writer writes no message indexes)."""
 
     channel_id: int
-    data: bytes
-    log_times: np.ndarray
-    offsets: np.ndarray
+    data: bytes | memoryview
+    start_time: int
+    end_time: int
+    count: int
+    index: tuple[np.ndarray, np.ndarray] | None
 
 
 class Writer:
@@ -70,17 +76,22 @@ class Writer:
         Worker threads for CRC and compression (default: one per core).
     library
         Written into the MCAP header.
+    message_indexes
+        Write a Message Index record per channel after each chunk (default). Without
+        them the chunk indexes carry empty message index offsets; the specification
+        makes message indexes optional and readers walk a chunk's records instead.
     """
 
     def __init__(self, stream: IO[bytes], *, compression: str = "zstd",
                  chunk_bytes: int = 1 << 20, level: int = 1, library: str = "fswlog",
-                 threads: int | None = None) -> None:
+                 threads: int | None = None, message_indexes: bool = True) -> None:
         self._f = stream
         self._compression = compression
         self._chunk_bytes = int(chunk_bytes)
         if compression not in ("zstd", ""):
             raise ValueError(f"unsupported compression {compression!r}")
         self._level = int(level)
+        self._message_indexes = bool(message_indexes)
         self._threads = max(1, int(threads if threads is not None else (os.cpu_count() or 1)))
         self._pool: ThreadPoolExecutor | None = None
         if self._threads > 1:
@@ -91,7 +102,7 @@ class Writer:
         self._schemas: list[Schema] = []
         self._channels: list[Channel] = []
         self._layouts: dict[int, Layout] = {}
-        self._templates: dict[int, tuple[tuple[int, np.dtype, int], np.ndarray]] = {}
+        self._templates: dict[int, tuple[tuple[int, np.dtype], np.ndarray]] = {}
         self._seq: dict[int, int] = {}
         self._counts: dict[int, int] = {}
         self._chunk_indexes: list[ChunkIndex] = []
@@ -170,25 +181,39 @@ class Writer:
         n_chunks = -(-n // rows_per_chunk)
         rows_per_chunk = -(-n // n_chunks)  # even chunks, no small remainder
         lt = np.ascontiguousarray(log_time_ns, dtype="<u8")
+        # the records of the call in one array (its chunks are views of it, not copies),
+        # filled chunk by chunk so each chunk's fields are set while it is in the cache:
+        # first the constant bytes (opcode, length, channel, field keys), then the values
+        rec = np.empty(n, dtype=layout.dtype)
         template = self._template(channel_id, layout, rows_per_chunk)
+        raw = rec.view(np.uint8).reshape(-1).data
+        size = layout.dtype.itemsize
+        seq0 = self._seq[channel_id]
         for start in range(0, n, rows_per_chunk):
             stop = min(n, start + rows_per_chunk)
-            rec = template[: stop - start].copy()  # constant bytes (opcode, tags) in one copy
-            seq0 = self._seq[channel_id]
-            rec["seq"] = np.arange(seq0, seq0 + (stop - start), dtype="<u4")
-            rec["lt"] = lt[start:stop]
-            rec["pt"] = lt[start:stop]
+            part = rec[start:stop]
+            part[...] = template[: stop - start]
+            part["seq"] = np.arange(seq0 + start, seq0 + stop, dtype="<u4")
+            part["lt"] = lt[start:stop]
+            part["pt"] = lt[start:stop]
             for i, (_nm, _num, vals) in enumerate(columns):
                 if layout.kinds[i] == "f8" or vals.shape[1]:
-                    rec[f"v{i}"] = vals[start:stop]
-            self._seq[channel_id] = seq0 + (stop - start)
-            self._write_chunk(channel_id, rec, lt[start:stop])
+                    part[f"v{i}"] = vals[start:stop]
+            index = None
+            if self._message_indexes:
+                index = (lt[start:stop],
+                         np.arange(stop - start, dtype="<u8") * np.uint64(size))
+            self._write_chunk_bytes(_ChunkJob(channel_id, raw[start * size: stop * size],
+                                              int(lt[start:stop].min()),
+                                              int(lt[start:stop].max()), stop - start, index))
+        self._seq[channel_id] = seq0 + n
 
     def _template(self, channel_id: int, layout: Layout, rows: int) -> np.ndarray:
-        """Records with every constant byte set (opcode, length, channel, field tags)."""
-        key = (channel_id, layout.dtype, rows)
+        """*rows* records with every constant byte set (opcode, length, channel, field
+        keys); the values are written over them."""
+        key = (channel_id, layout.dtype)
         cached = self._templates.get(channel_id)
-        if cached is not None and cached[0] == key:
+        if cached is not None and cached[0] == key and len(cached[1]) >= rows:
             return cached[1]
         t = np.zeros(rows, dtype=layout.dtype)
         t["op"] = Opcode.MESSAGE
@@ -216,33 +241,27 @@ class Writer:
         sizes = np.array([len(p) for p in parts], dtype=np.int64)
         data = b"".join(parts)
         offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype("<u8")
-        self._write_chunk_bytes(channel_id, data, np.asarray(log_time_ns, dtype="<u8"), offsets)
+        lt = np.asarray(log_time_ns, dtype="<u8")
+        self._write_chunk_bytes(_ChunkJob(
+            channel_id, data, int(lt.min()), int(lt.max()), len(lt),
+            (lt, offsets) if self._message_indexes else None))
 
-    def _write_chunk(self, channel_id: int, rec: np.ndarray, lt: np.ndarray) -> None:
-        size = rec.dtype.itemsize
-        offsets = np.arange(len(rec), dtype="<u8") * np.uint64(size)
-        self._write_chunk_bytes(channel_id, rec.tobytes(), lt, offsets)
-
-    def _write_chunk_bytes(self, channel_id: int, data: bytes, lt: np.ndarray,
-                           offsets: np.ndarray) -> None:
+    def _write_chunk_bytes(self, job: _ChunkJob) -> None:
         """Queue one chunk: CRC and compression run on a worker thread (zstd and zlib
         release the GIL), records are emitted in order, so the bytes stay deterministic."""
-        job = _ChunkJob(channel_id, data, lt, offsets)
         if self._pool is None:
-            self._emit_chunk(job, self._compress(data))
+            self._emit_chunk(job, self._compress(job.data))
             return
-        self._pending.append((job, self._pool.submit(self._compress, data)))
+        self._pending.append((job, self._pool.submit(self._compress, job.data)))
         while len(self._pending) > 2 * self._threads:
             j, fut = self._pending.popleft()
             self._emit_chunk(j, fut.result())
 
-    def _compress(self, data: bytes) -> tuple[int, bytes]:
+    def _compress(self, data: bytes | memoryview) -> tuple[int, bytes]:
         crc = zlib.crc32(data)
         if self._compression == "zstd":
-            comp = zstandard.ZstdCompressor(level=self._level).compress(data)
-        else:
-            comp = data
-        return crc, comp
+            return crc, zstandard.ZstdCompressor(level=self._level).compress(data)
+        return crc, bytes(data)
 
     def _flush(self) -> None:
         while self._pending:
@@ -250,10 +269,10 @@ class Writer:
             self._emit_chunk(j, fut.result())
 
     def _emit_chunk(self, job: _ChunkJob, crc_comp: tuple[int, bytes]) -> None:
-        channel_id, data, lt, offsets = job.channel_id, job.data, job.log_times, job.offsets
+        channel_id = job.channel_id
         crc, comp = crc_comp
-        t0, t1 = int(lt.min()), int(lt.max())
-        head = struct.pack("<QQQI", t0, t1, len(data), crc)
+        t0, t1 = job.start_time, job.end_time
+        head = struct.pack("<QQQI", t0, t1, len(job.data), crc)
         cname = self._compression.encode()
         head += struct.pack("<I", len(cname)) + cname + struct.pack("<Q", len(comp))
         body_len = len(head) + len(comp)
@@ -262,13 +281,16 @@ class Writer:
         self._emit(comp)
         chunk_len = self._pos - chunk_start
         idx_start = self._pos
-        self._emit_message_index(channel_id, lt, offsets)
+        offsets = {}
+        if job.index is not None:
+            offsets[channel_id] = idx_start
+            self._emit_message_index(channel_id, *job.index)
         self._chunk_indexes.append(ChunkIndex(
             message_start_time=t0, message_end_time=t1, chunk_start_offset=chunk_start,
-            chunk_length=chunk_len, message_index_offsets={channel_id: idx_start},
+            chunk_length=chunk_len, message_index_offsets=offsets,
             message_index_length=self._pos - idx_start, compression=self._compression,
-            compressed_size=len(comp), uncompressed_size=len(data)))
-        self._counts[channel_id] += len(lt)
+            compressed_size=len(comp), uncompressed_size=len(job.data)))
+        self._counts[channel_id] += job.count
         self._t0 = t0 if self._t0 is None else min(self._t0, t0)
         self._t1 = t1 if self._t1 is None else max(self._t1, t1)
 
@@ -287,17 +309,20 @@ class Writer:
     def add_raw_chunk(self, body: bytes, data: bytes,
                       skip_channels: frozenset[int] | set[int] = frozenset()) -> int:
         """Copy one Chunk record verbatim (*body*: the record after opcode and length;
-        *data*: its decompressed records) and write fresh message indexes for it;
-        returns the number of messages copied.
+        *data*: its decompressed records) and write fresh message indexes for it (unless
+        the writer writes none: then its messages are only counted); returns the number
+        of messages copied.
 
         A chunk holding only messages of *skip_channels* is left out (0); one that
         mixes them with others raises ValueError (it cannot be copied as it is).
         """
         head = ChunkHeader.parse(body)
         t0, t1 = head.start_time_ns, head.end_time_ns
-        index = message_index(data)
-        if skip_channels and index.keys() & skip_channels:
-            if index.keys() <= skip_channels:
+        index = message_index(data) if self._message_indexes else None
+        counts = ({ch: len(lts) for ch, (lts, _o) in index.items()} if index is not None
+                  else message_counts(data))
+        if skip_channels and counts.keys() & skip_channels:
+            if counts.keys() <= skip_channels:
                 return 0
             raise ValueError("chunk mixes skipped and kept channels")
         self._flush()
@@ -306,22 +331,20 @@ class Writer:
         chunk_len = self._pos - chunk_start
         offsets = {}
         idx_start = self._pos
-        copied = 0
-        for ch in sorted(index):
-            lts, offs = index[ch]
-            offsets[ch] = self._pos
-            self._emit_message_index(ch, lts, offs)
-            self._counts[ch] = self._counts.get(ch, 0) + len(lts)
-            copied += len(lts)
+        for ch in sorted(counts):
+            if index is not None:
+                offsets[ch] = self._pos
+                self._emit_message_index(ch, *index[ch])
+            self._counts[ch] = self._counts.get(ch, 0) + counts[ch]
         self._chunk_indexes.append(ChunkIndex(
             message_start_time=t0, message_end_time=t1, chunk_start_offset=chunk_start,
             chunk_length=chunk_len, message_index_offsets=offsets,
             message_index_length=self._pos - idx_start, compression=head.compression,
             compressed_size=head.compressed_size, uncompressed_size=head.uncompressed_size))
-        if index:
+        if counts:
             self._t0 = t0 if self._t0 is None else min(self._t0, t0)
             self._t1 = t1 if self._t1 is None else max(self._t1, t1)
-        return copied
+        return sum(counts.values())
 
     def add_raw_message(self, body: bytes) -> None:
         """Copy one Message record found outside chunks (it goes into its own chunk)."""
@@ -330,8 +353,10 @@ class Writer:
         self._seq.setdefault(ch, 0)
         self._counts.setdefault(ch, 0)
         rec = struct.pack("<BQHIQQ", Opcode.MESSAGE, 22 + len(payload), ch, seq, lt, pt) + payload
-        self._write_chunk_bytes(ch, rec, np.array([lt], dtype="<u8"),
-                                np.zeros(1, dtype="<u8"))
+        self._write_chunk_bytes(_ChunkJob(
+            ch, rec, lt, lt, 1,
+            (np.array([lt], dtype="<u8"), np.zeros(1, dtype="<u8"))
+            if self._message_indexes else None))
 
     def add_metadata(self, name: str, values: dict[str, str]) -> None:
         """A metadata record; every key and value must be a str (checked first, so a

@@ -108,7 +108,7 @@ def _obtain_replay(log: WeldLog, *, recompute: bool, mode: str | None, engine: s
     false) — to the logged signals only."""
     fallback: Fallback = "raise" if mode is not None else "twin" if explicit else "twin_or_stored"
     policy = ReplayPolicy(recompute=recompute or mode is not None, mode=mode, engine=engine,
-                          fallback=fallback)
+                          fallback=fallback, complete=True)
     work, info = ensure_replay(log, policy)
     source = cast(ReplaySource, info.source)
     return work.replay or None, source, info.mode, list(info.notes)

@@ -14,7 +14,13 @@ import zstandard
 from fswlog import limits, schema
 from fswlog.errors import McapError
 from fswlog.mcap import Writer
-from fswlog.mcap.chunks import ChunkHeader, chunk_data, decompress, message_index
+from fswlog.mcap.chunks import (
+    ChunkHeader,
+    chunk_data,
+    decompress,
+    message_counts,
+    message_index,
+)
 from fswlog.mcap.layout import MESSAGE_HEADER_SIZE
 from tests.conformance.builders import record_offsets
 from tests.mcap.samples import FDS
@@ -92,6 +98,9 @@ def test_message_index_of_mixed_sizes_and_channels():
     assert index[1][1].tolist() == [starts[0], starts[1], starts[4]]
     assert index[2][0].tolist() == [30] and index[2][1].tolist() == [starts[2]]
     assert message_index(b"") == {}
+    # the counts walk the same records without building the index
+    assert message_counts(data) == {1: 3, 2: 1}
+    assert message_counts(b"") == {} and message_counts(other) == {}
 
 
 # --- decompress: the cap and the declared size ----------------------------------------

@@ -15,6 +15,8 @@ from mcap.stream_reader import StreamReader
 
 from fswlog import schema
 from fswlog.mcap import Writer
+from fswlog.mcap.chunks import chunk_data
+from fswlog.mcap.validate import validate
 from fswlog.outputs import atomic_output
 from tests.helpers import rerun_check
 from tests.mcap.samples import (
@@ -434,3 +436,78 @@ class TestWriterContracts:
     def test_unsupported_compression(self):
         with pytest.raises(ValueError, match="unsupported compression 'lz5'"):
             Writer(io.BytesIO(), compression="lz5")
+
+
+# --- without message indexes (the replay output's layout) ---------------------------------
+
+
+class TestWithoutMessageIndexes:
+    """``Writer(message_indexes=False)``: the same chunks, no Message Index records, empty
+    message index offsets in the chunk indexes; every reader still reads the file."""
+
+    @pytest.fixture(scope="class")
+    def lean(self, tmp_path_factory):
+        d = tmp_path_factory.mktemp("lean")
+        paths = {}
+        for name, kw in (("indexed", {}), ("lean", {"message_indexes": False})):
+            paths[name] = d / f"{name}.mcap"
+            with atomic_output(paths[name]) as f:
+                data = write_sample(f, **kw)
+        return paths, data
+
+    def test_no_message_index_records_and_empty_offsets(self, lean):
+        paths, _data = lean
+        ops = []
+        with open(paths["lean"], "rb") as f:
+            for rec in StreamReader(f, emit_chunks=True).records:
+                ops.append(type(rec).__name__)
+        assert "MessageIndex" not in ops and "Chunk" in ops
+        s = summary_of(paths["lean"])
+        assert s.chunk_indexes and all(ci.message_index_offsets == {} and
+                                       ci.message_index_length == 0 for ci in s.chunk_indexes)
+        full = summary_of(paths["indexed"])
+        assert all(ci.message_index_offsets for ci in full.chunk_indexes)
+        assert s.statistics.channel_message_counts == full.statistics.channel_message_counts
+        # 16 bytes per message and a record header per chunk and channel less
+        n = s.statistics.message_count
+        assert paths["indexed"].stat().st_size - paths["lean"].stat().st_size >= 16 * n
+
+    def test_every_reader_reads_it(self, lean):
+        paths, data = lean
+        path = paths["lean"]
+        validate(path)
+        c = read_quiet(path)
+        for topic, want in data.items():
+            for name, arr in want.items():
+                if name != "log_time_ns":
+                    assert_bit_identical(c.columns[topic][name], arr)
+        with open(path, "rb") as f:
+            counts: dict[str, int] = {}
+            for _s, ch, _m in make_reader(f, validate_crcs=True).iter_messages():
+                counts[ch.topic] = counts.get(ch.topic, 0) + 1
+        assert counts == {"/weld": 20, "/replay": 20, "/extra": 20, "/text": len(TEXT_ROWS)}
+        assert rerun_check(path).returncode == 0
+
+    def test_raw_chunks_are_copied_and_counted(self, lean, tmp_path):
+        paths, _data = lean
+        out = tmp_path / "copy.mcap"
+        src = paths["indexed"].read_bytes()
+        with open(paths["indexed"], "rb") as f:
+            summ = make_reader(f).get_summary()
+        with atomic_output(out) as f:
+            w = Writer(f, message_indexes=False)
+            for sc in sorted(summ.schemas.values(), key=lambda x: x.id):
+                w.add_schema(sc.name, sc.data, id=sc.id)
+            for ch in sorted(summ.channels.values(), key=lambda x: x.id):
+                w.add_channel(ch.topic, ch.schema_id, metadata=dict(ch.metadata), id=ch.id)
+            copied = 0
+            for ci in summ.chunk_indexes:
+                body = src[ci.chunk_start_offset + 9: ci.chunk_start_offset + ci.chunk_length]
+                _head, records = chunk_data(body, "chunk", len(src))
+                copied += w.add_raw_chunk(body, records)
+            w.finish()
+        assert copied == summ.statistics.message_count
+        s = summary_of(out)
+        assert s.statistics.channel_message_counts == summ.statistics.channel_message_counts
+        assert all(ci.message_index_offsets == {} for ci in s.chunk_indexes)
+        validate(out)

@@ -13,7 +13,8 @@ from tests.view.helpers import CANONICAL
 
 @pytest.fixture(scope="package")
 def files(tmp_path_factory):
-    """canonical.csv ingested as exp01 (controller set point 500 °C), and its replay."""
+    """canonical.csv ingested as exp01 (controller set point 500 °C), and its replay with
+    every output (``--outputs all``: the view shows the stored replay as it is)."""
     d = tmp_path_factory.mktemp("view")
     mcap = d / "exp01.mcap"
     ingest(str(CANONICAL), str(mcap),
@@ -21,7 +22,7 @@ def files(tmp_path_factory):
     log, rep = replay_log(load(mcap))
     assert rep.mode == "closed_loop"
     replayed = d / "exp01.replay.mcap"
-    write_replay(log, rep, str(replayed))
+    write_replay(log, rep, str(replayed), outputs="all")
     return {"dir": d, "mcap": mcap, "replay": replayed}
 
 

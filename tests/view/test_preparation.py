@@ -100,3 +100,31 @@ def test_prepare_file_reads_a_raw_log_with_the_given_mapping(tmp_path):
     assert p.root == "weld"
     with pytest.raises(InputError, match="missing required signals"):
         view.prepare_file(src, mode="off")
+
+
+def test_a_stored_replay_of_the_main_outputs_is_completed_by_a_replay(files, tmp_path):
+    """``fswlog replay`` stores the main outputs by default; the view shows every output,
+    so it replays such a file (in the stored mode, to the bit what --outputs all stores)
+    and says so, instead of leaving the other entities out."""
+    from fswlog.replay import write_replay
+    from fswlog.signals import REPLAY_SIGNALS
+
+    log, rep = replay_log(load(files["mcap"]))
+    lean = tmp_path / "exp01.replay.mcap"
+    write_replay(log, rep, str(lean))
+    assert len(load(lean).replay) < len(load(files["replay"]).replay)
+    p_lean = view.prepare(load(lean))
+    p_full = view.prepare(load(files["replay"]))
+    assert (p_full.replay_source, p_lean.replay_source) == ("stored", "replayed")
+    assert p_lean.replay_mode == "closed_loop"
+    assert "replayed on the fly, controller mode closed_loop" in p_lean.info_md
+    leaves = set(p_lean.leaves())
+    assert leaves == set(p_full.leaves())
+    assert {f"{s.group}/{s.label}" for s in REPLAY_SIGNALS[1:]} <= leaves
+    a, b = tmp_path / "lean.rrd", tmp_path / "full.rrd"
+    view.write_rrd(view.build_recording([p_lean]), a)
+    view.write_rrd(view.build_recording([p_full]), b)
+    got, want = scalars(a), scalars(b)
+    for s in REPLAY_SIGNALS[1:]:
+        ent = f"/exp01/{s.group}/{s.label}"
+        assert same(got[ent]["values"], want[ent]["values"]), ent
