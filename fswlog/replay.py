@@ -147,8 +147,9 @@ STREAM_BLOCK_ROWS = 16384
 
 #: How a replay output is written (:class:`fswlog.mcap.Writer` options): no message
 #: indexes (optional in MCAP; chunk indexes, statistics and summary offsets stay) and
-#: zstd level -1 (the noisy float mantissas do not compress at any level; -1 costs
-#: ≈ 40 % less CPU than 1 for < 1 % more bytes). Measured in ``docs/architecture.md``.
+#: zstd level -1 (the noisy float mantissas do not compress at any level; on the main
+#: outputs -1 costs 10-40 % less CPU than 1 for < 1 % more bytes). Measured in
+#: ``docs/architecture.md``.
 REPLAY_LAYOUT: dict[str, Any] = {"message_indexes": False, "level": -1}
 
 #: The named output sets of ``--outputs`` (besides a list of output names).
