@@ -27,7 +27,7 @@ import dataclasses
 import hashlib
 import json
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import IO, TYPE_CHECKING, Any
 
@@ -37,7 +37,7 @@ from mcap.records import Attachment
 from . import mcap, schema
 from . import params as params_mod
 from .errors import InputError, McapError, warn
-from .io import Mapping, RawTable, load_mapping, read_table
+from .io import CsvPlan, Mapping, RawTable, load_mapping, read_table
 from .io.checks import TC_GAP_MIN_S, TC_GAP_PERIODS
 from .io.mapping import find_mapping
 from .io.suffixes import is_mcap, is_raw_log, log_stem
@@ -404,6 +404,27 @@ def from_raw(raw: RawTable, experiment: params_mod.Experiment | None = None, *,
     return log
 
 
+def plan_layout(plan: CsvPlan, experiment: params_mod.Experiment | None = None, *,
+                digest: tuple[str, int] | None = None, mapping_file: str | None = None,
+                experiment_file: str | None = None) -> McapLayout:
+    """The MCAP layout of a log planned for streaming (:func:`fswlog.io.plan_table`):
+    the channels and the records :func:`from_raw` and :func:`write_mcap` would make of the
+    same log read whole, so its blocks (:meth:`~fswlog.io.streaming.CsvPlan.blocks`)
+    written through :class:`LogWriter` give the same bytes."""
+    prov = file_provenance(
+        plan.path, fmt=plan.source_format, notes=plan.notes, units=plan.units,
+        mapping_file=mapping_file, experiment_file=experiment_file, digest=digest)
+    prov = dataclasses.replace(prov, source_metadata=dict(plan.metadata))
+    records = {"provenance": prov.to_metadata()}
+    if experiment is not None:
+        records.update(params_mod.to_metadata(experiment))
+    return McapLayout(
+        origin_s=time_origin(plan.t_first_s, plan.t_last_s, path=plan.path),
+        dense=tuple(s.name for s in LOG_SIGNALS[1:] if s.name in plan.dense),
+        sparse=tuple(s.name for s in LOG_SIGNALS[1:] if s.name in plan.sparse),
+        extra=tuple(plan.extra), extra_text=tuple(plan.extra_text), records=records)
+
+
 # --- MCAP ----------------------------------------------------------------------------
 
 
@@ -430,133 +451,218 @@ def log_time_origin(log: WeldLog) -> float:
     times = [t for t in times if len(t)]
     if not times:
         return 0.0
-    lo = min(float(t[0]) for t in times)
-    hi = max(float(t[-1]) for t in times)
+    return time_origin(min(float(t[0]) for t in times), max(float(t[-1]) for t in times),
+                       path=log.path)
+
+
+def time_origin(lo: float, hi: float, *, path: str | None = None) -> float:
+    """:func:`log_time_origin` of a log whose earliest time is *lo* and latest *hi* [s].
+
+    Raises
+    ------
+    InputError
+        When the log spans more than :data:`MAX_LOG_TIME_NS` nanoseconds.
+    """
     origin = min(0.0, lo)
     if (hi - origin) * 1e9 >= MAX_LOG_TIME_NS:
         origin = lo
         if (hi - lo) * 1e9 >= MAX_LOG_TIME_NS:
             raise InputError(f"time_s spans {hi - lo:.6g} s (t = {lo!r} s to {hi!r} s): more "
                              "than MCAP's nanosecond log times hold (about 292 years); is "
-                             "the time column in seconds?", path=log.path,
+                             "the time column in seconds?", path=path,
                              where="column 'time_s'")
     return origin
 
 
-#: Writes the rows [a, b) of one channel: (a, b, time of row a, time of row b (inf past
-#: the end), first block, last block).
-_BlockWriter = Callable[[int, int, float, float, bool, bool], None]
+@dataclass(frozen=True, slots=True)
+class McapLayout:
+    """What an fswlog MCAP file holds, known before its first row is written: the channels
+    and the metadata records (:class:`LogWriter`).
+
+    Attributes
+    ----------
+    origin_s
+        Time that MCAP log time 0 stands for [s] (:func:`log_time_origin`).
+    dense
+        The ``/weld`` signals after ``time_s``, in data-model order.
+    sparse
+        The multi-rate signals, one ``/weld/<signal>`` channel each, in this order.
+    extra, extra_text
+        The unmapped numeric and text columns (``/weld/extra``, ``/weld/extra_text``).
+    replay
+        The ``/replay`` fields after ``time_s``, or None for no ``/replay``.
+    records
+        The metadata records (parameters, provenance), written sorted by name; a
+        ``replay`` record is written after the data.
+    replay_channel_metadata
+        More metadata of the ``/replay`` channel.
+    """
+
+    origin_s: float
+    dense: tuple[str, ...]
+    sparse: tuple[str, ...] = ()
+    extra: tuple[str, ...] = ()
+    extra_text: tuple[str, ...] = ()
+    replay: tuple[str, ...] | None = None
+    records: dict[str, dict[str, str]] = field(default_factory=dict)
+    replay_channel_metadata: dict[str, str] = field(default_factory=dict)
+
+
+class LogWriter:
+    """An fswlog MCAP file written block by block: :meth:`write_block` per block of rows
+    (:data:`WRITE_BLOCK_ROWS`, every channel's samples of a block before the next
+    block's), then :meth:`finish`. :func:`write_mcap` (a whole :class:`WeldLog`) and the
+    streaming ingest (:func:`fswlog.ingest.ingest`) both write through it, so the same rows
+    give the same bytes.
+
+    Record order: schemas and channels, then the metadata (parameters, provenance), then
+    the data, then the ``replay`` record — so a reader meets everything it needs to
+    interpret the data before the data (the streaming replay relies on it).
+    """
+
+    def __init__(self, stream: IO[bytes], layout: McapLayout) -> None:
+        self.layout = layout
+        w = self._w = mcap.Writer(stream, library=f"fswlog {__version__}")
+        fds = schema.file_descriptor_set()
+        sid = w.add_schema(schema.WELD, fds)
+        self._base_names = ["time_s", *layout.dense]
+        units = {n: LOG_BY_NAME[n].unit for n in self._base_names}
+        meta = {"fswlog.role": "base", "fields": ",".join(self._base_names),
+                "units": json.dumps(units, ensure_ascii=False)}
+        if layout.origin_s:
+            meta["log_time_origin_s"] = repr(layout.origin_s)
+        # Channels first; the data are then written in blocks of rows, every channel's
+        # samples of a block before the next block, so a file cut short by a crash loses
+        # only its tail (for every channel), and a streaming reader meets the channels
+        # together.
+        self._cid = w.add_channel(BASE_TOPIC, sid, metadata=meta)
+        self._sparse_ids: dict[str, int] = {}
+        for name in layout.sparse:
+            self._sparse_ids[name] = w.add_channel(f"{BASE_TOPIC}/{name}", sid, metadata={
+                "fswlog.role": "multi_rate", "fields": f"time_s,{name}",
+                "units": json.dumps({name: LOG_BY_NAME[name].unit}, ensure_ascii=False)})
+        self._ec = self._tc = self._rc = -1
+        if layout.extra:
+            esid = w.add_schema(schema.EXTRA, fds)
+            self._ec = w.add_channel(EXTRA_TOPIC, esid, metadata={
+                "fswlog.role": "extra",
+                "columns": json.dumps(list(layout.extra), ensure_ascii=False)})
+        if layout.extra_text:
+            tsid = w.add_schema(schema.EXTRA_TEXT, fds)
+            self._tc = w.add_channel(EXTRA_TEXT_TOPIC, tsid, metadata={
+                "fswlog.role": "extra_text",
+                "columns": json.dumps(list(layout.extra_text), ensure_ascii=False)})
+            self._text_cls = schema.message_class(schema.EXTRA_TEXT)
+        if layout.replay is not None:
+            # the replay's schema and channel take the id after every other one, as in the
+            # streaming replay (fswlog.replay), so both write the same ids
+            rid = max(w.schema_ids() + w.channel_ids()) + 1
+            rsid = w.add_schema(schema.REPLAY, fds, id=rid)
+            rnames = ["time_s", *layout.replay]
+            rmeta = {"fswlog.role": "replay", "fields": ",".join(rnames),
+                     "units": json.dumps({n: REPLAY_BY_NAME[n].unit for n in rnames},
+                                         ensure_ascii=False)}
+            rmeta.update(layout.replay_channel_metadata)
+            self._rc = w.add_channel(REPLAY_TOPIC, rsid, metadata=rmeta, id=rid)
+        records = dict(layout.records)
+        self._trailing = records.pop("replay", None)
+        for name in sorted(records):
+            w.add_metadata(name, records[name])
+
+    def write_block(self, time_s: np.ndarray, signals: dict[str, np.ndarray], *,
+                    sparse: dict[str, tuple[np.ndarray, np.ndarray]] | None = None,
+                    extra: np.ndarray | None = None,
+                    extra_text: dict[str, Sequence[str]] | None = None,
+                    replay: dict[str, np.ndarray] | None = None) -> None:
+        """Write one block of rows: *time_s* [s] and the dense *signals* of each row, the
+        multi-rate samples (times [s], values) of the block per signal in *sparse*, the
+        unmapped numeric columns as one (rows, columns) array *extra*, the text columns
+        *extra_text* and the *replay* fields, as the layout names them."""
+        w, layout = self._w, self._layout_check(extra, extra_text, replay)
+        lt = _log_times(time_s, layout.origin_s)
+        w.write_columns(self._cid, lt, [("time_s", 1, time_s)] + [
+            (n, LOG_BY_NAME[n].field_number, signals[n]) for n in self._base_names[1:]])
+        for name, sc in self._sparse_ids.items():
+            ts, vs = (sparse or {})[name]
+            if len(ts):
+                w.write_columns(sc, _log_times(ts, layout.origin_s),
+                                [("time_s", 1, ts),
+                                 (name, LOG_BY_NAME[name].field_number, vs)])
+        if extra is not None:
+            w.write_columns(self._ec, lt, [("time_s", 1, time_s), ("values", 2, extra)])
+        if extra_text is not None:
+            cols = [extra_text[n] for n in layout.extra_text]
+            payloads = [self._text_cls(time_s=float(time_s[i]),
+                                       values=[c[i] for c in cols]).SerializeToString(
+                                           deterministic=True) for i in range(len(time_s))]
+            w.write_messages(self._tc, [int(x) for x in lt], payloads)
+        if replay is not None:
+            w.write_columns(self._rc, lt, [("time_s", 1, time_s)] + [
+                (n, REPLAY_BY_NAME[n].field_number, replay[n]) for n in layout.replay or ()])
+
+    def _layout_check(self, extra: np.ndarray | None, extra_text: object,
+                      replay: object) -> McapLayout:
+        layout = self.layout
+        if ((extra is None) != (not layout.extra)
+                or (extra_text is None) != (not layout.extra_text)
+                or (replay is None) != (layout.replay is None)):
+            raise ValueError("the block does not hold the channels of the layout")
+        return layout
+
+    def finish(self, attachments: Sequence[tuple[str, bytes, str] | Attachment] = ()) -> None:
+        """Write the ``replay`` record, the *attachments* and the summary."""
+        w = self._w
+        if self._trailing is not None:
+            w.add_metadata("replay", self._trailing)
+        for att in attachments:
+            if isinstance(att, Attachment):
+                w.add_attachment(att.name, att.data, media_type=att.media_type,
+                                 log_time=att.log_time, create_time=att.create_time)
+            else:
+                w.add_attachment(att[0], att[1], media_type=att[2])
+        w.finish()
 
 
 def write_mcap(log: WeldLog, stream: IO[bytes], *,
                attachments: Sequence[tuple[str, bytes, str] | Attachment] = (),
                extra_metadata: dict[str, dict[str, str]] | None = None,
                replay_channel_metadata: dict[str, str] | None = None) -> None:
-    """Write *log* to an open binary stream as MCAP (deterministic bytes).
-
-    Record order: schemas and channels, then the metadata (parameters, provenance), then
-    the data, then the ``replay`` record — so a reader meets everything it needs to
-    interpret the data before the data (the streaming replay relies on it).
-    """
-    w = mcap.Writer(stream, library=f"fswlog {__version__}")
-    fds = schema.file_descriptor_set()
-    sid = w.add_schema(schema.WELD, fds)
-    origin = log_time_origin(log)
-    lt = _log_times(log.time_s, origin)
-    base_names = ["time_s"] + [s.name for s in LOG_SIGNALS[1:] if s.name in log.signals]
-    units = {n: LOG_BY_NAME[n].unit for n in base_names}
-    meta = {"fswlog.role": "base", "fields": ",".join(base_names),
-            "units": json.dumps(units, ensure_ascii=False)}
-    if origin:
-        meta["log_time_origin_s"] = repr(origin)
-    # Channels first; the data are then written in blocks of rows, every channel's
-    # samples of a block before the next block, so a file cut short by a crash loses
-    # only its tail (for every channel), and a streaming reader meets the channels
-    # together.
-    writers: list[_BlockWriter] = []
-    cid = w.add_channel(BASE_TOPIC, sid, metadata=meta)
-
-    def base(a: int, b: int, *_: object) -> None:
-        w.write_columns(cid, lt[a:b], [("time_s", 1, log.time_s[a:b])] + [
-            (n, LOG_BY_NAME[n].field_number, log.signals[n][a:b]) for n in base_names[1:]])
-
-    writers.append(base)
-    for name, (ts, vs) in log.sparse.items():
-        sc = w.add_channel(f"{BASE_TOPIC}/{name}", sid, metadata={
-            "fswlog.role": "multi_rate", "fields": f"time_s,{name}",
-            "units": json.dumps({name: LOG_BY_NAME[name].unit}, ensure_ascii=False)})
-
-        def sparse(a: int, b: int, ta: float, tb: float, first: bool, last: bool,
-                   sc: int = sc, name: str = name, ts: np.ndarray = ts,
-                   vs: np.ndarray = vs) -> None:
-            i0 = 0 if first else int(np.searchsorted(ts, ta, side="left"))
-            i1 = len(ts) if last else int(np.searchsorted(ts, tb, side="left"))
-            if i1 > i0:
-                w.write_columns(sc, _log_times(ts[i0:i1], origin),
-                                [("time_s", 1, ts[i0:i1]),
-                                 (name, LOG_BY_NAME[name].field_number, vs[i0:i1])])
-
-        writers.append(sparse)
-    if log.extra:
-        esid = w.add_schema(schema.EXTRA, fds)
-        enames = list(log.extra)
-        ec = w.add_channel(EXTRA_TOPIC, esid, metadata={
-            "fswlog.role": "extra", "columns": json.dumps(enames, ensure_ascii=False)})
-        table = np.column_stack([log.extra[n] for n in enames])
-        writers.append(lambda a, b, *_: w.write_columns(
-            ec, lt[a:b], [("time_s", 1, log.time_s[a:b]), ("values", 2, table[a:b])]))
-    if log.extra_text:
-        tsid = w.add_schema(schema.EXTRA_TEXT, fds)
-        tnames = list(log.extra_text)
-        tc = w.add_channel(EXTRA_TEXT_TOPIC, tsid, metadata={
-            "fswlog.role": "extra_text", "columns": json.dumps(tnames, ensure_ascii=False)})
-        cls = schema.message_class(schema.EXTRA_TEXT)
-
-        def text(a: int, b: int, *_: object) -> None:
-            payloads = [cls(time_s=float(log.time_s[i]),
-                            values=[log.extra_text[n][i] for n in tnames]).SerializeToString(
-                                deterministic=True) for i in range(a, b)]
-            w.write_messages(tc, [int(x) for x in lt[a:b]], payloads)
-
-        writers.append(text)
-    replay = log.replay
-    if replay:
-        # the replay's schema and channel take the id after every other one, as in the
-        # streaming replay (fswlog.replay), so both write the same ids
-        rid = max(w.schema_ids() + w.channel_ids()) + 1
-        rsid = w.add_schema(schema.REPLAY, fds, id=rid)
-        rnames = ["time_s"] + [s.name for s in REPLAY_SIGNALS[1:] if s.name in replay]
-        rmeta = {"fswlog.role": "replay", "fields": ",".join(rnames),
-                 "units": json.dumps({n: REPLAY_BY_NAME[n].unit for n in rnames},
-                                     ensure_ascii=False)}
-        rmeta.update(replay_channel_metadata or {})
-        rc = w.add_channel(REPLAY_TOPIC, rsid, metadata=rmeta, id=rid)
-        writers.append(lambda a, b, *_: w.write_columns(
-            rc, lt[a:b], [("time_s", 1, log.time_s[a:b])] + [
-                (n, REPLAY_BY_NAME[n].field_number, replay[n][a:b]) for n in rnames[1:]]))
+    """Write *log* to an open binary stream as MCAP (deterministic bytes), in blocks of
+    :data:`WRITE_BLOCK_ROWS` rows through :class:`LogWriter`."""
     records = dict(log.metadata)
     if log.experiment is not None:
         records.update(params_mod.to_metadata(log.experiment))
     records.update(extra_metadata or {})
-    trailing = records.pop("replay", None)
-    for name in sorted(records):
-        w.add_metadata(name, records[name])
+    replay = log.replay
+    layout = McapLayout(
+        origin_s=log_time_origin(log),
+        dense=tuple(s.name for s in LOG_SIGNALS[1:] if s.name in log.signals),
+        sparse=tuple(log.sparse), extra=tuple(log.extra), extra_text=tuple(log.extra_text),
+        replay=(tuple(s.name for s in REPLAY_SIGNALS[1:] if s.name in replay)
+                if replay else None),
+        records=records, replay_channel_metadata=dict(replay_channel_metadata or {}))
+    lw = LogWriter(stream, layout)
+    table = (np.column_stack([log.extra[n] for n in layout.extra]) if layout.extra
+             else None)
     n = log.n_rows
     for a in range(0, max(n, 1), WRITE_BLOCK_ROWS):
         b = min(n, a + WRITE_BLOCK_ROWS)
         ta = float(log.time_s[a]) if n else 0.0
         tb = float(log.time_s[b]) if b < n else np.inf
-        for job in writers:
-            job(a, b, ta, tb, a == 0, b >= n)
-    if trailing is not None:
-        w.add_metadata("replay", trailing)
-    for att in attachments:
-        if isinstance(att, Attachment):
-            w.add_attachment(att.name, att.data, media_type=att.media_type,
-                             log_time=att.log_time, create_time=att.create_time)
-        else:
-            w.add_attachment(att[0], att[1], media_type=att[2])
-    w.finish()
+        sparse = {}
+        for name, (ts, vs) in log.sparse.items():
+            i0 = 0 if a == 0 else int(np.searchsorted(ts, ta, side="left"))
+            i1 = len(ts) if b >= n else int(np.searchsorted(ts, tb, side="left"))
+            i1 = max(i0, i1)
+            sparse[name] = (ts[i0:i1], vs[i0:i1])
+        lw.write_block(
+            log.time_s[a:b], {k: log.signals[k][a:b] for k in layout.dense}, sparse=sparse,
+            extra=None if table is None else table[a:b],
+            extra_text=({k: log.extra_text[k][a:b] for k in layout.extra_text}
+                        if layout.extra_text else None),
+            replay=({k: replay[k][a:b] for k in layout.replay}
+                    if replay and layout.replay is not None else None))
+    lw.finish(attachments)
 
 
 def read_mcap(path: str | os.PathLike[str], *,

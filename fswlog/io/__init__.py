@@ -38,6 +38,7 @@ from .mapping import (
 )
 from .resolve import Resolution, Resolved, resolve_columns
 from .suffixes import RAW_SUFFIXES, raw_format
+from .streaming import CsvPlan, plan_csv
 from .table import RawTable, assemble
 
 
@@ -109,6 +110,63 @@ def check_file(path: str) -> os.stat_result:
     return st
 
 
+def _checked(path: str | os.PathLike[str], mapping: Mapping | str | os.PathLike[str] | None,
+             delimiter: str | None, decimal: str | None, encoding: str | None,
+             required: tuple[str, ...]) -> tuple[str, Mapping | None, str | None, str,
+                                                 tuple[str, ...]]:
+    """The arguments of :func:`read_table` checked: (path, mapping, delimiter, format,
+    required signals with ``time_s``)."""
+    p = check_name(path)
+    for name in required:
+        if name not in LOG_BY_NAME:
+            raise ValueError(f"required signal {name!r} is not a canonical log signal")
+    if delimiter is not None:
+        delimiter = normalize_delimiter(delimiter)
+    if delimiter is not None and delimiter not in DELIMITERS:
+        raise InputError(f"delimiter must be one of {', '.join(map(repr, DELIMITERS))}, "
+                         f"not {delimiter!r}", path=p)
+    if decimal is not None and decimal not in DECIMALS:
+        raise InputError(f"decimal must be '.' or ',', not {decimal!r}", path=p)
+    if encoding is not None and not is_codec(encoding):
+        raise InputError(f"unknown text encoding {encoding!r} (e.g. utf-8, cp1252, utf-16)",
+                         path=p)
+    if mapping is not None and not isinstance(mapping, Mapping):
+        mapping = load_mapping(mapping)
+    if os.path.isdir(p):
+        raise InputError("is a directory, not a data file", path=p)
+    fmt = detect_format(p)
+    check_file(p)
+    req = tuple(dict.fromkeys(("time_s", *required)))
+    return p, mapping, delimiter, fmt, req
+
+
+def plan_table(
+    path: str | os.PathLike[str],
+    *,
+    mapping: Mapping | str | os.PathLike[str] | None = None,
+    delimiter: str | None = None,
+    decimal: str | None = None,
+    encoding: str | None = None,
+    required: tuple[str, ...] = TWIN_REQUIRED,
+) -> CsvPlan | None:
+    """A raw log planned for reading in blocks (:func:`~fswlog.io.streaming.plan_csv`,
+    bounded memory), or None when it is to be read whole with :func:`read_table` (not a
+    CSV log, a small one, or one the streaming reader does not take). The arguments are
+    those of :func:`read_table`, checked the same way.
+
+    Raises
+    ------
+    InputError
+        As :func:`read_table` for bad arguments or a file that cannot be read.
+    """
+    p, mp, delimiter, fmt, req = _checked(path, mapping, delimiter, decimal, encoding,
+                                          required)
+    if fmt != "csv":
+        return None
+    return plan_csv(p, mapping=mp, delimiter=delimiter, decimal=decimal, encoding=encoding,
+                    required=req)
+
+
 def read_table(
     path: str | os.PathLike[str],
     *,
@@ -151,27 +209,8 @@ def read_table(
     ParameterError
         If *mapping* is a path to an invalid MAP file.
     """
-    p = check_name(path)
-    for name in required:
-        if name not in LOG_BY_NAME:
-            raise ValueError(f"required signal {name!r} is not a canonical log signal")
-    if delimiter is not None:
-        delimiter = normalize_delimiter(delimiter)
-    if delimiter is not None and delimiter not in DELIMITERS:
-        raise InputError(f"delimiter must be one of {', '.join(map(repr, DELIMITERS))}, "
-                         f"not {delimiter!r}", path=p)
-    if decimal is not None and decimal not in DECIMALS:
-        raise InputError(f"decimal must be '.' or ',', not {decimal!r}", path=p)
-    if encoding is not None and not is_codec(encoding):
-        raise InputError(f"unknown text encoding {encoding!r} (e.g. utf-8, cp1252, utf-16)",
-                         path=p)
-    if mapping is not None and not isinstance(mapping, Mapping):
-        mapping = load_mapping(mapping)
-    if os.path.isdir(p):
-        raise InputError("is a directory, not a data file", path=p)
-    fmt = detect_format(p)
-    check_file(p)
-    req = tuple(dict.fromkeys(("time_s", *required)))
+    p, mapping, delimiter, fmt, req = _checked(path, mapping, delimiter, decimal, encoding,
+                                               required)
     if fmt == "csv":
         return read_csv(p, mapping=mapping, delimiter=delimiter, decimal=decimal,
                         encoding=encoding, required=req, guess_time=guess_time)
@@ -190,6 +229,8 @@ def read_table(
 
 __all__ = [
     "read_table",
+    "plan_table",
+    "CsvPlan",
     "detect_format",
     "check_file",
     "RawTable",
