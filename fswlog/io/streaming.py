@@ -15,8 +15,8 @@ file, for ``fswlog ingest``.
 2. **rows** (:meth:`CsvPlan.blocks`): the file parsed again, batch by batch, as blocks of
    canonical rows (units converted, magnitudes folded) to write.
 
-Memory is bounded by pyarrow's block (:data:`~fswlog.io.delimited.CSV_BLOCK_BYTES`) and
-one block of rows, not by the file. A file the plan does not take (:func:`plan_csv` returns
+Memory is bounded by pyarrow's block (:data:`STREAM_BLOCK_BYTES`, with its read-ahead)
+and one block of rows, not by the file. A file the plan does not take (:func:`plan_csv` returns
 None) is read whole by :func:`~fswlog.io.delimited.read_csv`, which gives the same result
 or names the place of an error: a small file (:data:`STREAM_MIN_BYTES`), a file with an
 error (the whole-file reader names its line), quotes, blank lines, a text that is not
@@ -49,7 +49,6 @@ from ..signals import MAGNITUDE_SIGNALS, TWIN_REQUIRED
 from .cells import BadCell, extra_column, strings_to_float
 from .checks import StreamChecks
 from .delimited import (
-    CSV_BLOCK_BYTES,
     SNIFF_BYTES,
     Dialect,
     Preamble,
@@ -72,7 +71,12 @@ HEAD_BYTES = 4 << 20
 #: Bytes kept from the end of the file, for a last line cut short [bytes].
 TAIL_BYTES = 1 << 16
 #: Bytes read from the file at a time [bytes].
-READ_BYTES = 1 << 22
+READ_BYTES = 1 << 20
+#: pyarrow's CSV block size here [bytes]: its reader reads up to 32 blocks ahead of the
+#: batches taken, so the block bounds the memory (with 16 MiB blocks the read-ahead held
+#: up to 512 MiB: the whole file of a 1-hour log). A data line longer than this is read
+#: by the whole-file reader (its block is :data:`~fswlog.io.delimited.CSV_BLOCK_BYTES`).
+STREAM_BLOCK_BYTES = 1 << 20
 
 
 class _NotStreamable(Exception):
@@ -167,7 +171,7 @@ def _csv_options(names: list[str], types: dict[str, pa.DataType], dialect: Diale
     """The options of :func:`~fswlog.io.delimited.parse_body` without quoted line breaks,
     and with blank lines kept (a blank line is then a row of one field: an error, and
     the file is read whole)."""
-    return (pacsv.ReadOptions(column_names=names, block_size=CSV_BLOCK_BYTES),
+    return (pacsv.ReadOptions(column_names=names, block_size=STREAM_BLOCK_BYTES),
             pacsv.ParseOptions(delimiter=dialect.delimiter, newlines_in_values=False,
                                ignore_empty_lines=False),
             pacsv.ConvertOptions(column_types=types, null_values=[""],
@@ -356,17 +360,18 @@ def _canonical(name: str, raw: np.ndarray, r: Any, *, fold: bool) -> np.ndarray:
 def plan_csv(path: str, *, mapping: Mapping | None = None, delimiter: str | None = None,
              decimal: str | None = None, encoding: str | None = None,
              required: Sequence[str] = TWIN_REQUIRED,
-             min_bytes: int = STREAM_MIN_BYTES) -> CsvPlan | None:
+             min_bytes: int | None = None) -> CsvPlan | None:
     """Check a CSV log batch by batch (see the module) and plan its reading as blocks;
     None for a file to read whole with :func:`~fswlog.io.delimited.read_csv` (see the
     module for which). The warnings of the check are given only when a plan is returned
     (the whole-file reader gives its own). *path* is an existing file with a CSV ending
-    and the arguments are validated (:func:`fswlog.io.read_table`)."""
+    and the arguments are validated (:func:`fswlog.io.read_table`); *min_bytes* is the
+    smallest file streamed (default :data:`STREAM_MIN_BYTES`)."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
             plan = _plan(path, mapping, delimiter, decimal, encoding, tuple(required),
-                         min_bytes)
+                         STREAM_MIN_BYTES if min_bytes is None else min_bytes)
         except _NotStreamable:
             return None
     for w in caught:
@@ -441,6 +446,7 @@ def _plan_body(path: str, f: IO[bytes], src: IO[bytes], head: bytes, gz: bool, s
                 done = pos
         except (pa.ArrowInvalid, pa.ArrowNotImplementedError, _Reject) as err:
             raise _NotStreamable(f"parse: {err}") from err
+    pa.default_memory_pool().release_unused()  # Arrow's allocator keeps freed pages
     if scan.problem is not None:
         raise _NotStreamable(scan.problem)
     if stats.n_rows == 0:
@@ -567,4 +573,5 @@ def _finish(path: str, pre: Preamble, dialect: Dialect, res: Resolution, stats: 
         fold=frozenset(fold), extra_index={h: i for i, h in extras})
 
 
-__all__ = ["plan_csv", "CsvPlan", "Block", "STREAM_MIN_BYTES", "HEAD_BYTES", "TAIL_BYTES"]
+__all__ = ["plan_csv", "CsvPlan", "Block", "STREAM_MIN_BYTES", "STREAM_BLOCK_BYTES",
+           "HEAD_BYTES", "TAIL_BYTES", "READ_BYTES"]
