@@ -26,6 +26,39 @@ class BadCell(Exception):
         self.text = text
 
 
+def to_numpy(arr: pa.Array | pa.ChunkedArray) -> np.ndarray:
+    """*arr* as a numpy array, nulls NaN in a float64 column, without pandas (pyarrow's
+    ``to_numpy`` imports it: half a second at start-up). float64 and boolean arrays are
+    read from their buffers; other types go through ``to_numpy``."""
+    if isinstance(arr, pa.ChunkedArray):
+        arr = arr.combine_chunks()
+    n = len(arr)
+    if pa.types.is_float64(arr.type):
+        buf = arr.buffers()[1]
+        if n == 0 or buf is None:
+            return np.full(n, np.nan)
+        vals = np.frombuffer(buf, dtype=np.float64, count=n, offset=arr.offset * 8)
+        if arr.null_count:
+            vals = np.where(_bits(arr.buffers()[0], arr.offset, n), vals, np.nan)
+        return vals
+    if pa.types.is_boolean(arr.type) and arr.null_count == 0:
+        return _bits(arr.buffers()[1], arr.offset, n)
+    return arr.to_numpy(zero_copy_only=False)
+
+
+def valid_mask(arr: pa.Array) -> np.ndarray:
+    """True where *arr* holds a value (not null), as bools, without pandas."""
+    return _bits(arr.buffers()[0], arr.offset, len(arr))
+
+
+def _bits(buf: pa.Buffer | None, offset: int, n: int) -> np.ndarray:
+    """*n* bits of an Arrow bitmap from bit *offset* as bools (all True for no bitmap)."""
+    if buf is None:
+        return np.ones(n, dtype=bool)
+    bits = np.unpackbits(np.frombuffer(buf, dtype=np.uint8), bitorder="little")
+    return bits[offset:offset + n].astype(bool)
+
+
 def cell_text(text: str, limit: int = CELL_TEXT_LIMIT) -> str:
     """*text* quoted for an error message (``repr``), cut to *limit* characters + ``...``."""
     return repr(text if len(text) <= limit else text[:limit] + "...")
@@ -64,10 +97,10 @@ def strings_to_float(arr: pa.Array | pa.ChunkedArray, decimal: str = ".") -> tup
     arr = _strings(arr)
     s = pc.utf8_trim_whitespace(arr)
     empty = pc.fill_null(pc.equal(s, ""), True)
-    present = np.asarray(pc.invert(empty).to_numpy(zero_copy_only=False), dtype=bool)
+    present = np.asarray(to_numpy(pc.invert(empty)), dtype=bool)
     s = pc.if_else(empty, pa.scalar(None, pa.string()), s)
     if decimal == ",":
-        dots = pc.fill_null(pc.match_substring(s, "."), False).to_numpy(zero_copy_only=False)
+        dots = to_numpy(pc.fill_null(pc.match_substring(s, "."), False))
         if dots.any():
             i = int(np.argmax(dots))
             raise BadCell(i, str(arr[i].as_py()))
@@ -91,7 +124,7 @@ def strings_to_float(arr: pa.Array | pa.ChunkedArray, decimal: str = ".") -> tup
             else:
                 hi = mid
         raise BadCell(lo, str(arr[lo].as_py())) from None
-    out = np.asarray(values.to_numpy(zero_copy_only=False), dtype=np.float64)
+    out = np.asarray(to_numpy(values), dtype=np.float64)
     return (out if out.flags.writeable else out.copy()), present
 
 
@@ -106,4 +139,5 @@ def extra_column(arr: pa.Array | pa.ChunkedArray, decimal: str = ".") -> np.ndar
     return np.asarray(pc.fill_null(arr, "").to_numpy(zero_copy_only=False), dtype=object)
 
 
-__all__ = ["BadCell", "CELL_TEXT_LIMIT", "cell_text", "strings_to_float", "extra_column"]
+__all__ = ["BadCell", "CELL_TEXT_LIMIT", "cell_text", "to_numpy", "valid_mask", "strings_to_float",
+           "extra_column"]

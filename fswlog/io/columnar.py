@@ -36,7 +36,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from ..errors import InputError
-from .cells import BadCell, cell_text, extra_column, strings_to_float
+from .cells import BadCell, cell_text, extra_column, strings_to_float, to_numpy
 from .checks import check_time
 from .mapping import Mapping
 from .resolve import resolve_columns
@@ -86,8 +86,8 @@ def _arrow_numbers(col: pa.ChunkedArray, header: str, path: str) -> tuple[np.nda
             or pa.types.is_boolean(t)):
         raise InputError(f"column has type {t}; a number column is expected", path=path,
                          where=f"column {header!r}")
-    values = pc.cast(col, pa.float64(), safe=False).to_numpy()
-    present = np.asarray(pc.is_valid(col).to_numpy(), dtype=bool)
+    values = to_numpy(pc.cast(col, pa.float64(), safe=False))
+    present = np.asarray(to_numpy(pc.is_valid(col)), dtype=bool)
     return np.array(values, dtype=np.float64), present
 
 

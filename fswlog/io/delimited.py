@@ -45,7 +45,7 @@ from ..limits import decompression_limit
 from ..progress import task as progress_task
 from ..signals import LOG_BY_NAME, TWIN_REQUIRED
 from ..units import parse_header
-from .cells import BadCell, cell_text, extra_column, strings_to_float
+from .cells import BadCell, cell_text, extra_column, strings_to_float, to_numpy
 from .mapping import DELIMITERS, Mapping
 from .resolve import Resolution, resolve_columns
 from .table import RawTable, assemble
@@ -670,11 +670,11 @@ def number_columns(path: str, table: pa.Table, res: Resolution, as_string: set[i
                                  where=f"{lines.where(bad.index)}, column {r.header!r}"
                                  ) from None
         else:
-            values = col.to_numpy()
+            values = to_numpy(col)
             if col.null_count == 0:
                 present = np.ones(n_rows, dtype=bool)
             else:
-                present = np.asarray(pc.is_valid(col).to_numpy(), dtype=bool)
+                present = np.asarray(to_numpy(pc.is_valid(col)), dtype=bool)
             data[name] = (values, present)
     return data
 

@@ -46,7 +46,7 @@ from ..errors import InputError, warn
 from ..limits import decompression_limit
 from ..progress import task as progress_task
 from ..signals import MAGNITUDE_SIGNALS, TWIN_REQUIRED
-from .cells import BadCell, extra_column, strings_to_float
+from .cells import BadCell, extra_column, strings_to_float, to_numpy, valid_mask
 from .checks import StreamChecks
 from .delimited import (
     SNIFF_BYTES,
@@ -276,12 +276,11 @@ class CsvPlan:
         present: dict[str, np.ndarray] = {}
         for name, r in res.signals.items():
             col = batch.column(r.index)
-            raw = np.asarray(col.to_numpy(zero_copy_only=False), dtype=np.float64)
+            raw = to_numpy(col)
             y = _canonical(name, raw, r, fold=name in self.fold)
             cols[name] = y
             if name in self.sparse:
-                present[name] = np.asarray(col.is_valid().to_numpy(zero_copy_only=False),
-                                           dtype=bool)
+                present[name] = valid_mask(col)
         extra = {h: strings_to_float(batch.column(self.extra_index[h]),
                                      self.dialect.decimal)[0] for h in self.extra}
         text = {h: pc.fill_null(batch.column(self.extra_index[h]), "").to_pylist()
@@ -480,7 +479,7 @@ class _Stats:
         cols: dict[str, np.ndarray] = {}
         for name, r in self.res.signals.items():
             col = batch.column(r.index)
-            raw = np.asarray(col.to_numpy(zero_copy_only=False), dtype=np.float64)
+            raw = to_numpy(col)
             self.nulls[name] += col.null_count
             if name == "controller_active":
                 ok = ~np.isnan(raw)  # nulls are NaN too
