@@ -29,3 +29,21 @@ def test_numeric_extra_with_decimal_comma_and_nan(tmp_path):
     t = read_table(write(tmp_path, text), required=())
     assert t.extra["v [mm/min]"][0] == 1.5 and np.isnan(t.extra["v [mm/min]"][1])
     assert np.isnan(t.extra["n"][0]) and t.extra["n"][1] == 3.0
+
+
+def test_to_numpy_reads_float_and_bool_buffers_as_pyarrow_does():
+    import pyarrow as pa
+
+    from fswlog.io.cells import to_numpy, valid_mask
+
+    arr = pa.array([1.5, None, -0.0, float("inf"), None, 7.0])
+    for a in (arr, arr.slice(1, 4), pa.chunked_array([arr.slice(0, 2), arr.slice(2)])):
+        want = a.to_numpy(zero_copy_only=False) if not isinstance(a, pa.ChunkedArray) else \
+            a.combine_chunks().to_numpy(zero_copy_only=False)
+        got = to_numpy(a)
+        np.testing.assert_array_equal(got, want)
+        assert got.dtype == np.float64 and np.signbit(got).tolist() == np.signbit(want).tolist()
+    np.testing.assert_array_equal(valid_mask(arr.slice(1, 4)), [False, True, True, False])
+    flags = pa.array([True, False, True] * 5).slice(3)
+    np.testing.assert_array_equal(to_numpy(flags), flags.to_numpy(zero_copy_only=False))
+    assert to_numpy(pa.array([], pa.float64())).shape == (0,)

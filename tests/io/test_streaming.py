@@ -222,3 +222,18 @@ def test_blocks_hold_every_row_once(tmp_path, monkeypatch, small_blocks):
     np.testing.assert_array_equal(t, cols["time_s"])
     f = np.concatenate([b.signals["axial_force_n"] for b in blocks])
     np.testing.assert_array_equal(f, cols["axial_force_n"])
+
+
+def test_a_streamed_ingest_imports_no_pandas(tmp_path):
+    import subprocess
+    import sys
+
+    src = tmp_path / "w.csv"
+    write_canonical_csv(src, n=2000)
+    code = ("import sys\nfrom fswlog.io import streaming\nstreaming.STREAM_MIN_BYTES = 0\n"
+            "from fswlog.ingest import ingest\n"
+            f"r = ingest({str(src)!r}, {str(tmp_path / 'w.mcap')!r})\n"
+            "print(r.streamed, 'pandas' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=tmp_path)
+    assert out.stdout.split() == ["True", "False"]
