@@ -36,7 +36,15 @@ from numpy.typing import ArrayLike
 
 from .arrays import longest_run, run_containing
 from .errors import ParameterError, warn
-from .sampling import as_float, check_time, hysteresis, smooth_on_grid
+from .sampling import (
+    as_float,
+    binned_median,
+    check_time,
+    fill_nan,
+    hysteresis,
+    median_period,
+    moving_median,
+)
 
 #: Values of :attr:`Phases.method`, in the order they are tried.
 METHODS = ("welding_speed", "tool_position", "force_speed", "experiment", "whole_log")
@@ -162,20 +170,46 @@ def _logged(x: ArrayLike | None, n: int, name: str) -> np.ndarray | None:
     return a if np.isfinite(a).any() else None
 
 
+#: The signals phase detection reads, in the keyword order of :func:`detect_phases`.
+PHASE_SIGNALS = ("welding_speed_mm_min", "tool_position_mm", "axial_force_n",
+                 "spindle_speed_rpm")
+
+
+def grid_resolution(median_period_s: float, resolution_s: float) -> float:
+    """Bin width of the detection grid: ``resolution_s``, raised to the median sample
+    period (:func:`fswlog.sampling.smooth_on_grid`'s rule). [s]"""
+    dt = median_period_s
+    return max(resolution_s, dt) if math.isfinite(dt) else resolution_s
+
+
+@dataclass(frozen=True)
+class PhaseBins:
+    """What :func:`detect_phases` reads of a log: its first and last sample time [s],
+    the bin width [s] and, per signal of :data:`PHASE_SIGNALS` that has a finite
+    sample, its bin medians (:func:`fswlog.sampling.binned_median`; NaN for an empty
+    bin). :func:`detect_phases_binned` finds the phases from it, so a long log can be
+    reduced block by block (:class:`PhaseBinner`) without holding its columns."""
+
+    t_first: float
+    t_last: float
+    res: float
+    medians: dict[str, np.ndarray]
+
+
 class _Grid:
     """Signals on a common uniform grid of bin medians, smoothed."""
 
-    def __init__(self, t: np.ndarray, resolution_s: float, smooth_s: float) -> None:
-        self.t = t
-        self.resolution_s = resolution_s
+    def __init__(self, bins: PhaseBins, smooth_s: float) -> None:
+        self.bins = bins
         self.smooth_s = smooth_s
-        self.t_first = float(t[0])
-        self.t_last = float(t[-1])
-        self.res = resolution_s
+        self.t_first = bins.t_first
+        self.t_last = bins.t_last
+        self.res = bins.res
 
-    def smooth(self, x: np.ndarray) -> np.ndarray:
-        _, g, self.res = smooth_on_grid(self.t, x, self.resolution_s, self.smooth_s)
-        return g
+    def smooth(self, name: str) -> np.ndarray:
+        """Bin medians of *name*, NaN bins bridged, then the centred moving median."""
+        g = fill_nan(self.bins.medians[name])
+        return moving_median(g, int(round(self.smooth_s / self.res)))
 
     def time(self, i: int) -> float:
         """Left edge of bin *i* (bin count = right edge of the last), clipped to the log."""
@@ -201,10 +235,10 @@ def _motion_weld(
     return longest_run(hysteresis(speed, on_fraction * vmax, off_fraction * vmax))
 
 
-def _position_speed(grid: _Grid, position_mm: np.ndarray, smooth_s: float) -> np.ndarray:
+def _position_speed(grid: _Grid, smooth_s: float) -> np.ndarray:
     """|slope| of the smoothed tool position over ``smooth_s`` (centred difference), with
     the edges held. [mm/min]"""
-    pos = grid.smooth(position_mm)
+    pos = grid.smooth("tool_position_mm")
     h = max(1, int(round(0.5 * smooth_s / grid.res)))
     speed = np.full(pos.size, np.nan)
     if pos.size > 2 * h:
@@ -285,14 +319,14 @@ def _by_force(grid: _Grid, force: _Force, cfg: PhaseSettings) -> Phases | None:
     return Phases(plunge, dwell, weld, retract, "force_speed")
 
 
-def _by_experiment(t: np.ndarray, weld_start_s: float | None,
+def _by_experiment(t_first: float, t_last: float, weld_start_s: float | None,
                    weld_end_s: float | None) -> Phases | None:
     """Method ``experiment``: the experiment file's weld window (a missing end is the
     log's first / last sample); None if the file gives neither end."""
     if weld_start_s is None and weld_end_s is None:
         return None
-    a = float(t[0]) if weld_start_s is None else float(weld_start_s)
-    b = float(t[-1]) if weld_end_s is None else float(weld_end_s)
+    a = t_first if weld_start_s is None else float(weld_start_s)
+    b = t_last if weld_end_s is None else float(weld_end_s)
     if not (math.isfinite(a) and math.isfinite(b) and b > a):
         raise ParameterError(f"experiment weld window {a:g}–{b:g} s is empty or "
                              "not finite")
@@ -374,31 +408,155 @@ def detect_phases(
     t = check_time(time_s, min_len=2)
     n = t.size
     cfg = settings if settings is not None else PhaseSettings()
-    grid = _Grid(t, cfg.resolution_s, cfg.smooth_s)
-    v = _logged(welding_speed_mm_min, n, "welding_speed_mm_min")
-    x = _logged(tool_position_mm, n, "tool_position_mm")
-    f = _logged(axial_force_n, n, "axial_force_n")
-    s = _logged(spindle_speed_rpm, n, "spindle_speed_rpm")
+    res = grid_resolution(median_period(t), cfg.resolution_s)
+    medians: dict[str, np.ndarray] = {}
+    for name, x in zip(PHASE_SIGNALS, (welding_speed_mm_min, tool_position_mm,
+                                       axial_force_n, spindle_speed_rpm), strict=True):
+        a = _logged(x, n, name)
+        if a is not None:
+            medians[name] = binned_median(t, a, res)[1]
+    return detect_phases_binned(PhaseBins(float(t[0]), float(t[-1]), res, medians),
+                                weld_start_s=weld_start_s, weld_end_s=weld_end_s,
+                                settings=cfg)
 
+
+def detect_phases_binned(bins: PhaseBins, *, weld_start_s: float | None = None,
+                         weld_end_s: float | None = None,
+                         settings: PhaseSettings | None = None) -> Phases:
+    """:func:`detect_phases` from a log's bin medians (:class:`PhaseBins`, made by
+    :func:`detect_phases` itself or block by block by :class:`PhaseBinner`): the same
+    phases, to the last bit."""
+    cfg = settings if settings is not None else PhaseSettings()
+    grid = _Grid(bins, cfg.smooth_s)
+    have = bins.medians
     force = None
-    if f is not None:
-        fg = grid.smooth(f)
-        turning = (grid.smooth(s) >= cfg.spindle_on_rpm if s is not None
-                   else np.ones(fg.size, dtype=bool))
+    if "axial_force_n" in have:
+        fg = grid.smooth("axial_force_n")
+        turning = (grid.smooth("spindle_speed_rpm") >= cfg.spindle_on_rpm
+                   if "spindle_speed_rpm" in have else np.ones(fg.size, dtype=bool))
         force = _Force(fg, turning)
     found = None
-    if v is not None:
-        found = _by_motion(grid, "welding_speed", np.abs(grid.smooth(v)), force, cfg)
-    if found is None and x is not None:
-        found = _by_motion(grid, "tool_position", _position_speed(grid, x, cfg.smooth_s),
+    if "welding_speed_mm_min" in have:
+        found = _by_motion(grid, "welding_speed", np.abs(grid.smooth("welding_speed_mm_min")),
+                           force, cfg)
+    if found is None and "tool_position_mm" in have:
+        found = _by_motion(grid, "tool_position", _position_speed(grid, cfg.smooth_s),
                            force, cfg)
     if found is None and force is not None:
         found = _by_force(grid, force, cfg)
     if found is None:
-        found = _by_experiment(t, weld_start_s, weld_end_s)
+        found = _by_experiment(bins.t_first, bins.t_last, weld_start_s, weld_end_s)
     if found is None:
-        found = Phases(None, None, (float(t[0]), float(t[-1])), None, "whole_log")
+        found = Phases(None, None, (bins.t_first, bins.t_last), None, "whole_log")
     return found
 
 
-__all__ = ["METHODS", "Phases", "PhaseSettings", "detect_phases"]
+class PhaseBinner:
+    """:class:`PhaseBins` of a log fed block by block in time order (:meth:`feed`), in
+    memory that does not grow with the log: the bins of the detection grid are closed
+    as the blocks pass (a bin that runs on into the next block waits for it).
+
+    The bin width is ``settings.resolution_s``; :meth:`finish` returns None when the
+    log's median sample period is longer (then the grid is wider: bin the columns with
+    :func:`detect_phases`). The bin medians are those of
+    :func:`fswlog.sampling.binned_median`, bit for bit.
+    """
+
+    def __init__(self, settings: PhaseSettings | None = None) -> None:
+        self.cfg = settings if settings is not None else PhaseSettings()
+        self.res = self.cfg.resolution_s
+        self.t_first: float | None = None
+        self.t_last: float | None = None
+        self._carry_t = np.empty(0)
+        self._carry: dict[str, np.ndarray] = {}
+        self._idx: dict[str, list[np.ndarray]] = {}
+        self._med: dict[str, list[np.ndarray]] = {}
+        self._finite: set[str] = set()
+
+    def feed(self, time_s: np.ndarray, signals: dict[str, np.ndarray]) -> None:
+        """One block of rows: their times [s] (increasing, after the previous block's)
+        and the phase signals of :data:`PHASE_SIGNALS` the log has (every block the
+        same names)."""
+        t = np.asarray(time_s, dtype=float)
+        if t.size == 0:
+            return
+        if self.t_first is None:
+            self.t_first = float(t[0])
+            self._carry = {k: np.empty(0) for k in signals}
+        self.t_last = float(t[-1])
+        if self._carry_t.size:
+            t = np.concatenate((self._carry_t, t))
+            signals = {k: np.concatenate((self._carry[k], np.asarray(v, dtype=float)))
+                       for k, v in signals.items()}
+        self._close(t, signals, last=False)
+
+    def _close(self, t: np.ndarray, signals: dict[str, np.ndarray], *, last: bool) -> None:
+        assert self.t_first is not None
+        b = np.floor((t - self.t_first) / self.res + 1e-9).astype(np.int64)
+        # rows of the block's last bin may continue in the next block: carried
+        cut = t.size if last else int(np.searchsorted(b, b[-1], side="left"))
+        self._carry_t = t[cut:].copy()
+        lo_bin = int(b[0]) if cut else 0
+        nb = int(b[cut - 1]) - lo_bin + 1 if cut else 0
+        for name, x in signals.items():
+            x = np.asarray(x, dtype=float)
+            self._carry[name] = x[cut:].copy()
+            if not cut:
+                continue
+            idx, med = _bin_medians(b[:cut] - lo_bin, x[:cut], nb)
+            if idx.size:
+                self._finite.add(name)
+                self._idx.setdefault(name, []).append(idx + lo_bin)
+                self._med.setdefault(name, []).append(med)
+
+    def finish(self, median_period_s: float) -> PhaseBins | None:
+        """The bins, given the log's median sample period [s]
+        (:func:`fswlog.sampling.median_period`); None if no block was fed or the grid
+        would be wider than ``resolution_s``."""
+        if self.t_first is None or self.t_last is None:
+            return None
+        if grid_resolution(median_period_s, self.cfg.resolution_s) != self.res:
+            return None
+        if self._carry_t.size:
+            self._close(self._carry_t, self._carry, last=True)
+        nb = int(math.floor((self.t_last - self.t_first) / self.res + 1e-9)) + 1
+        medians: dict[str, np.ndarray] = {}
+        for name in self._carry:
+            if name not in self._finite:
+                continue
+            out = np.full(nb, np.nan)
+            out[np.concatenate(self._idx[name])] = np.concatenate(self._med[name])
+            medians[name] = out
+        return PhaseBins(self.t_first, self.t_last, self.res, medians)
+
+
+def _bin_medians(b: np.ndarray, x: np.ndarray, nb: int) -> tuple[np.ndarray, np.ndarray]:
+    """Bins ``0 ≤ b < nb`` (non-decreasing) that hold a finite sample of *x*, and the
+    median of those samples (the mean of the two middle ones for an even count), as
+    :func:`fswlog.sampling.binned_median` computes it."""
+    counts = np.bincount(b, minlength=nb)
+    k = int(counts[0])
+    if k and np.all(counts == k):
+        # equal bins: sort each row (NaN last), the middle of the finite ones
+        s = np.sort(x.reshape(nb, k), axis=1)
+        c = np.count_nonzero(np.isfinite(s), axis=1)
+        have = c > 0
+        rows = np.flatnonzero(have)
+        lo, hi = (c[have] - 1) // 2, c[have] // 2
+        return rows, 0.5 * (s[rows, lo] + s[rows, hi])
+    ok = np.isfinite(x)
+    b, v = b[ok], x[ok]
+    if not v.size:
+        return np.empty(0, dtype=np.int64), np.empty(0)
+    order = np.lexsort((v, b))
+    vs = v[order]
+    counts = np.bincount(b, minlength=nb)
+    starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
+    have = counts > 0
+    lo = starts[have] + (counts[have] - 1) // 2
+    hi = starts[have] + counts[have] // 2
+    return np.flatnonzero(have), 0.5 * (vs[lo] + vs[hi])
+
+
+__all__ = ["METHODS", "PHASE_SIGNALS", "Phases", "PhaseSettings", "PhaseBins", "PhaseBinner",
+           "grid_resolution", "detect_phases", "detect_phases_binned"]

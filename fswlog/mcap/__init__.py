@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from .chunks import ChunkHeader, chunk_data
 from .decode import FSWLOG_SCHEMAS, ChannelInfo
-from .reader import McapContents, ScanHooks, read, read_attachments, scan
+from .reader import McapContents, ScanHooks, read, read_attachments, read_chunks, scan
 from .records import (
     MAGIC,
     Opcode,
@@ -51,5 +51,6 @@ __all__ = [
     "parse",
     "read",
     "read_attachments",
+    "read_chunks",
     "scan",
 ]

@@ -59,6 +59,8 @@ class ChannelDecoder:
         self.sink: Callable[[str, Block], None] | None = None
         self.text_sink: Callable[[str, int, list[str]], None] | None = None
         self.drop: frozenset[str] | set[str] = frozenset()  # fields not to decode
+        #: the only fields to decode (``log_time_ns`` always is); None: every field
+        self.keep: frozenset[str] | set[str] | None = None
         self.capacity = 0  # message count from the summary: preallocate the columns
         self.arrays: dict[str, np.ndarray] | None = None
         self.filled = 0
@@ -110,6 +112,8 @@ class ChannelDecoder:
             return
         row: dict[str, np.ndarray] = {"log_time_ns": np.array([log_time], dtype=np.uint64)}
         for name in self.numbers:
+            if not self.wanted(name):
+                continue
             if name == "values":
                 row[name] = np.array([list(msg.values)], dtype=np.float64)
             elif msg.HasField(name):
@@ -152,12 +156,16 @@ class ChannelDecoder:
         self.arrays = None
         self.capacity = 0
 
+    def wanted(self, name: str) -> bool:
+        """True if field *name* is decoded (not dropped, and kept if a selection is set)."""
+        return name not in self.drop and (self.keep is None or name in self.keep)
+
     def make_block(self, rec: np.ndarray, layout: Layout) -> dict[str, np.ndarray]:
         """One run of fixed-layout records as float64 columns (thread-safe). The columns
         are strided views into the chunk buffer; whoever keeps them copies them."""
         block: dict[str, np.ndarray] = {"log_time_ns": rec["lt"]}
         for i, name in enumerate(layout.names):
-            if name in self.drop:
+            if not self.wanted(name):
                 continue
             if layout.kinds[i] == "f8":
                 block[name] = rec[f"v{i}"]

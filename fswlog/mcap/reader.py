@@ -88,6 +88,10 @@ class ScanHooks:
     def metadata(self, name: str, values: dict[str, str]) -> None:
         """A Metadata record; every block before it was delivered first."""
 
+    def chunk_record(self, offset: int) -> None:
+        """The byte offset of the Chunk record whose :meth:`chunk` and blocks come next
+        (for :func:`read_chunks`)."""
+
     def chunk(self, body: bytes | None, data: bytes) -> None:
         """A CRC-checked Chunk record (*body* after opcode and length; *data* its
         decompressed records), before its blocks; ``body=None`` for a Message record
@@ -105,10 +109,12 @@ class ScanHooks:
 
 
 def read(path: str | os.PathLike[str], *, topics: set[str] | None = None,
-         drop: dict[str, set[str]] | None = None) -> McapContents:
+         drop: dict[str, set[str]] | None = None,
+         fields: dict[str, set[str]] | None = None) -> McapContents:
     """Read an MCAP file: every fswlog channel into numpy columns, the metadata, the
     attachment list. *topics* limits the channels decoded; *drop* names fields per topic
-    not to decode (to save memory).
+    not to decode (to save memory); *fields* names, per topic, the only fields to decode
+    (``log_time_ns`` always is; a topic not named decodes every field).
 
     The records are walked linearly with chunk and data-section CRC validation. A file
     that ends early (truncated, no footer) keeps every complete chunk; the loss is
@@ -119,24 +125,75 @@ def read(path: str | os.PathLike[str], *, topics: set[str] | None = None,
     McapError
         Not an MCAP file, a CRC mismatch, a malformed record, an unknown compression.
     """
-    out = _with_file(path, lambda f, p: _Scan(f, p, topics, None, drop).run())
+    out = _with_file(path, lambda f, p: _Scan(f, p, topics, None, drop, fields).run())
     assert out is not None  # only hooks stop a scan
     return out
 
 
 def scan(path: str | os.PathLike[str], hooks: ScanHooks, *,
-         topics: set[str] | None = None) -> McapContents | None:
+         topics: set[str] | None = None,
+         fields: dict[str, set[str]] | None = None) -> McapContents | None:
     """Stream an MCAP file: like :func:`read`, but every decoded block goes to
     ``hooks.block`` in file order instead of being kept (constant memory), and the
     channels, metadata and chunks to the other :class:`ScanHooks` methods as they are
-    met. Returns the contents without columns, or None when the hooks stopped the scan.
+    met. *fields* selects the fields decoded per topic, as in :func:`read` (a block
+    then holds ``log_time_ns`` and those of them its messages have). Returns the
+    contents without columns, or None when the hooks stopped the scan.
 
     Raises
     ------
     McapError
         As :func:`read`.
     """
-    return _with_file(path, lambda f, p: _Scan(f, p, topics, hooks, None).run())
+    return _with_file(path, lambda f, p: _Scan(f, p, topics, hooks, None, fields).run())
+
+
+def read_chunks(path: str | os.PathLike[str], offsets: list[int],
+                channels: list[ChannelInfo], fields: dict[str, set[str]] | None = None,
+                ) -> list[list[tuple[str, Block]]]:
+    """Decode the Chunk records at *offsets* (as :meth:`ScanHooks.chunk_record` gave
+    them during a :func:`scan` of the same file): per offset, the blocks of the
+    *channels* (fswlog schemas) it holds, in order, as ``(topic, columns)`` with the
+    columns copied; *fields* selects fields per topic as in :func:`read`. Each chunk's
+    CRC is checked; nothing else of the file is read.
+
+    Raises
+    ------
+    McapError
+        An offset that is not a Chunk record, a CRC mismatch, an undecodable message.
+    """
+    p = os.fspath(path)
+    sel = fields or {}
+
+    def run(f: IO[bytes], _p: str) -> list[list[tuple[str, Block]]]:
+        size = os.fstat(f.fileno()).st_size
+        out: list[list[tuple[str, Block]]] = []
+        for off in offsets:
+            got: list[tuple[str, Block]] = []
+            decoders: dict[int, ChannelDecoder] = {}
+            for info in channels:
+                dec = ChannelDecoder(info)
+                if info.topic in sel:
+                    dec.keep = set(sel[info.topic])
+                dec.sink = lambda topic, cols, got=got: got.append(
+                    (topic, {k: np.array(v) for k, v in cols.items()}))
+                decoders[info.id] = dec
+            f.seek(off)
+            head = f.read(9)
+            if len(head) < 9 or head[0] != Opcode.CHUNK:
+                raise McapError("no Chunk record here", where=f"byte {off}")
+            (length,) = struct.unpack_from("<Q", head, 1)
+            body = f.read(length)
+            if len(body) != length:
+                raise McapError("the Chunk record runs past the end of the file",
+                                where=f"byte {off}")
+            _h, data = chunk_data(body, f"chunk at byte {off}", size)
+            items = decode_chunk_records(data, decoders, on_definition=lambda _o, _b: True)
+            apply_items(items or [], decoders, {}, lambda: False)
+            out.append(got)
+        return out
+
+    return _with_file(p, run)
 
 
 T = TypeVar("T")
@@ -196,9 +253,11 @@ class _Scan:
     being decoded on worker threads."""
 
     def __init__(self, f: IO[bytes], path: str, topics: set[str] | None,
-                 hooks: ScanHooks | None, drop: dict[str, set[str]] | None) -> None:
+                 hooks: ScanHooks | None, drop: dict[str, set[str]] | None,
+                 fields: dict[str, set[str]] | None = None) -> None:
         self.f, self.path, self.topics, self.hooks = f, path, topics, hooks
         self.drop = drop or {}
+        self.fields = fields or {}
         self.size = os.fstat(f.fileno()).st_size
         self.counts: dict[int, int] = {}
         self.schemas: dict[int, tuple[str, str]] = {}
@@ -221,7 +280,7 @@ class _Scan:
         self.loose = 0
         self.workers = max(1, min(4, os.cpu_count() or 1))
         self.pool: ThreadPoolExecutor | None = None
-        self.pending: deque[tuple[bytes, str, Future[_ChunkResult]]] = deque()
+        self.pending: deque[tuple[bytes, str, Future[_ChunkResult], int]] = deque()
         self.sync_mode = False  # a chunk defined channels: decode in order from then on
 
     def stopped(self) -> bool:
@@ -270,7 +329,7 @@ class _Scan:
                 return None
         finally:
             if self.pool is not None:
-                for _b, _w, fut in self.pending:
+                for _b, _w, fut, _o in self.pending:
                     fut.cancel()
                 self.pool.shutdown()
         return self.contents(end)
@@ -293,7 +352,7 @@ class _Scan:
             if op in (Opcode.SCHEMA, Opcode.CHANNEL):
                 self.definition(op, body)
             elif op == Opcode.CHUNK:
-                self.chunk(body, where)
+                self.chunk(body, where, rec.offset)
             elif op == Opcode.MESSAGE and not self.in_summary:
                 self.message(body)
             elif op == Opcode.METADATA:
@@ -385,28 +444,31 @@ class _Scan:
             if self.hooks is not None:
                 dec.sink, dec.text_sink = self.hooks.block, self.hooks.text
             dec.drop = set(self.drop.get(ch.topic, ()))
+            if ch.topic in self.fields:
+                dec.keep = set(self.fields[ch.topic])
             dec.capacity = int(self.counts.get(ch.id, 0))
             self.decoders[ch.id] = dec
         if self.hooks is not None:
             self.hooks.channel(info)
 
-    def chunk(self, body: bytes, where: str) -> None:
+    def chunk(self, body: bytes, where: str, offset: int) -> None:
         if self.pool is None or self.sync_mode:
             self.drain()
             if self.stopped():
                 return
             head, data = chunk_data(body, where, self.size)
-            self.apply_chunk(body, data, head.end_time_ns)
+            self.apply_chunk(body, data, head.end_time_ns, offset=offset)
         else:
             self.pending.append((body, where, self.pool.submit(
-                _chunk_job, body, where, self.size, self.decoders, self.skipped)))
+                _chunk_job, body, where, self.size, self.decoders, self.skipped), offset))
             while len(self.pending) > 2 * self.workers and not self.stopped():
                 self.finish_one()
 
     def apply_chunk(self, body: bytes, data: bytes, end_time: int,
-                    items: list[Item] | None = None) -> None:
+                    items: list[Item] | None = None, *, offset: int) -> None:
         """Deliver one decompressed chunk (decoding it here unless *items* are given)."""
         if self.hooks is not None:
+            self.hooks.chunk_record(offset)
             self.hooks.chunk(body, data)
             if self.stopped():
                 return
@@ -419,23 +481,23 @@ class _Scan:
         self.last_time = end_time if self.last_time is None else max(self.last_time, end_time)
 
     def finish_one(self) -> None:
-        body, _where, fut = self.pending.popleft()
+        body, _where, fut, offset = self.pending.popleft()
         t1, items, data = fut.result()
         if items is not None:
-            self.apply_chunk(body, data, t1, items)
+            self.apply_chunk(body, data, t1, items, offset=offset)
             return
         # schemas or channels inside: decode in order from here on
         self.sync_mode = True
-        self.apply_chunk(body, data, t1)
+        self.apply_chunk(body, data, t1, offset=offset)
         rest = list(self.pending)
         self.pending.clear()
-        for _b, _w, fu in rest:
+        for _b, _w, fu, _o in rest:
             fu.cancel()
-        for b, w, _fu in rest:
+        for b, w, _fu, o in rest:
             if self.stopped():
                 return
             head, d = chunk_data(b, w, self.size)
-            self.apply_chunk(b, d, head.end_time_ns)
+            self.apply_chunk(b, d, head.end_time_ns, offset=o)
 
     def drain(self) -> None:
         while self.pending and not self.stopped():

@@ -24,13 +24,14 @@ from .. import analysis, stats
 from .. import params as params_mod
 from ..analysis import ReplayInfo, ReplayPolicy, ensure_replay
 from ..arrays import runs
-from ..dataset import WeldLog, load
+from ..dataset import PARAM_RECORDS, WeldLog, load
 from ..errors import FswlogError, FswlogWarning, InputError, ParameterError
 from ..io.suffixes import folder_raw_stem, is_mcap
-from ..model.stability import LoopGain, replay_loop_gain
-from ..phases import Phases
+from ..model.stability import LoopGain, loop_gain_of, replay_loop_gain
+from ..phases import Phases, detect_phases_binned
 from ..plots import PlotSeries
 from ..replay import controller_mode, nominal_period
+from . import stream
 from .records import (
     KINDS,
     ControlInfo,
@@ -176,7 +177,11 @@ def _held_rows(replay: dict[str, np.ndarray], n: int) -> np.ndarray | None:
 
 
 def _experiment_id(log: WeldLog, path: str) -> str:
-    info = log.experiment.experiment if log.experiment is not None else None
+    return _experiment_id_of(log.experiment, path)
+
+
+def _experiment_id_of(exp: params_mod.Experiment | None, path: str) -> str:
+    info = exp.experiment if exp is not None else None
     if info is not None and info.id:
         return info.id
     name = os.path.basename(path)
@@ -372,6 +377,81 @@ def _file_rmspe(log: WeldLog, path: str, options: ReportOptions) -> FileReport:
                         observer=observer)
 
 
+def _rmspe_stream(path: str, options: ReportOptions) -> FileReport | None:
+    """``report rmspe`` of a replayed MCAP file in memory that does not grow with the
+    log: two scans that decode only what the report reads (:mod:`.stream`); the same
+    numbers, notes and warnings as :func:`_file_rmspe` on the whole file. None when the
+    file is not the plain case (:attr:`.stream.Survey.odd`): read it whole."""
+    s = stream.survey(path)
+    if s.odd is not None or s.bins is None:
+        return None
+    param_records = {k: v for k, v in s.metadata.items() if k in PARAM_RECORDS}
+    exp = (params_mod.from_metadata(param_records, path=path) if param_records
+           else params_mod.Experiment())
+    e = exp.experiment
+    for key in ("welding_speed_mm_min", "axial_force_n"):
+        if getattr(e, key) is None and key in s.signals:
+            return None  # the description's logged median needs the whole column
+    span = np.array([s.t_first, s.t_last])
+    found = detect_phases_binned(s.bins, weld_start_s=e.weld_start_s,
+                                 weld_end_s=e.weld_end_s)
+    window, wsrc = resolve_window(options.window, found, span, path=path)
+    j = stream.window_values(s, window)
+    if j is None:
+        return None
+    rec = s.metadata.get("replay", {})
+    rinfo = ReplayInfo("stored", rec.get("mode"), "T̂ from the stored replay")
+    keep = s.tc_rows >= 0
+    tc = Thermocouple(time_s=s.tc_time_s[keep], T_c=s.tc_c[keep], rows=s.tc_rows[keep],
+                      source="multi_rate", n_before_log=int((~keep).sum()))
+
+    def at(name: str) -> np.ndarray | None:
+        v = s.at_rows.get(name)
+        return None if v is None else np.isfinite(v[keep]) & (v[keep] != 0)
+
+    def info(key: str) -> tuple[float | None, str | None]:
+        val = getattr(e, key)
+        return (val, "experiment") if val is not None else (None, None)
+
+    speed, speed_src = info("welding_speed_mm_min")
+    force, force_src = info("axial_force_n")
+    desc = Description(alloy=e.alloy, joint_type=e.joint_type, simulated=e.simulated,
+                       welding_speed_mm_min=speed, welding_speed_source=speed_src,
+                       axial_force_n=force, axial_force_source=force_src,
+                       n_set_min_rpm=j.n_set_min_rpm, n_set_max_rpm=j.n_set_max_rpm)
+    period = (float(e.sample_period_s) if e.sample_period_s else s.median_step_s)
+    b = _Base(id=_experiment_id_of(exp, path), phases=found, window=window,
+              window_source=wsrc, info=desc, parameters=params_mod.flat(exp), notes=[],
+              sample_period_s=period)
+    flags = [f for f in (at(k) for k in _REPLAY_FLAGS) if f is not None]
+    excl: np.ndarray | None = None
+    if flags:
+        excl = np.zeros(tc.rows.size, dtype=bool)
+        for f in flags:
+            excl |= f
+    else:
+        b.notes.append("the replay has no input_held/step_skipped flags: no sample "
+                       "excluded for held inputs")
+    if tc.n_before_log:
+        b.notes.append(f"{tc.n_before_log} thermocouple sample(s) before the log's first "
+                       "row left out")
+    observer = None
+    if "torque_sensitivity_nm_per_k" in s.replay_fields:
+        T_s, _ = nominal_period(exp, s.first_times, path)
+        observer = loop_gain_of(exp, T_s, j.max_sensitivity_nm_per_k,
+                                "observer_saturated" in s.replay_fields and j.saturated)
+        if observer.warning:
+            b.notes.append(observer.warning)
+    T_hat_at = s.at_rows[stream.T_HAT][keep]
+    es = stats.error_statistics(
+        tc.time_s, T_hat_at, tc.T_c, window=b.window, exclude=excl,
+        kelvin=options.kelvin, ill_conditioned=at("soft_sensor_ill_conditioned"),
+        saturated=at("observer_saturated"))
+    thermo = thermocouple_dropouts(tc, b.window, (s.t_first, s.t_last))
+    return _file_report("rmspe", path, b, rinfo, thermo, None, error_stats=es,
+                        observer=observer)
+
+
 def _on_base_clock(log: WeldLog, tc: Thermocouple) -> np.ndarray:
     """T on the base clock at its native rows only, NaN elsewhere (no held values)."""
     out = np.full(log.n_rows, np.nan)
@@ -504,8 +584,9 @@ _REPLAY_ONLY_INPUTS = {"spindle_torque_nm", "axial_force_set_n"}
 
 def _load_for_report(path: str, options: ReportOptions) -> WeldLog:
     """Load only what the report reads: without overrides a stored replay is used, so
-    the replay's own inputs need not be decoded; a file without a replay is loaded
-    again in full (it is replayed on the fly)."""
+    the replay's own inputs need not be decoded; a file without a replay, or whose
+    replay lacks an output the report needs (``replay --outputs``), is loaded again in
+    full (it is replayed on the fly)."""
     if not is_mcap(path):
         return load(path, overrides=options.overrides, drop=_UNUSED_FIELDS,
                     mapping=options.mapping)
@@ -513,9 +594,11 @@ def _load_for_report(path: str, options: ReportOptions) -> WeldLog:
         return load(path, overrides=options.overrides, drop=_UNUSED_FIELDS)
     lean = {**_UNUSED_FIELDS, "/weld": set(_REPLAY_ONLY_INPUTS)}
     log = load(path, drop=lean)
-    if log.replay:
+    need = {_T_HAT} | ({"spindle_speed_set_replay_rpm", "controller_active_replay"}
+                       if options.kind == "control" else set())
+    if log.replay and need <= set(log.replay):
         return log
-    return load(path, drop=_UNUSED_FIELDS)
+    return load(path, drop=_UNUSED_FIELDS)  # replayed on the fly: its inputs are needed
 
 
 def report_file(source: Source | str, options: ReportOptions) -> FileReport | FileError | Skipped:
@@ -540,10 +623,16 @@ def report_file(source: Source | str, options: ReportOptions) -> FileReport | Fi
                 raise InputError("no such file or folder", path=path)
             if os.path.isdir(path):
                 raise InputError("is a folder", path=path)
-            log = _load_for_report(path, options)
-            if options.kind == "rmspe":
-                result: FileReport | FileError | Skipped = _file_rmspe(log, path, options)
+            lean = (_rmspe_stream(path, options) if options.kind == "rmspe"
+                    and is_mcap(path) and not options.overrides and not options.plot
+                    else None)
+            if lean is not None:
+                result: FileReport | FileError | Skipped = lean
+            elif options.kind == "rmspe":
+                log = _load_for_report(path, options)
+                result = _file_rmspe(log, path, options)
             else:
+                log = _load_for_report(path, options)
                 mode = controller_mode(log, log.experiment or params_mod.Experiment())
                 if options.kind == "control" and mode != "off" and options.mode:
                     mode = options.mode
