@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import click
 
-from fswlog.dataset import load
-from fswlog.export import export as run
+from fswlog.export import export_path
 
 from ._common import (
     add_option,
@@ -38,8 +37,8 @@ def export(file, output, hold, mapping, add, offsets, force):
     real-time system would have seen); the number of held rows is reported. A raw log
     is read as by ``fswlog ingest`` (--map, --add, --offset).
     """
-    log = load(file, mapping=mapping, add=add, offsets_s=parse_offsets(offsets))
-    held = run(log, output, force=force, hold=hold)
-    echo(f"wrote {output}: {log.n_rows} rows")
+    n_rows, held = export_path(file, output, force=force, hold=hold, mapping=mapping,
+                               add=add, offsets_s=parse_offsets(offsets))
+    echo(f"wrote {output}: {n_rows} rows")
     for name, n in held.items():
         echo(f"  {name}: {n} rows held (zero-order hold)")

@@ -154,3 +154,83 @@ def test_csv_unix_seconds_read_back_as_seconds_not_as_a_date_time_clock(tmp_path
     export(WeldLog(time_s=small, signals={"spindle_torque_nm": np.ones(3)}),
            tmp_path / "s.csv")
     assert (tmp_path / "s.csv").read_text().splitlines()[1] == "0,1"  # unchanged
+
+
+# --- an MCAP file exported block by block --------------------------------------------
+
+
+def _mcaps(tmp_path):
+    """MCAP files of several layouts: replayed (flags in /weld and /replay), a 10 Hz
+    thermocouple with gaps (multi-rate), unmapped number and text columns, Unix-second
+    times, a flag with other values."""
+    from fswlog.dataset import WeldLog, write_mcap
+    from fswlog.replay import write_replay
+
+    out = {}
+    log = _replayed(tmp_path)
+    from fswlog.replay import replay_log
+
+    log2, rr = replay_log(dataset.read_mcap(tmp_path / "w.mcap"), mode="off")
+    write_replay(log2, rr, str(tmp_path / "w.replay.mcap"))
+    out["replayed"] = tmp_path / "w.replay.mcap"
+    n = 3000
+    t = np.round(np.arange(n) * 0.001, 3)
+    tc_t = t[::100][np.r_[0:5, 9:30]]
+    multi = WeldLog(time_s=t, signals={"spindle_torque_nm": np.linspace(50, 60, n),
+                                       "controller_active": (t > 1.5).astype(float)},
+                    sparse={"temperature_c": (tc_t, 400 + tc_t),
+                            "axial_force_n": (t[5::250], np.arange(t[5::250].size) * 1.0)},
+                    extra={"Zeit": t * 2, "Kanal 7": np.sin(t)},
+                    extra_text={"Kommentar": [f"row {i}, \"q\"" for i in range(n)]},
+                    replay={"temperature_hat_replay_c": np.full(n, 400.0),
+                            "input_held": (t > 2.5).astype(float)},
+                    experiment=log.experiment)
+    with open(tmp_path / "multi.mcap", "wb") as f:
+        write_mcap(multi, f)
+    out["multi"] = tmp_path / "multi.mcap"
+    unix = WeldLog(time_s=1.7e9 + np.arange(40) * 0.5,
+                   signals={"spindle_torque_nm": np.ones(40),
+                            "controller_active": np.r_[np.zeros(20), np.full(20, 2.0)]})
+    with open(tmp_path / "unix.mcap", "wb") as f:
+        write_mcap(unix, f)
+    out["unix"] = tmp_path / "unix.mcap"
+    return out
+
+
+@pytest.mark.parametrize("hold", [True, False])
+@pytest.mark.parametrize("batch", [7, 131072])
+def test_streamed_export_is_the_whole_files_export(tmp_path, monkeypatch, hold, batch):
+    import pyarrow.parquet as pq
+
+    from fswlog import export as export_mod
+
+    monkeypatch.setattr(export_mod, "BATCH_ROWS", batch)
+    for name, path in _mcaps(tmp_path).items():
+        log = dataset.load(path)
+        for ext in ("csv", "parquet"):
+            whole, lean = tmp_path / f"{name}_w.{ext}", tmp_path / f"{name}_s.{ext}"
+            held = export(log, whole, hold=hold)
+            done = export_mod.export_mcap(path, lean, hold=hold)
+            assert done == (log.n_rows, held), name
+            if ext == "csv":
+                assert lean.read_bytes() == whole.read_bytes(), name
+            else:
+                a, b = pq.read_table(lean), pq.read_table(whole)
+                assert a.schema.equals(b.schema, check_metadata=True), name
+                assert a.equals(b), name
+
+
+def test_streamed_export_leaves_odd_files_to_the_whole_path(tmp_path):
+    from fswlog import export as export_mod
+
+    path = _mcaps(tmp_path)["replayed"]
+    raw = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(raw[: len(raw) // 2])
+    assert export_mod.export_mcap(cut, tmp_path / "o.csv") is None
+    assert not (tmp_path / "o.csv").exists()
+    from fswlog.errors import FswlogWarning
+
+    with pytest.warns(FswlogWarning, match="truncated"):  # read whole: what is left
+        n, _held = export_mod.export_path(cut, tmp_path / "o.csv")
+    assert n > 0 and (tmp_path / "o.csv").exists()
