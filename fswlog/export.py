@@ -492,7 +492,12 @@ def export_mcap(path: str | os.PathLike[str], output: str | os.PathLike[str], *,
                 state["writer"].write_table(_times_as_text(tbl) if state["text"] else tbl)
             else:
                 if "writer" not in state:
-                    state["writer"] = pq.ParquetWriter(f, schema, compression="zstd")
+                    # dictionary pages only for flags and text: trying them on each row
+                    # group of noisy floats costs several times the encoding
+                    state["writer"] = pq.ParquetWriter(
+                        f, schema, compression="zstd",
+                        use_dictionary=[fl.name for fl in fields
+                                        if fl.type != pa.float64()])
                 state["writer"].write_table(tbl, row_group_size=BATCH_ROWS)
 
         join = _Rows(topics, emit)

@@ -217,7 +217,10 @@ def test_streamed_export_is_the_whole_files_export(tmp_path, monkeypatch, hold, 
             else:
                 a, b = pq.read_table(lean), pq.read_table(whole)
                 assert a.schema.equals(b.schema, check_metadata=True), name
-                assert a.equals(b), name
+                for col in a.column_names:  # NaN-aware, chunking aside
+                    x = a.column(col).to_numpy(zero_copy_only=False)
+                    y = b.column(col).to_numpy(zero_copy_only=False)
+                    assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), (name, col)
 
 
 def test_streamed_export_leaves_odd_files_to_the_whole_path(tmp_path):
