@@ -221,6 +221,7 @@ def test_streamed_export_is_the_whole_files_export(tmp_path, monkeypatch, hold, 
                     x = a.column(col).to_numpy(zero_copy_only=False)
                     y = b.column(col).to_numpy(zero_copy_only=False)
                     assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), (name, col)
+                    assert a.column(col).is_null().equals(b.column(col).is_null()), col
 
 
 def test_streamed_export_leaves_odd_files_to_the_whole_path(tmp_path):
