@@ -6,12 +6,14 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
 
 from . import report as report_mod
 from . import view as view_mod
+from .dataset import WeldLog, load
 from .errors import FswlogError, InputError, OutputExistsError
 from .ingest import ingest
 from .io import load_mapping
@@ -64,25 +66,55 @@ def prepare_one(src: str, out_dir: str, *, overrides: tuple[str, ...] = (),
     return out
 
 
+#: The campaign's report: RMSPE of every weld, no window, no overrides (the stored replay).
+REPORT_OPTIONS = report_mod.ReportOptions("rmspe")
+
+_FileResult = report_mod.FileReport | report_mod.FileError | report_mod.Skipped
+
+
 @dataclass(frozen=True, slots=True)
 class _Weld:
-    """One weld's outcome of the first stage (from a worker): the replay file or the
-    error, and the weld prepared for the recording (with a view)."""
+    """One weld's outcome (from a worker): the replay file or the error, its report row
+    (:func:`fswlog.report.report_file`) and the weld prepared for the recording (with a
+    view)."""
 
     replay: str | None = None
     error: str | None = None
+    report: _FileResult | None = None
     prepared: view_mod.PreparedLog | None = None
+
+
+def _quiet_load(path: str) -> WeldLog | None:
+    """*path* loaded in full, or None if loading it warned (the warnings are repeated):
+    then the report reads the file itself, so that they become its notes as in a report
+    run."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        log = load(path)
+    for w in caught:
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return None if caught else log
 
 
 def _prepare_safe(src: str, *, out_dir: str, overrides: tuple[str, ...], force: bool,
                   view: bool, mapping: str | None = None) -> _Weld:
-    """:func:`prepare_one`, then (with *view*) :func:`fswlog.view.prepare_file` of the
-    replay, on the worker; fswlog's errors of the replay are returned, not raised."""
+    """:func:`prepare_one`, then on the same worker the weld's report row and (with
+    *view*) :func:`fswlog.view.prepare` for the recording, both from one load of the
+    replay file; fswlog's errors of the replay are returned, not raised."""
     try:
         out = prepare_one(src, out_dir, overrides=overrides, force=force, mapping=mapping)
     except FswlogError as err:
         return _Weld(error=str(err))
-    return _Weld(out, prepared=view_mod.prepare_file(out) if view else None)
+    if not view:  # the report alone reads only the columns it needs
+        return _Weld(out, report=report_mod.report_file(out, REPORT_OPTIONS))
+    try:
+        log = _quiet_load(out)
+    except FswlogError as err:  # as the report would say it
+        return _Weld(out, report=report_mod.FileError(
+            out, str(err) if err.path else f"{out}: {err}"))
+    row = report_mod.report_file(out, REPORT_OPTIONS, log=log)
+    return _Weld(out, report=row,
+                 prepared=view_mod.prepare(log if log is not None else load(out)))
 
 
 def _outcome_text(src: str, outcome: _Weld) -> str:
@@ -158,9 +190,13 @@ def _stages(sources: list[str], out_dir: str, overrides: tuple[str, ...], force:
         # worker, logged in input order); its name and blueprint come when it closes
         rec = stack.enter_context(view_mod.RrdStream(rrd, force=force)) if view else None
 
+        rows: list[_FileResult] = []
+
         def replayed(_src: str, outcome: _Weld) -> None:
             if outcome.replay is not None:
                 res.replayed.append(outcome.replay)
+                if outcome.report is not None:
+                    rows.append(outcome.report)
                 if rec is not None and outcome.prepared is not None:
                     rec.add(outcome.prepared)
             elif outcome.error is not None:
@@ -172,8 +208,9 @@ def _stages(sources: list[str], out_dir: str, overrides: tuple[str, ...], force:
                   name=_outcome_text, on_result=replayed)
         if not res.replayed:
             return res
-        say("report rmspe …")
-        rep = report_mod.rmspe(res.replayed, jobs=workers)
+        say("report rmspe …")  # every row was computed on the worker of its weld
+        rep = report_mod.assemble(report_mod.CampaignReport(kind="rmspe",
+                                                            options=REPORT_OPTIONS), rows)
         res.report = rep
         for fmt, name in zip(("json", "markdown", "csv"), REPORT_FILES, strict=True):
             path = os.path.join(out_dir, name)

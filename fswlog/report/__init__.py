@@ -27,6 +27,7 @@ from ..analysis import ReplayInfo
 from ..parallel import Progress
 from ..plots import PlotSeries
 from .collect import (
+    assemble,
     check_overrides,
     collect,
     collect_paths,
@@ -66,6 +67,7 @@ from .records import (
 from .tables import describe_file, format_rows, rows, to_dict
 
 __all__ = [
+    "assemble",
     "KINDS",
     "FORMATS",
     "DROPOUT_FACTOR",

@@ -221,19 +221,29 @@ def run(paths: Iterable[str | os.PathLike[str]], options: ReportOptions, *,
     results = map_files(partial(report_file, options=options), sources, jobs, progress,
                         name=lambda src, _r: src.path,
                         on_result=None if on_result is None else lambda _s, r: on_result(r))
+    return assemble(out, results)
+
+
+def assemble(report: CampaignReport,
+             results: Iterable[FileReport | FileError | Skipped]) -> CampaignReport:
+    """*report* (its kind and options set; collection errors and skipped files already
+    in it) with the per-file *results* of :func:`~fswlog.report.compute.report_file`, in
+    input order: files, skipped, errors, the variant labels and (rmspe) the campaign
+    summary. :func:`run` ends in it; a caller that reported its files itself (a
+    campaign, on the workers that replayed them) calls it too."""
     for r in results:
         if isinstance(r, FileReport):
-            out.files.append(r)
+            report.files.append(r)
         elif isinstance(r, Skipped):
-            out.skipped.append(r)
+            report.skipped.append(r)
         else:
-            out.errors.append(r)
-    out.notes += label_variants(out.files)
-    if options.kind == "rmspe" and out.files:
-        out.summary = stats.campaign_summary([f.error_stats for f in out.files
-                                              if f.error_stats is not None],
-                                             labels=[f.id for f in out.files])
-    return out
+            report.errors.append(r)
+    report.notes += label_variants(report.files)
+    if report.kind == "rmspe" and report.files:
+        report.summary = stats.campaign_summary([f.error_stats for f in report.files
+                                                 if f.error_stats is not None],
+                                                labels=[f.id for f in report.files])
+    return report
 
 
 def label_variants(files: Sequence[FileReport]) -> list[str]:

@@ -518,12 +518,17 @@ def _load_for_report(path: str, options: ReportOptions) -> WeldLog:
     return load(path, drop=_UNUSED_FIELDS)
 
 
-def report_file(source: Source | str, options: ReportOptions) -> FileReport | FileError | Skipped:
+def report_file(source: Source | str, options: ReportOptions, *,
+                log: WeldLog | None = None) -> FileReport | FileError | Skipped:
     """Report one file: load it (with ``options.overrides``), replay it if needed, and
     evaluate it. A file that cannot be reported comes back as a :class:`FileError` (no
     fswlog error escapes, except :class:`~fswlog.errors.ParameterError` for an unknown
     ``options.kind``). Warnings become notes of the result. Top-level and with
     picklable arguments and results, for a process pool.
+
+    *log*: the file as :func:`fswlog.dataset.load` read it in full (no overrides, and it
+    warned nothing), used instead of reading it again — a campaign reports each weld from
+    the log it has in memory for the recording; the result is the same.
     """
     src = source if isinstance(source, Source) else Source(os.fspath(source))
     path = src.path
@@ -540,7 +545,8 @@ def report_file(source: Source | str, options: ReportOptions) -> FileReport | Fi
                 raise InputError("no such file or folder", path=path)
             if os.path.isdir(path):
                 raise InputError("is a folder", path=path)
-            log = _load_for_report(path, options)
+            if log is None or options.overrides:
+                log = _load_for_report(path, options)
             if options.kind == "rmspe":
                 result: FileReport | FileError | Skipped = _file_rmspe(log, path, options)
             else:

@@ -1,13 +1,15 @@
 """How much of a long weld goes into a recording: the main signals at full rate, the rest
 reduced, everything on request.
 
+In **every** weld a step series (set points, flags: drawn as a staircase) keeps the
+samples where its value changes, its first and its last one: drawn as a staircase, that is
+the same line, and the ``sample`` timeline finds the same value in force at every row.
+
 A **short** weld (at most :data:`SHORT_ROWS` base-clock rows: 10 minutes at 1 kHz) keeps
-every sample of every entity. In a longer one, by default,
+every sample of every other entity. In a longer one, by default,
 
 - the main signals (:data:`MAIN_LEAVES`: T, T̂, T̂ − T, n, M_s, M̂_s, F_z, and their
   ``--compare`` variants) keep every sample;
-- a step series (set points, flags) keeps the samples where its value changes and its
-  last one: drawn as a staircase, that is the same line;
 - every other series becomes a min/max envelope: per bin of rows, the sample with the
   smallest and the one with the largest value (at their own times and rows), about
   :data:`ENVELOPE_BINS` bins per series.
@@ -156,31 +158,45 @@ def _take(s: Series, idx: np.ndarray) -> Series:
     return dataclasses.replace(s, time_s=s.time_s[idx], rows=s.rows[idx], values=s.values[idx])
 
 
+def _window_rows(s: Series, idx: np.ndarray, window: tuple[float, float] | None) -> np.ndarray:
+    """*idx* with every sample of *s* inside *window* added."""
+    if window is None:
+        return idx
+    lo, hi = window
+    return np.union1d(idx, np.flatnonzero((s.time_s >= lo) & (s.time_s <= hi)))
+
+
 def reduce(series: Sequence[Series], n_rows: int,
            detail: Detail = Detail()) -> tuple[tuple[Series, ...], tuple[str, ...]]:
-    """*series* as recorded under *detail*, and one note per kind of reduction (empty
-    when every sample is kept): a short log (≤ :data:`SHORT_ROWS` rows) or
-    ``detail.everything`` keeps everything; else see the module text."""
-    if detail.everything or n_rows <= SHORT_ROWS:
+    """*series* as recorded under *detail*, and one note per kind of reduction of a long
+    log (empty for a short one: nothing drawn is left out, see :func:`steps_note`):
+    ``detail.everything`` keeps everything; a step series keeps its changes (every log);
+    a long log (> :data:`SHORT_ROWS` rows) also reduces the rest, see the module text."""
+    if detail.everything:
         return tuple(series), ()
+    long = n_rows > SHORT_ROWS
     out: list[Series] = []
     steps: list[str] = []
     envelopes: list[str] = []
     for s in series:
-        if _main(s) or s.leaf in detail.signals or len(s.values) <= 2 * ENVELOPE_BINS:
+        if s.leaf in detail.signals:
             out.append(s)
             continue
-        idx = (change_indices(s.values) if s.step
-               else envelope_indices(s.values, ENVELOPE_BINS))
-        if detail.window is not None:
-            lo, hi = detail.window
-            inside = np.flatnonzero((s.time_s >= lo) & (s.time_s <= hi))
-            idx = np.union1d(idx, inside)
+        if s.step:
+            idx = change_indices(s.values)
+        elif long and not _main(s) and len(s.values) > 2 * ENVELOPE_BINS:
+            idx = envelope_indices(s.values, ENVELOPE_BINS)
+        else:
+            out.append(s)
+            continue
+        idx = _window_rows(s, idx, detail.window)
         if len(idx) == len(s.values):
             out.append(s)
             continue
         (steps if s.step else envelopes).append(s.leaf)
         out.append(_take(s, idx))
+    if not long:
+        return tuple(out), ()
     notes = []
     where = (f" (every sample inside {detail.window[0]:g}–{detail.window[1]:g} s)"
              if detail.window is not None else "")
@@ -195,3 +211,15 @@ def reduce(series: Sequence[Series], n_rows: int,
                      "signals only; get the rest at full rate with --signals NAME[,NAME], "
                      "--window START:END or --all")
     return tuple(out), tuple(notes)
+
+
+def steps_note(series: Sequence[Series], kept: Sequence[Series]) -> str | None:
+    """The ``info`` note of a short log whose step series :func:`reduce` recorded at their
+    changes (None if none was shortened): nothing drawn is left out, ``--all`` records
+    every sample."""
+    shortened = [s.leaf for s, k in zip(series, kept, strict=True)
+                 if s.step and len(k.values) < len(s.values)]
+    if not shortened:
+        return None
+    return ("step series recorded at their changes, first and last sample (the staircase "
+            "drawn is the same; every sample with --all): " + ", ".join(shortened))

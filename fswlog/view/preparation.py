@@ -28,7 +28,7 @@ from ..errors import FswlogError, FswlogWarning, warn
 from ..phases import Phases
 from ..signals import LOG_SIGNALS, REPLAY_SIGNALS, Signal
 from .compare import CompareSpec, Variant, variants
-from .detail import DEFAULT_DETAIL, Detail, reduce
+from .detail import DEFAULT_DETAIL, Detail, reduce, steps_note
 from .documents import info_markdown, parameters_markdown
 from .paths import TEMPERATURE_ERROR, TEMPERATURE_SET_PARAM, entity_leaf, experiment_root
 from .records import Event, PreparedLog, ReplaySource, Series
@@ -73,16 +73,25 @@ def _thermocouple(log: WeldLog) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 def _replay_series(log: WeldLog, replay: dict[str, np.ndarray], variant: Variant | None,
-                   variant_index: int) -> list[Series]:
-    """The replay outputs of *replay* on the base clock, and T̂ − T at the thermocouple
-    samples inside the log."""
-    rows = np.arange(log.n_rows, dtype=np.int64)
+                   variant_index: int, rows: np.ndarray) -> list[Series]:
+    """The replay outputs of *replay* on the base clock (*rows*: ``arange(n_rows)``, shared
+    with the log's series), and T̂ − T at the thermocouple samples inside the log."""
     out = []
+    clocks: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # one (time, rows) per length
+
+    def clock(n: int) -> tuple[np.ndarray, np.ndarray]:
+        # the same array objects for every series of one length: pickled once
+        if n not in clocks:
+            clocks[n] = ((log.time_s, rows) if n == log.n_rows
+                         else (log.time_s[:n], rows[:n]))
+        return clocks[n]
+
     for s in REPLAY_SIGNALS[1:]:
         if s.name in replay:
             v = np.asarray(replay[s.name], dtype=np.float64)
             n = min(len(v), log.n_rows)
-            out.append(_series_of(s, log.time_s[:n], rows[:n], v[:n], variant, variant_index,
+            t_n, rows_n = clock(n)
+            out.append(_series_of(s, t_n, rows_n, v[:n], variant, variant_index,
                                   replayed=True))
     tc = _thermocouple(log)
     if tc is not None and "temperature_hat_replay_c" in replay:
@@ -232,17 +241,17 @@ def prepare(log: WeldLog, *, overrides: Sequence[str] = (), compare: CompareSpec
                                  np.full(log.n_rows, float(exp.controller.T_set_c)),
                                  name="T_set ([controller] T_set_c)"))
     if replay:
-        series += _replay_series(log, replay, None, 0)
+        series += _replay_series(log, replay, None, 0, rows)
     for i, var in enumerate(compared):
         vexp = params_mod.with_overrides(exp, [var.assignment])
         vlog = dataclasses.replace(log, experiment=vexp, replay=None)
         vrep, _src, _m, vnotes = _obtain_replay(vlog, recompute=True, mode=mode or rmode,
                                                 engine=engine, explicit=True)
         notes += [f"{var.assignment}: {n}" for n in vnotes]
-        series += [s for s in _replay_series(log, vrep or {}, var, i)
+        series += [s for s in _replay_series(log, vrep or {}, var, i, rows)
                    if PANEL_BY_KEY[s.panel].place == "main"]
     kept, reduced = reduce(series, log.n_rows, detail)
-    notes += reduced
+    notes += reduced or [n for n in (steps_note(series, kept),) if n]
     phases = _detect_phases(log) if log.n_rows >= 2 else None
     return PreparedLog(
         root=root, title=title, path=log.path, n_rows=log.n_rows, series=kept,

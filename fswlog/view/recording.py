@@ -14,6 +14,7 @@ from collections.abc import Iterable, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pyarrow as pa
 
 from ..dataset import WeldLog
 from ..errors import InputError
@@ -56,7 +57,71 @@ def recording_name(prepared: Sequence[PreparedLog]) -> str:
 SEND_ROWS = 1 << 18
 
 
-def _send_series(rec: rr.RecordingStream, root: str, s: Series) -> None:
+def _nanoseconds(time_s: np.ndarray) -> np.ndarray:
+    """``round(time_s · 1e9)`` as ``timedelta64[ns]``: the ``weld_time`` column."""
+    return np.round(time_s * 1e9).astype(np.int64).astype("timedelta64[ns]")
+
+
+class _Index:
+    """One ``send_columns`` index (the ``TimeColumnLike`` protocol of Rerun) over an Arrow
+    array made once: the slices of a series share it (zero-copy)."""
+
+    def __init__(self, timeline: str, times: pa.Array) -> None:
+        self.timeline, self.times = timeline, times
+
+    def timeline_name(self) -> str:
+        return self.timeline
+
+    def as_arrow_array(self) -> pa.Array:
+        return self.times
+
+
+class _Scalars:
+    """``rr.Scalars.columns(scalars=values)`` (one scalar per row, the same Arrow
+    ``list<double>`` column) without its per-call partition arrays: the offsets are one
+    shared ``0, 1, 2 …`` array and the values are not copied."""
+
+    def __init__(self, offsets: pa.Array, values: np.ndarray) -> None:
+        import rerun as rr
+
+        self.descriptor = rr.Scalars.descriptor_scalars()
+        self.column = pa.ListArray.from_arrays(offsets.slice(0, len(values) + 1),
+                                               pa.array(values, pa.float64()))
+
+    def component_descriptor(self) -> object:
+        return self.descriptor
+
+    def as_arrow_array(self) -> pa.Array:
+        return self.column
+
+
+class _Clocks:
+    """The Arrow columns of each time and row array (``weld_time`` nanoseconds, ``sample``
+    rows), made once: the series of one clock share their arrays
+    (:mod:`~fswlog.view.preparation`), so every one of them reuses the columns."""
+
+    def __init__(self) -> None:
+        self._made: dict[tuple[str, int], tuple[np.ndarray, pa.Array]] = {}
+        self.offsets = pa.array(np.arange(SEND_ROWS + 1, dtype=np.int32))
+
+    def _column(self, kind: str, a: np.ndarray) -> pa.Array:
+        hit = self._made.get((kind, id(a)))
+        if hit is None or hit[0] is not a:  # (the array kept: its id stays unique)
+            col = (pa.array(_nanoseconds(a), pa.duration("ns")) if kind == "ns"
+                   else pa.array(a, pa.int64()))
+            hit = (a, col)
+            self._made[(kind, id(a))] = hit
+        return hit[1]
+
+    def ns(self, time_s: np.ndarray) -> pa.Array:
+        return self._column("ns", time_s)
+
+    def rows(self, rows: np.ndarray) -> pa.Array:
+        return self._column("rows", rows)
+
+
+def _send_series(rec: rr.RecordingStream, root: str, s: Series,
+                 clocks: _Clocks | None = None) -> None:
     """Send *s* under */root* with ``send_columns``, in slices of :data:`SEND_ROWS`
     samples (samples before the log's first row go on ``weld_time`` only), and its
     style."""
@@ -65,20 +130,21 @@ def _send_series(rec: rr.RecordingStream, root: str, s: Series) -> None:
     path = f"/{root}/{s.leaf}"
     if not len(s.values):
         return
+    clocks = clocks or _Clocks()
     inside = s.rows >= 0
-    before = np.flatnonzero(~inside)
-    if len(before):  # samples before the log's first row have no row: weld_time only
-        ns = np.round(s.time_s[before] * 1e9).astype(np.int64).astype("timedelta64[ns]")
-        rec.send_columns(path, indexes=[rr.TimeColumn(TIME_TIMELINE, duration=ns)],
-                         columns=rr.Scalars.columns(scalars=s.values[before]))
-    rows = np.flatnonzero(inside) if len(before) else None
-    n = len(s.values) if rows is None else len(rows)
-    for lo in range(0, n, SEND_ROWS):
-        sel = slice(lo, lo + SEND_ROWS) if rows is None else rows[lo:lo + SEND_ROWS]
-        ns = np.round(s.time_s[sel] * 1e9).astype(np.int64).astype("timedelta64[ns]")
-        rec.send_columns(path, indexes=[rr.TimeColumn(TIME_TIMELINE, duration=ns),
-                                        rr.TimeColumn(SAMPLE_TIMELINE, sequence=s.rows[sel])],
-                         columns=rr.Scalars.columns(scalars=s.values[sel]))
+    if not inside.all():  # samples before the log's first row have no row: weld_time only
+        t, r, v = s.time_s[~inside], s.rows[~inside], s.values[~inside]
+        rec.send_columns(path, indexes=[_Index(TIME_TIMELINE, clocks.ns(t))],
+                         columns=[_Scalars(clocks.offsets, v)])
+        t, r, v = s.time_s[inside], s.rows[inside], s.values[inside]
+    else:
+        t, r, v = s.time_s, s.rows, s.values
+    ns, rows = clocks.ns(t), clocks.rows(r)
+    for lo in range(0, len(v), SEND_ROWS):
+        n = min(SEND_ROWS, len(v) - lo)
+        rec.send_columns(path, indexes=[_Index(TIME_TIMELINE, ns.slice(lo, n)),
+                                        _Index(SAMPLE_TIMELINE, rows.slice(lo, n))],
+                         columns=[_Scalars(clocks.offsets, v[lo:lo + n])])
     style: rr.SeriesPoints | rr.SeriesLines
     if s.kind == "points":
         style = rr.SeriesPoints(names=[s.name], colors=[s.colour], markers=["circle"],
@@ -95,8 +161,9 @@ def log_prepared(rec: rr.RecordingStream, p: PreparedLog, bar: Task | None = Non
     the samples sent."""
     import rerun as rr
 
+    clocks = _Clocks()
     for s in p.series:
-        _send_series(rec, p.root, s)
+        _send_series(rec, p.root, s, clocks)
         if bar is not None:
             bar.update(len(s.values))
     if p.events:

@@ -99,6 +99,14 @@ def same(a, b) -> bool:
     return bool(np.array_equal(np.asarray(a, float), np.asarray(b, float), equal_nan=True))
 
 
+def staircase(rows, values, n_rows: int) -> np.ndarray:
+    """A step series recorded at its changes, held forward over rows 0 … n_rows − 1 (what
+    the viewer draws with ``StepAfter`` and finds in force at each ``sample``)."""
+    rows = np.asarray(rows)
+    assert rows[0] == 0 and rows[-1] == n_rows - 1 and np.all(np.diff(rows) > 0)
+    return np.asarray(values, float)[np.searchsorted(rows, np.arange(n_rows), "right") - 1]
+
+
 def hand_log() -> WeldLog:
     """50 rows at 10 ms, a thermocouple with one sample before the log and a NaN, a
     stored twin replay; experiment ``hand``."""

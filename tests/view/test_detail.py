@@ -42,10 +42,26 @@ def test_envelope_keeps_each_bins_min_and_max():
     assert detail.envelope_indices(v[:5], bins=10).tolist() == [0, 1, 2, 3, 4]
 
 
-def test_short_log_keeps_every_sample():
-    s = [series("controller/sigma_hat", "l1_sigma_hat_rpm", np.arange(100.0))]
+def test_short_log_keeps_every_sample_and_the_staircase_of_a_step_series():
+    flag = series("soft_sensor/input_held", "input_held",
+                  np.r_[np.zeros(40), np.ones(30), np.full(20, np.nan), np.zeros(10)], step=True)
+    s = [series("controller/sigma_hat", "l1_sigma_hat_rpm", np.arange(100.0)), flag]
     kept, notes = detail.reduce(s, detail.SHORT_ROWS, detail.Detail())
     assert kept[0] is s[0] and notes == ()
+    assert kept[1].rows.tolist() == [0, 40, 70, 90, 99]  # changes, first and last
+    held = kept[1].values[np.searchsorted(kept[1].rows, np.arange(100), "right") - 1]
+    assert np.array_equal(held, flag.values, equal_nan=True)  # the same line drawn
+    note = detail.steps_note(s, kept)
+    assert note is not None and "soft_sensor/input_held" in note and "--all" in note
+    assert detail.steps_note(s, s) is None
+    # every sample on request: --all, or the signal named
+    kept, _ = detail.reduce(s, detail.SHORT_ROWS, detail.Detail(everything=True))
+    assert kept[1] is flag
+    kept, _ = detail.reduce(s, detail.SHORT_ROWS,
+                            detail.Detail(signals=detail.parse_signals(["input_held"])))
+    assert kept[1] is flag
+    kept, _ = detail.reduce(s, detail.SHORT_ROWS, detail.Detail(window=(0.05, 0.06)))
+    assert kept[1].rows.tolist() == [0, 40, *range(50, 61), 70, 90, 99]
 
 
 def test_long_log_main_full_steps_changes_rest_envelope(monkeypatch):

@@ -17,6 +17,7 @@ from tests.view.helpers import (
     hand_log,
     same,
     scalars,
+    staircase,
     static_components,
     views,
 )
@@ -46,7 +47,9 @@ def test_set_point_override_replays_the_controller():
     by = {s.leaf: s for s in p.series}
     assert np.all(by["temperature/set"].values == 500.0)
     ref, _ = replay_log(load(CANONICAL, overrides=["controller.T_set_c=500"]))
-    assert same(by["speed/replay_set"].values, ref.replay["spindle_speed_set_replay_rpm"])
+    n_set = by["speed/replay_set"]  # a step series: recorded at its changes
+    assert same(staircase(n_set.rows, n_set.values, log.n_rows),
+                ref.replay["spindle_speed_set_replay_rpm"])
     assert log.replay is None  # the caller's log is untouched
 
 def test_overrides_recompute_a_stored_replay(files):

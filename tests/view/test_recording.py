@@ -16,6 +16,7 @@ from fswlog import view
 from fswlog.dataset import load
 from fswlog.ingest import ingest
 from fswlog.signals import LOG_SIGNALS, REPLAY_SIGNALS
+from fswlog.view.styles import style_of
 from tests.view.helpers import (
     CANONICAL,
     FORCE_PLATEAU_WARNING,
@@ -23,6 +24,7 @@ from tests.view.helpers import (
     ns,
     same,
     scalars,
+    staircase,
     static_components,
 )
 
@@ -34,7 +36,12 @@ def test_every_signal_sample_for_sample(saved):
     rows = np.arange(log.n_rows)
     for s in LOG_SIGNALS[1:]:
         path = view.entity_path("exp01", s)
-        if s.name in log.signals:
+        if s.name in log.signals and style_of(s).step:  # at its changes: the same staircase
+            e = got[path]
+            assert same(staircase(e["sample"], e["values"], log.n_rows),
+                        log.signals[s.name]), s.name
+            assert np.array_equal(e["weld_time"], ns(log.time_s[e["sample"]]))
+        elif s.name in log.signals:
             e = got[path]
             assert same(e["values"], log.signals[s.name]), s.name
             assert np.array_equal(e["sample"], rows)
@@ -47,14 +54,18 @@ def test_every_signal_sample_for_sample(saved):
             assert np.array_equal(e["weld_time"], ns(t))
             assert np.array_equal(e["sample"], np.searchsorted(log.time_s, t, "right") - 1)
         elif s.name == "temperature_set_c":  # not logged: [controller] T_set_c, constant
-            assert np.all(got[path]["values"] == 500.0)
-            assert np.array_equal(got[path]["sample"], rows)
+            assert np.all(got[path]["values"] == 500.0)  # a step series: first and last row
+            assert got[path]["sample"].tolist() == [0, log.n_rows - 1]
         else:
             assert path not in got
     for s in REPLAY_SIGNALS[1:]:
         e = got[view.entity_path("exp01", s)]
-        assert same(e["values"], log.replay[s.name]), s.name
-        assert np.array_equal(e["sample"], rows)
+        if style_of(s).step:
+            assert same(staircase(e["sample"], e["values"], log.n_rows),
+                        log.replay[s.name]), s.name
+        else:
+            assert same(e["values"], log.replay[s.name]), s.name
+            assert np.array_equal(e["sample"], rows)
 
 def test_temperature_error_at_the_thermocouple_samples(saved):
     log, got = saved["log"], scalars(saved["rrd"])
