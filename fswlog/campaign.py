@@ -123,16 +123,23 @@ def _outcome_text(src: str, outcome: _Weld) -> str:
 
 
 def warm_up() -> None:
-    """Load the compiled replay kernel (from numba's cache) in this process, so worker
-    processes forked from it start with it (see :class:`fswlog.parallel.LocalWorkers`)."""
+    """Load in this process what every weld needs, so worker processes forked from it
+    start with it instead of each loading it again (see
+    :class:`fswlog.parallel.LocalWorkers`): the compiled replay kernel (from numba's
+    cache), the MCAP schema's protobuf descriptors, and pyarrow's numpy conversion of a
+    parsed column (which imports pandas on its first use)."""
     import numpy as np
+    import pyarrow as pa
 
     from .engine import ReplayInputs
     from .engine import run as run_engine
     from .params import Experiment
+    from .schema import file_descriptor_set
 
     z = np.zeros(2)
     run_engine(ReplayInputs(z, z, z), Experiment(), 1e-3)
+    file_descriptor_set()
+    pa.chunked_array([pa.array([0.0])]).to_numpy()
 
 
 def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bool = False,

@@ -99,11 +99,15 @@ def experiment_layout(p: PreparedLog) -> rrb.Container:
     return rrb.Horizontal(main, right, column_shares=[3, 1], name=p.title)
 
 
-def blueprint(prepared: Sequence[PreparedLog]) -> rrb.Blueprint:
-    """The default blueprint: one experiment's layout, or a tab per experiment."""
+def blueprint(prepared: Sequence[PreparedLog],
+              layouts: Sequence[rrb.Container] | None = None) -> rrb.Blueprint:
+    """The default blueprint: one experiment's layout, or a tab per experiment.
+    *layouts*: the :func:`experiment_layout` of each of *prepared*, if already made (a
+    stream makes each as its weld arrives)."""
     import rerun.blueprint as rrb
 
-    layouts = [experiment_layout(p) for p in prepared]
+    layouts = (list(layouts) if layouts is not None
+               else [experiment_layout(p) for p in prepared])
     root = layouts[0] if len(layouts) == 1 else rrb.Tabs(*layouts, active_tab=0,
                                                          name="Campaign")
     return rrb.Blueprint(root, rrb.TimePanel(timeline=TIME_TIMELINE, state="expanded"),

@@ -27,7 +27,7 @@ from ..parallel import Jobs, map_files
 from ..progress import task as progress_task
 from .compare import variants
 from .detail import DEFAULT_DETAIL, Detail
-from .layout import blueprint
+from .layout import blueprint, experiment_layout
 from .paths import APPLICATION_ID
 from .preparation import prepare_file
 from .recording import log_prepared, record, recording_name, unique_root
@@ -35,6 +35,7 @@ from .records import PreparedLog
 
 if TYPE_CHECKING:  # pragma: no cover
     import rerun as rr
+    import rerun.blueprint as rrb
 
 #: ``progress(done, total, name)``, called as each file is prepared.
 Progress = Callable[[int, int, str], None]
@@ -93,6 +94,7 @@ class RrdStream:
         self._roots: set[str] = set()
         #: the welds added, with the roots they were logged under
         self.prepared: list[PreparedLog] = []
+        self._layouts: list[rrb.Container] = []  # each weld's, made as it arrives
 
     def add(self, p: PreparedLog) -> PreparedLog:
         """Log *p*; returns it with the root it was logged under."""
@@ -107,6 +109,7 @@ class RrdStream:
         with progress_task(f"sending /{p.root} to Rerun", sum(len(s.values) for s in p.series),
                            unit="sample") as bar:
             log_prepared(self._rec, p, bar)
+        self._layouts.append(experiment_layout(p))  # now, not all at the end
         self.prepared.append(p)
         return p
 
@@ -114,8 +117,8 @@ class RrdStream:
         if self._rec is None:
             return
         self._rec.send_recording_name(recording_name(self.prepared))
-        self._rec.send_blueprint(blueprint(self.prepared), make_active=True,
-                                 make_default=True)
+        self._rec.send_blueprint(blueprint(self.prepared, self._layouts),
+                                 make_active=True, make_default=True)
         self._rec.flush()
         self._rec.disconnect()
         if not os.path.exists(self._tmp):
