@@ -125,3 +125,21 @@ def test_the_campaign_recording_holds_what_view_save_writes(welds, tmp_path, job
         assert {n: got[0][key][n] for n in cols} == cols, key
     assert got[1] == want[1]
     assert not [p for p in os.listdir(out) if p.startswith(".")]  # no temporary left
+
+
+@pytest.mark.filterwarnings("ignore::fswlog.errors.FswlogWarning")  # short welds' phases
+def test_report_rows_from_the_workers_log_equal_a_report_run(welds, tmp_path):
+    """With the recording, each weld's report row is computed on its worker from the log
+    loaded for the recording; without it, from the report's own (lean) read; both give
+    the bytes of a separate ``report rmspe`` run over the replay files."""
+    from fswlog import report
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    res = campaign.run(str(welds), str(a), jobs=1)
+    assert res.ok and campaign.run(str(welds), str(b), view=False, jobs=2).ok
+    rep = report.rmspe(res.replayed)
+    for fmt, name in zip(("json", "markdown", "csv"), campaign.REPORT_FILES, strict=True):
+        text = report.format_rows(rep, fmt)
+        want = (text if text.endswith("\n") else text + "\n").encode()
+        assert (a / name).read_bytes() == want, name
+        assert (b / name).read_bytes().replace(str(b).encode(), str(a).encode()) == want
