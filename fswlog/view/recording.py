@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Iterable, Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 import pyarrow as pa
@@ -95,6 +95,12 @@ class _Scalars:
         return self.column
 
 
+def _scalars(offsets: pa.Array, values: np.ndarray) -> list[rr.ComponentColumn]:
+    """The ``columns`` argument of ``send_columns`` for *values* (duck-typed: Rerun calls
+    only ``component_descriptor`` and ``as_arrow_array``)."""
+    return cast("list[rr.ComponentColumn]", [_Scalars(offsets, values)])
+
+
 class _Clocks:
     """The Arrow columns of each time and row array (``weld_time`` nanoseconds, ``sample``
     rows), made once: the series of one clock share their arrays
@@ -135,7 +141,7 @@ def _send_series(rec: rr.RecordingStream, root: str, s: Series,
     if not inside.all():  # samples before the log's first row have no row: weld_time only
         t, r, v = s.time_s[~inside], s.rows[~inside], s.values[~inside]
         rec.send_columns(path, indexes=[_Index(TIME_TIMELINE, clocks.ns(t))],
-                         columns=[_Scalars(clocks.offsets, v)])
+                         columns=_scalars(clocks.offsets, v))
         t, r, v = s.time_s[inside], s.rows[inside], s.values[inside]
     else:
         t, r, v = s.time_s, s.rows, s.values
@@ -144,7 +150,7 @@ def _send_series(rec: rr.RecordingStream, root: str, s: Series,
         n = min(SEND_ROWS, len(v) - lo)
         rec.send_columns(path, indexes=[_Index(TIME_TIMELINE, ns.slice(lo, n)),
                                         _Index(SAMPLE_TIMELINE, rows.slice(lo, n))],
-                         columns=[_Scalars(clocks.offsets, v[lo:lo + n])])
+                         columns=_scalars(clocks.offsets, v[lo:lo + n]))
     style: rr.SeriesPoints | rr.SeriesLines
     if s.kind == "points":
         style = rr.SeriesPoints(names=[s.name], colors=[s.colour], markers=["circle"],

@@ -171,3 +171,52 @@ def test_a_long_series_goes_in_slices_sample_for_sample(monkeypatch, tmp_path):
             assert same(a[ent][col], b[ent][col]), (ent, col)
     tc = b["/hand/temperature/measured"]
     assert tc["sample"][0] == -1  # the sample before the log: weld_time only
+
+
+def test_series_columns_are_the_chunks_rerun_makes_itself(tmp_path):
+    """The Arrow columns made once per clock give the chunks of ``rr.Scalars.columns`` and
+    ``rr.TimeColumn``: the same column types and values, slice by slice."""
+    from fswlog.view import recording
+    from fswlog.view.records import Series
+
+    n = recording.SEND_ROWS + 5  # two slices
+    t = np.arange(n) * 1e-3
+    v = np.sin(t)
+    v[7] = np.nan
+    s = Series(leaf="torque/measured", signal="spindle_torque_nm", time_s=t,
+               rows=np.arange(n), values=v, panel="torque", name="M", colour=(0, 0, 0))
+    ours, theirs = tmp_path / "ours.rrd", tmp_path / "theirs.rrd"
+    rec = rr.RecordingStream("t")
+    rec.save(ours)
+    recording._send_series(rec, "w", s)
+    rec.flush()
+    rec.disconnect()
+    rec = rr.RecordingStream("t")
+    rec.save(theirs)
+    for lo in range(0, n, recording.SEND_ROWS):
+        sl = slice(lo, lo + recording.SEND_ROWS)
+        ns_ = np.round(t[sl] * 1e9).astype(np.int64).astype("timedelta64[ns]")
+        rec.send_columns("/w/torque/measured", indexes=[
+            rr.TimeColumn("weld_time", duration=ns_), rr.TimeColumn("sample", sequence=s.rows[sl])],
+            columns=rr.Scalars.columns(scalars=v[sl]))
+    rec.flush()
+    rec.disconnect()
+
+    def batches(path):
+        out = []
+        for ch in RrdReader(str(path)).stream().to_chunks():
+            b = ch.to_record_batch()
+            if not ch.is_static and "Scalars:scalars" in b.schema.names:
+                col = b.column("Scalars:scalars")
+                out.append((col.type, b.column("weld_time").type, b.column("sample").type,
+                            np.asarray(col.value_lengths()), np.asarray(col.flatten()),
+                            np.asarray(b.column("weld_time").cast("int64")),
+                            np.asarray(b.column("sample"))))
+        return out
+
+    got, want = batches(ours), batches(theirs)
+    assert len(got) == len(want) == 2
+    for g, w in zip(got, want, strict=True):
+        assert g[:3] == w[:3]
+        assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(g[3:], w[3:],
+                                                                         strict=True))
