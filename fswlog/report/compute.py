@@ -601,12 +601,17 @@ def _load_for_report(path: str, options: ReportOptions) -> WeldLog:
     return load(path, drop=_UNUSED_FIELDS)  # replayed on the fly: its inputs are needed
 
 
-def report_file(source: Source | str, options: ReportOptions) -> FileReport | FileError | Skipped:
+def report_file(source: Source | str, options: ReportOptions, *,
+                log: WeldLog | None = None) -> FileReport | FileError | Skipped:
     """Report one file: load it (with ``options.overrides``), replay it if needed, and
     evaluate it. A file that cannot be reported comes back as a :class:`FileError` (no
     fswlog error escapes, except :class:`~fswlog.errors.ParameterError` for an unknown
     ``options.kind``). Warnings become notes of the result. Top-level and with
     picklable arguments and results, for a process pool.
+
+    *log*: the file as :func:`fswlog.dataset.load` read it in full (no overrides, and it
+    warned nothing), used instead of reading it again — a campaign reports each weld from
+    the log it has in memory for the recording; the result is the same.
     """
     src = source if isinstance(source, Source) else Source(os.fspath(source))
     path = src.path
@@ -623,16 +628,20 @@ def report_file(source: Source | str, options: ReportOptions) -> FileReport | Fi
                 raise InputError("no such file or folder", path=path)
             if os.path.isdir(path):
                 raise InputError("is a folder", path=path)
-            lean = (_rmspe_stream(path, options) if options.kind == "rmspe"
+            if options.overrides:
+                log = None  # a weld handed over in memory is replayed with the defaults
+            lean = (_rmspe_stream(path, options) if log is None and options.kind == "rmspe"
                     and is_mcap(path) and not options.overrides and not options.plot
                     else None)
             if lean is not None:
                 result: FileReport | FileError | Skipped = lean
             elif options.kind == "rmspe":
-                log = _load_for_report(path, options)
+                if log is None:
+                    log = _load_for_report(path, options)
                 result = _file_rmspe(log, path, options)
             else:
-                log = _load_for_report(path, options)
+                if log is None:
+                    log = _load_for_report(path, options)
                 mode = controller_mode(log, log.experiment or params_mod.Experiment())
                 if options.kind == "control" and mode != "off" and options.mode:
                     mode = options.mode

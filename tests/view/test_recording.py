@@ -16,6 +16,7 @@ from fswlog import view
 from fswlog.dataset import load
 from fswlog.ingest import ingest
 from fswlog.signals import LOG_SIGNALS, REPLAY_SIGNALS
+from fswlog.view.styles import style_of
 from tests.view.helpers import (
     CANONICAL,
     FORCE_PLATEAU_WARNING,
@@ -23,6 +24,7 @@ from tests.view.helpers import (
     ns,
     same,
     scalars,
+    staircase,
     static_components,
 )
 
@@ -34,7 +36,12 @@ def test_every_signal_sample_for_sample(saved):
     rows = np.arange(log.n_rows)
     for s in LOG_SIGNALS[1:]:
         path = view.entity_path("exp01", s)
-        if s.name in log.signals:
+        if s.name in log.signals and style_of(s).step:  # at its changes: the same staircase
+            e = got[path]
+            assert same(staircase(e["sample"], e["values"], log.n_rows),
+                        log.signals[s.name]), s.name
+            assert np.array_equal(e["weld_time"], ns(log.time_s[e["sample"]]))
+        elif s.name in log.signals:
             e = got[path]
             assert same(e["values"], log.signals[s.name]), s.name
             assert np.array_equal(e["sample"], rows)
@@ -47,14 +54,18 @@ def test_every_signal_sample_for_sample(saved):
             assert np.array_equal(e["weld_time"], ns(t))
             assert np.array_equal(e["sample"], np.searchsorted(log.time_s, t, "right") - 1)
         elif s.name == "temperature_set_c":  # not logged: [controller] T_set_c, constant
-            assert np.all(got[path]["values"] == 500.0)
-            assert np.array_equal(got[path]["sample"], rows)
+            assert np.all(got[path]["values"] == 500.0)  # a step series: first and last row
+            assert got[path]["sample"].tolist() == [0, log.n_rows - 1]
         else:
             assert path not in got
     for s in REPLAY_SIGNALS[1:]:
         e = got[view.entity_path("exp01", s)]
-        assert same(e["values"], log.replay[s.name]), s.name
-        assert np.array_equal(e["sample"], rows)
+        if style_of(s).step:
+            assert same(staircase(e["sample"], e["values"], log.n_rows),
+                        log.replay[s.name]), s.name
+        else:
+            assert same(e["values"], log.replay[s.name]), s.name
+            assert np.array_equal(e["sample"], rows)
 
 def test_temperature_error_at_the_thermocouple_samples(saved):
     log, got = saved["log"], scalars(saved["rrd"])
@@ -160,3 +171,52 @@ def test_a_long_series_goes_in_slices_sample_for_sample(monkeypatch, tmp_path):
             assert same(a[ent][col], b[ent][col]), (ent, col)
     tc = b["/hand/temperature/measured"]
     assert tc["sample"][0] == -1  # the sample before the log: weld_time only
+
+
+def test_series_columns_are_the_chunks_rerun_makes_itself(tmp_path):
+    """The Arrow columns made once per clock give the chunks of ``rr.Scalars.columns`` and
+    ``rr.TimeColumn``: the same column types and values, slice by slice."""
+    from fswlog.view import recording
+    from fswlog.view.records import Series
+
+    n = recording.SEND_ROWS + 5  # two slices
+    t = np.arange(n) * 1e-3
+    v = np.sin(t)
+    v[7] = np.nan
+    s = Series(leaf="torque/measured", signal="spindle_torque_nm", time_s=t,
+               rows=np.arange(n), values=v, panel="torque", name="M", colour=(0, 0, 0))
+    ours, theirs = tmp_path / "ours.rrd", tmp_path / "theirs.rrd"
+    rec = rr.RecordingStream("t")
+    rec.save(ours)
+    recording._send_series(rec, "w", s)
+    rec.flush()
+    rec.disconnect()
+    rec = rr.RecordingStream("t")
+    rec.save(theirs)
+    for lo in range(0, n, recording.SEND_ROWS):
+        sl = slice(lo, lo + recording.SEND_ROWS)
+        ns_ = np.round(t[sl] * 1e9).astype(np.int64).astype("timedelta64[ns]")
+        rec.send_columns("/w/torque/measured", indexes=[
+            rr.TimeColumn("weld_time", duration=ns_), rr.TimeColumn("sample", sequence=s.rows[sl])],
+            columns=rr.Scalars.columns(scalars=v[sl]))
+    rec.flush()
+    rec.disconnect()
+
+    def batches(path):
+        out = []
+        for ch in RrdReader(str(path)).stream().to_chunks():
+            b = ch.to_record_batch()
+            if not ch.is_static and "Scalars:scalars" in b.schema.names:
+                col = b.column("Scalars:scalars")
+                out.append((col.type, b.column("weld_time").type, b.column("sample").type,
+                            np.asarray(col.value_lengths()), np.asarray(col.flatten()),
+                            np.asarray(b.column("weld_time").cast("int64")),
+                            np.asarray(b.column("sample"))))
+        return out
+
+    got, want = batches(ours), batches(theirs)
+    assert len(got) == len(want) == 2
+    for g, w in zip(got, want, strict=True):
+        assert g[:3] == w[:3]
+        assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(g[3:], w[3:],
+                                                                         strict=True))
