@@ -140,9 +140,10 @@ PERIOD_ESTIMATE_ROWS = 65536
 MIN_PERIOD_S = 1e-9
 
 #: Rows per block of the streaming replay (the blocks the reader delivers are gathered to
-#: at least this many rows; fewer, larger blocks only cost copies). The first block is at
-#: least :data:`PERIOD_ESTIMATE_ROWS` rows, so the period estimate sees the same rows as
-#: the in-memory replay's.
+#: at least this many rows; fewer, larger blocks only cost copies). Without
+#: ``[experiment] sample_period_s`` the first block is at least
+#: :data:`PERIOD_ESTIMATE_ROWS` rows, so the period estimate sees the same rows as the
+#: in-memory replay's.
 STREAM_BLOCK_ROWS = 16384
 
 #: How a replay output is written (:class:`fswlog.mcap.Writer` options): no message
@@ -667,6 +668,7 @@ class _ReplayStream(ScanHooks):
         self.writer: Writer | None = None
         self.replay_names: list[str] = []
         self.replay_channel = 0
+        self.period_known: bool | None = None  # the experiment gives sample_period_s
 
     # --- the scan's hooks -------------------------------------------------------------
 
@@ -721,9 +723,19 @@ class _ReplayStream(ScanHooks):
                 return
             self.buf.append(columns)
             self.rows += len(columns["log_time_ns"])
-            if self.rows >= (self.block_rows if self.started is not None
-                             else max(self.block_rows, PERIOD_ESTIMATE_ROWS)):
+            if self.rows >= self.first_block_rows():
                 self.process()
+
+    def first_block_rows(self) -> int:
+        """Rows to gather before replaying: *block_rows*; for the first block at least
+        :data:`PERIOD_ESTIMATE_ROWS` when the sample period is estimated from the
+        timestamps (the in-memory replay's estimate sees that many rows)."""
+        if self.started is not None:
+            return self.block_rows
+        if self.period_known is None:
+            self.period_known = bool(self.experiment().experiment.sample_period_s)
+        return self.block_rows if self.period_known else max(self.block_rows,
+                                                             PERIOD_ESTIMATE_ROWS)
 
     # --- replaying ----------------------------------------------------------------------
 

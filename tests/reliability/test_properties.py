@@ -51,7 +51,7 @@ from fswlog.errors import FswlogError, FswlogWarning
 from fswlog.io import read_table
 from fswlog.model import spindle, torque
 from fswlog.params import ALLOY_TABLE, Experiment, ExperimentInfo, Material, Tool, Twin
-from fswlog.signals import LOG_SIGNALS, MAGNITUDE_SIGNALS
+from fswlog.signals import LOG_SIGNALS, MAGNITUDE_SIGNALS, MAIN_REPLAY_OUTPUTS
 from tests.reliability.builders import cli, csv_text, weld_columns
 
 RAW = Path(__file__).resolve().parent.parent / "data" / "raw"
@@ -541,9 +541,9 @@ def test_streaming_replay_in_any_blocks_equals_one_pass(work, closed_loop, block
         out = work / f"s{block_rows}.mcap"
         replay.stream_replay(str(closed_loop), str(out), block_rows=block_rows)
         got = dataset.read_mcap(out)
-    assert got.replay.keys() == mem_log.replay.keys()
-    for k, v in mem_log.replay.items():
-        assert same_bits(got.replay[k], v), k
+    assert sorted(got.replay) == sorted(MAIN_REPLAY_OUTPUTS)  # fswlog replay's default
+    for k, v in got.replay.items():
+        assert same_bits(v, mem_log.replay[k]), k
     out.unlink()
 
 
