@@ -27,6 +27,7 @@ import dataclasses
 import hashlib
 import json
 import os
+from collections.abc import Mapping as MappingABC
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import IO, TYPE_CHECKING, Any
@@ -572,7 +573,7 @@ class LogWriter:
     def write_block(self, time_s: np.ndarray, signals: dict[str, np.ndarray], *,
                     sparse: dict[str, tuple[np.ndarray, np.ndarray]] | None = None,
                     extra: np.ndarray | None = None,
-                    extra_text: dict[str, Sequence[str]] | None = None,
+                    extra_text: MappingABC[str, Sequence[str]] | None = None,
                     replay: dict[str, np.ndarray] | None = None) -> None:
         """Write one block of rows: *time_s* [s] and the dense *signals* of each row, the
         multi-rate samples (times [s], values) of the block per signal in *sparse*, the

@@ -133,8 +133,9 @@ def ingest(raw_path: str, output: str, *, meta: str | None = None, mapping: str 
     dig: tuple[str, int] | None
     with ThreadPoolExecutor(1) as pool:  # hash the source while it is parsed
         digest = pool.submit(file_digest, raw_path)
-        plan = None if add else plan_table(raw_path, mapping=mp, delimiter=delimiter,
-                                           decimal=decimal, encoding=encoding)
+        plan = None if add else plan_table(
+            raw_path, mapping=mp, delimiter=delimiter, decimal=decimal, encoding=encoding,
+            spill_dir=os.path.dirname(os.path.abspath(output)))
         if plan is None:
             raw, added = read_raw(raw_path, mapping=mp, add=add, offsets_s=offsets_s,
                                   delimiter=delimiter, decimal=decimal, encoding=encoding)

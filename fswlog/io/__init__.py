@@ -37,8 +37,8 @@ from .mapping import (
     normalize_delimiter,
 )
 from .resolve import Resolution, Resolved, resolve_columns
-from .suffixes import RAW_SUFFIXES, raw_format
 from .streaming import CsvPlan, plan_csv
+from .suffixes import RAW_SUFFIXES, raw_format
 from .table import RawTable, assemble
 
 
@@ -148,11 +148,13 @@ def plan_table(
     decimal: str | None = None,
     encoding: str | None = None,
     required: tuple[str, ...] = TWIN_REQUIRED,
+    spill_dir: str | None = None,
 ) -> CsvPlan | None:
     """A raw log planned for reading in blocks (:func:`~fswlog.io.streaming.plan_csv`,
     bounded memory), or None when it is to be read whole with :func:`read_table` (not a
     CSV log, a small one, or one the streaming reader does not take). The arguments are
-    those of :func:`read_table`, checked the same way.
+    those of :func:`read_table`, checked the same way; *spill_dir* is where pass 1 keeps
+    its parsed copy (an anonymous file; default: the system's temporary folder).
 
     Raises
     ------
@@ -164,7 +166,7 @@ def plan_table(
     if fmt != "csv":
         return None
     return plan_csv(p, mapping=mp, delimiter=delimiter, decimal=decimal, encoding=encoding,
-                    required=req)
+                    required=req, spill_dir=spill_dir)
 
 
 def read_table(

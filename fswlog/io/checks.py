@@ -285,11 +285,13 @@ class StreamChecks:
         self.path, self.res = path, res
         self.n_rows = 0
         self.t_first = self.t_last = 0.0
-        self.kn = {name: [0, 0] for name in ("axial_force_n", "axial_force_set_n")
+        self.kn: dict[str, list[int]] = {
+            name: [0, 0] for name in ("axial_force_n", "axial_force_set_n")
                    if name in res.signals and res.signals[name].conversion.scale == 1.0}
         self.speed = _Finite()
-        self.zeros = {name: _ZeroRuns() for name in ("spindle_speed_rpm", "axial_force_n")
-                      if name in res.signals}
+        self.zeros: dict[str, _ZeroRuns] = {
+            name: _ZeroRuns() for name in ("spindle_speed_rpm", "axial_force_n")
+            if name in res.signals}
         self.tc = _Finite() if "temperature_c" in res.signals else None
         self.periods: tuple[np.ndarray, np.ndarray] = (np.empty(0), np.empty(0, np.int64))
         self.gaps: list[tuple[float, float]] = []  # between samples, >= TC_GAP_MIN_S
@@ -343,7 +345,7 @@ class StreamChecks:
         """Warn as :func:`warn_implausible` would; False (and no warning) when the log must
         be read whole to know (see the class)."""
         res, path = self.res, self.path
-        for name, (n_nz, n_low) in self.kn.items():
+        for n_nz, n_low in self.kn.values():
             if n_nz and n_low >= n_nz // 2:
                 return False  # the median may be below the limit: it must be known exactly
         if self.too_many_periods:

@@ -12,8 +12,10 @@ file, for ``fswlog ingest``.
    (:class:`~fswlog.io.checks.StreamChecks`). What it finds is a :class:`CsvPlan`: all that
    precedes the data in an MCAP file (channels, provenance notes) is known before a row is
    written.
-2. **rows** (:meth:`CsvPlan.blocks`): the file parsed again, batch by batch, as blocks of
-   canonical rows (units converted, magnitudes folded) to write.
+2. **rows** (:meth:`CsvPlan.blocks`): the batches again, as blocks of canonical rows (units
+   converted, magnitudes folded) to write: read back from the anonymous temporary file
+   pass 1 wrote them to (Arrow IPC; about 1.5 times the CSV on disk, page cache rather
+   than memory), or, if that could not be written, parsed again from the file.
 
 Memory is bounded by pyarrow's block (:data:`STREAM_BLOCK_BYTES`, with its read-ahead)
 and one block of rows, not by the file. A file the plan does not take (:func:`plan_csv` returns
@@ -31,6 +33,7 @@ from __future__ import annotations
 import codecs
 import gzip
 import os
+import tempfile
 import warnings
 import zlib
 from collections.abc import Iterator, Sequence
@@ -41,6 +44,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.csv as pacsv
+import pyarrow.ipc
 
 from ..errors import InputError, warn
 from ..limits import decompression_limit
@@ -222,54 +226,63 @@ class CsvPlan:
     types: dict[str, pa.DataType] = field(default_factory=dict)
     fold: frozenset[str] = frozenset()
     extra_index: dict[str, int] = field(default_factory=dict)
+    spill: IO[bytes] | None = field(default=None, repr=False, compare=False)
 
     def blocks(self, rows: int) -> Iterator[Block]:
-        """The rows in blocks of *rows* (the last one shorter), parsed again from the
-        file.
+        """The rows in blocks of *rows* (the last one shorter): from the parsed copy pass 1
+        kept (:data:`spill`, read once), else parsed again from the file.
 
         Raises
         ------
         InputError
             If the file changed since it was planned (it no longer parses, or holds
-            another number of rows).
+            another number of rows), or the copy cannot be read.
         """
         res = self.resolution
         assert res is not None
-        names = list(self.types)
-        ro, po, co = _csv_options(names, self.types, self.dialect)
         pending: _Rows | None = None
         seen = 0
-        with pa.input_stream(self.path, compression="gzip" if self.gz else None) as src, \
-                progress_task(f"parsing {os.path.basename(self.path)}",
-                              os.path.getsize(self.path)) as bar:
-            try:
-                if self.body_start:
-                    src.read(self.body_start)
-                reader = pacsv.open_csv(src, read_options=ro, parse_options=po,
-                                        convert_options=co)
-                done = 0
-                for batch in reader:
-                    rows_ = self._convert(batch, res)
-                    seen += rows_.n
-                    pending = rows_ if pending is None else pending.join(rows_)
-                    while pending.n >= rows:
-                        block, pending = pending.split(rows)
-                        yield self._block(block)
-                    pos = self._raw_pos(src, seen)
-                    bar.update(pos - done)
-                    done = pos
-            except (pa.ArrowInvalid, OSError) as err:
-                raise InputError(f"changed while it was read ({err})", path=self.path
-                                 ) from None
+        size = os.path.getsize(self.path)
+        with progress_task(f"parsing {os.path.basename(self.path)}", size) as bar:
+            done = 0
+            for batch in self._batches():
+                rows_ = self._convert(batch, res)
+                seen += rows_.n
+                pending = rows_ if pending is None else pending.join(rows_)
+                while pending.n >= rows:
+                    block, pending = pending.split(rows)
+                    yield self._block(block)
+                pos = int(size * min(1.0, seen / max(self.n_rows, 1)))
+                bar.update(pos - done)
+                done = pos
         if pending is not None and pending.n:
             yield self._block(pending)
         if seen != self.n_rows:
             raise InputError(f"changed while it was read ({seen} rows, {self.n_rows} "
                              f"before)", path=self.path)
 
-    def _raw_pos(self, src: Any, seen: int) -> int:
-        """Progress [bytes of the file on disk], estimated from the rows read."""
-        return int(os.path.getsize(self.path) * min(1.0, seen / max(self.n_rows, 1)))
+    def _batches(self) -> Iterator[pa.RecordBatch]:
+        """The parsed batches of pass 1: from the spill file, else parsed again."""
+        if self.spill is not None:
+            spill, self.spill = self.spill, None
+            with spill:
+                try:
+                    spill.seek(0)
+                    yield from pa.ipc.open_stream(spill)
+                except (pa.ArrowInvalid, OSError) as err:
+                    raise InputError(f"cannot read the parsed copy of pass 1 back ({err})",
+                                     path=self.path) from None
+            return
+        ro, po, co = _csv_options(list(self.types), self.types, self.dialect)
+        with pa.input_stream(self.path, compression="gzip" if self.gz else None) as src:
+            try:
+                if self.body_start:
+                    src.read(self.body_start)
+                yield from pacsv.open_csv(src, read_options=ro, parse_options=po,
+                                          convert_options=co)
+            except (pa.ArrowInvalid, OSError) as err:
+                raise InputError(f"changed while it was read ({err})", path=self.path
+                                 ) from None
 
     def _convert(self, batch: pa.RecordBatch, res: Resolution) -> _Rows:
         cols: dict[str, np.ndarray] = {}
@@ -359,18 +372,25 @@ def _canonical(name: str, raw: np.ndarray, r: Any, *, fold: bool) -> np.ndarray:
 def plan_csv(path: str, *, mapping: Mapping | None = None, delimiter: str | None = None,
              decimal: str | None = None, encoding: str | None = None,
              required: Sequence[str] = TWIN_REQUIRED,
-             min_bytes: int | None = None) -> CsvPlan | None:
+             min_bytes: int | None = None, spill: bool = True,
+             spill_dir: str | None = None) -> CsvPlan | None:
     """Check a CSV log batch by batch (see the module) and plan its reading as blocks;
     None for a file to read whole with :func:`~fswlog.io.delimited.read_csv` (see the
     module for which). The warnings of the check are given only when a plan is returned
     (the whole-file reader gives its own). *path* is an existing file with a CSV ending
     and the arguments are validated (:func:`fswlog.io.read_table`); *min_bytes* is the
-    smallest file streamed (default :data:`STREAM_MIN_BYTES`)."""
+    smallest file streamed (default :data:`STREAM_MIN_BYTES`). With *spill*, pass 1 keeps
+    the parsed batches in an anonymous temporary file in *spill_dir* (default: the
+    system's; Arrow IPC, uncompressed, about 8 bytes per number: 1.5 times a CSV of
+    numbers) so that pass 2 reads them back instead of parsing the text again; the file
+    has no name (it is gone when closed, or when the process ends), and when it cannot be
+    written pass 2 parses the file again."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
             plan = _plan(path, mapping, delimiter, decimal, encoding, tuple(required),
-                         STREAM_MIN_BYTES if min_bytes is None else min_bytes)
+                         STREAM_MIN_BYTES if min_bytes is None else min_bytes,
+                         spill_dir if spill else _NO_SPILL)
         except _NotStreamable:
             return None
     for w in caught:
@@ -378,8 +398,23 @@ def plan_csv(path: str, *, mapping: Mapping | None = None, delimiter: str | None
     return plan
 
 
+#: *spill_dir* of :func:`_plan` for no spill file.
+_NO_SPILL = "\0"
+
+
+def _open_spill(spill_dir: str | None) -> IO[bytes] | None:
+    """An anonymous temporary file for the parsed batches, or None."""
+    if spill_dir == _NO_SPILL:
+        return None
+    try:
+        return tempfile.TemporaryFile(dir=spill_dir)
+    except OSError:
+        return None
+
+
 def _plan(path: str, mapping: Mapping | None, delimiter: str | None, decimal: str | None,
-          encoding: str | None, required: tuple[str, ...], min_bytes: int) -> CsvPlan:
+          encoding: str | None, required: tuple[str, ...], min_bytes: int,
+          spill_dir: str | None) -> CsvPlan:
     size = os.path.getsize(path)
     if size < min_bytes:
         raise _NotStreamable("small file")
@@ -396,12 +431,12 @@ def _plan(path: str, mapping: Mapping | None, delimiter: str | None, decimal: st
         except (OSError, EOFError, zlib.error) as err:
             raise _NotStreamable("read error") from err
         return _plan_body(path, f, src, head, gz, size, mapping, delimiter, decimal,
-                          required)
+                          required, spill_dir)
 
 
 def _plan_body(path: str, f: IO[bytes], src: IO[bytes], head: bytes, gz: bool, size: int,
                mapping: Mapping | None, delimiter: str | None, decimal: str | None,
-               required: tuple[str, ...]) -> CsvPlan:
+               required: tuple[str, ...], spill_dir: str | None) -> CsvPlan:
     whole = len(head) < HEAD_BYTES
     if head.startswith((b"\xff\xfe", b"\xfe\xff")) or b"\n" not in head:
         raise _NotStreamable("UTF-16 or CR line ends")
@@ -433,24 +468,77 @@ def _plan_body(path: str, f: IO[bytes], src: IO[bytes], head: bytes, gz: bool, s
     scan.check(bytes(body))
     ro, po, co = _csv_options(names, types, dialect)
     stats = _Stats(path, res, dialect)
-    with progress_task(f"checking {os.path.basename(path)}", size) as bar:
-        try:
-            reader = pacsv.open_csv(pa.PythonFile(scan, mode="r"), read_options=ro,
-                                    parse_options=po, convert_options=co)
-            done = 0
-            for batch in reader:
-                stats.add(batch)
-                pos = scan.tell_raw()
-                bar.update(pos - done)
-                done = pos
-        except (pa.ArrowInvalid, pa.ArrowNotImplementedError, _Reject) as err:
-            raise _NotStreamable(f"parse: {err}") from err
+    spill = _open_spill(spill_dir)
+    try:
+        with progress_task(f"checking {os.path.basename(path)}", size) as bar:
+            try:
+                reader = pacsv.open_csv(pa.PythonFile(scan, mode="r"), read_options=ro,
+                                        parse_options=po, convert_options=co)
+                sink = _Spill(spill, reader.schema)
+                done = 0
+                for batch in reader:
+                    stats.add(batch)
+                    sink.write(batch)
+                    pos = scan.tell_raw()
+                    bar.update(pos - done)
+                    done = pos
+                spill = sink.close()
+            except (pa.ArrowInvalid, pa.ArrowNotImplementedError, _Reject) as err:
+                raise _NotStreamable(f"parse: {err}") from err
+    except BaseException:
+        if spill is not None:
+            spill.close()
+        raise
     pa.default_memory_pool().release_unused()  # Arrow's allocator keeps freed pages
-    if scan.problem is not None:
-        raise _NotStreamable(scan.problem)
-    if stats.n_rows == 0:
-        raise _NotStreamable("no rows")
-    return _finish(path, pre, dialect, res, stats, scan, gz, types, mapping)
+    try:
+        if scan.problem is not None:
+            raise _NotStreamable(scan.problem)
+        if stats.n_rows == 0:
+            raise _NotStreamable("no rows")
+        plan = _finish(path, pre, dialect, res, stats, scan, gz, types, mapping)
+    except BaseException:
+        if spill is not None:
+            spill.close()
+        raise
+    plan.spill = spill
+    return plan
+
+
+class _Spill:
+    """The parsed batches of pass 1 written to *spill* as an Arrow IPC stream; a write
+    that fails (a full disk) ends the spill (pass 2 then parses the file again)."""
+
+    def __init__(self, spill: IO[bytes] | None, schema: pa.Schema) -> None:
+        self._spill = spill
+        self._writer: Any = None
+        if spill is not None:
+            try:
+                self._writer = pa.ipc.new_stream(spill, schema)
+            except OSError:
+                self._drop()
+
+    def _drop(self) -> None:
+        if self._spill is not None:
+            self._spill.close()
+        self._spill, self._writer = None, None
+
+    def write(self, batch: pa.RecordBatch) -> None:
+        if self._writer is not None:
+            try:
+                self._writer.write_batch(batch)
+            except OSError:
+                self._drop()
+
+    def close(self) -> IO[bytes] | None:
+        """The spill file, complete, or None."""
+        if self._writer is not None:
+            try:
+                self._writer.close()
+                assert self._spill is not None
+                self._spill.flush()
+            except OSError:
+                self._drop()
+        return self._spill
 
 
 class _Reject(Exception):

@@ -120,7 +120,7 @@ def test_stream_checks_batch_by_batch_warn_as_the_whole_columns(seed):
 
     def streamed():
         checks = StreamChecks("w.csv", res)
-        for a, b in zip(np.r_[0, cuts], np.r_[cuts, n]):
+        for a, b in zip(np.r_[0, cuts], np.r_[cuts, n], strict=True):
             checks.add({k: v[a:b] for k, v in cols.items()})
         return checks.finish()
 

@@ -61,7 +61,7 @@ def same(monkeypatch, src, tmp, *, streamed=True, **kw):
 
 def _write(path: Path, header: list[str], cols: list[list[str]], *, end: str = "\n",
            pre: str = "") -> Path:
-    lines = [",".join(header)] + [",".join(row) for row in zip(*cols)]
+    lines = [",".join(header)] + [",".join(row) for row in zip(*cols, strict=True)]
     path.write_text(pre + end.join(lines) + end, encoding="utf-8", newline="")
     return path
 
@@ -129,7 +129,7 @@ def test_gzip_semicolons_units_comments_and_crlf(monkeypatch, tmp_path, small_bl
     header = ["time_s", "spindle_torque_nm", "spindle_speed_rpm", "axial_force_n"]
     src = tmp_path / "de.csv"
     src.write_text("# Versuch 11\r\nAnlage:\tKUKA\r\n" + ";".join(header) + "\r\n" + "".join(
-        ";".join(r) + "\r\n" for r in zip(*rows)), encoding="utf-8", newline="")
+        ";".join(r) + "\r\n" for r in zip(*rows, strict=True)), encoding="utf-8", newline="")
     whole = same(monkeypatch, src, tmp_path)
     assert any("delimiter ';'" in line for line in whole[2])
     whole = same(monkeypatch, DATA / "raw" / "foreign_de.csv", tmp_path,
@@ -200,14 +200,33 @@ def test_errors_name_the_line_as_read_whole(monkeypatch, tmp_path, small_blocks,
 
 
 def test_a_file_that_changes_between_the_passes(tmp_path, monkeypatch, small_blocks):
+    """Pass 2 reads the rows pass 1 checked from its copy; without the copy (read once,
+    or not written) it parses the file again and refuses a file that changed."""
     monkeypatch.setattr(streaming, "STREAM_MIN_BYTES", 0)
     src = tmp_path / "c.csv"
     write_canonical_csv(src, n=1000)
     plan = plan_table(src)
-    assert plan is not None and plan.n_rows == 1000
+    assert plan is not None and plan.n_rows == 1000 and plan.spill is not None
     write_canonical_csv(src, n=900)
+    assert sum(len(b.time_s) for b in plan.blocks(256)) == 1000  # the copy
+    assert plan.spill is None
     with pytest.raises(InputError, match="changed while it was read"):
         list(plan.blocks(256))
+
+
+def test_without_a_spill_file_pass_2_parses_again(tmp_path, monkeypatch, small_blocks):
+    monkeypatch.setattr(streaming, "STREAM_MIN_BYTES", 0)
+    src = tmp_path / "c.csv"
+    write_canonical_csv(src, n=1000)
+    whole = streaming.plan_csv(str(src), spill=False)
+    kept = streaming.plan_csv(str(src), spill_dir=str(tmp_path))
+    assert whole is not None and whole.spill is None and kept is not None
+    assert [p.name for p in tmp_path.iterdir()] == ["c.csv"]  # the copy has no name
+    for a, b in zip(whole.blocks(300), kept.blocks(300), strict=True):
+        np.testing.assert_array_equal(a.time_s, b.time_s)
+        assert a.signals.keys() == b.signals.keys()
+        for k in a.signals:
+            np.testing.assert_array_equal(a.signals[k], b.signals[k])
 
 
 def test_blocks_hold_every_row_once(tmp_path, monkeypatch, small_blocks):
