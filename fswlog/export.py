@@ -483,13 +483,12 @@ def export_mcap(path: str | os.PathLike[str], output: str | os.PathLike[str], *,
         def emit(rows: dict[str, Any]) -> None:
             tbl = pa.Table.from_batches([batch(rows)], schema=schema)
             if fmt == "csv":
-                if "writer" not in state:
+                if "text" not in state:
                     state["text"] = _needs_time_text(tbl)
                     f.write((",".join(_csv_field(n) for n in names) + "\n").encode("utf-8"))
-                    out_schema = _times_as_text(tbl).schema if state["text"] else schema
-                    state["writer"] = pcsv.CSVWriter(f, out_schema, write_options=(
-                        pcsv.WriteOptions(include_header=False, quoting_style="needed")))
-                state["writer"].write_table(_times_as_text(tbl) if state["text"] else tbl)
+                pcsv.write_csv(_times_as_text(tbl) if state["text"] else tbl, f,
+                               write_options=pcsv.WriteOptions(include_header=False,
+                                                               quoting_style="needed"))
             else:
                 if "writer" not in state:
                     # dictionary pages only for flags and text: trying them on each row

@@ -72,6 +72,7 @@ def test_same_report_as_the_whole_file(replayed, monkeypatch, kwargs):
         whole = report.rmspe(replayed, **kwargs)
     assert lean.ok and _doc(lean) == _doc(whole)
     for a, b in zip(lean.files, whole.files, strict=True):
+        assert a.error_stats is not None and b.error_stats is not None
         assert a.error_stats.rmspe_percent == b.error_stats.rmspe_percent  # bit for bit
         assert a.notes == b.notes and a.observer == b.observer
 
@@ -130,7 +131,7 @@ def test_files_that_are_not_the_plain_case_are_read_whole(replayed, tmp_path):
     multi.sparse["axial_force_n"] = (multi.time_s[::10].copy(),
                                      np.full(multi.time_s[::10].size, 7800.0))
     assert stream.survey(write(multi, tmp_path / "m.mcap")).odd == "axial_force_n is multi-rate"
-    assert stream.survey(os.fspath(tmp_path / "missing.mcap")).odd.startswith("error")
+    assert (stream.survey(os.fspath(tmp_path / "missing.mcap")).odd or "").startswith("error")
 
 
 def test_survey_keeps_no_column(replayed):
