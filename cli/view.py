@@ -80,9 +80,10 @@ def view(paths: tuple[str, ...], save_path: str | None, spawn: bool, serve: bool
     FILE... are MCAP weld logs (replayed or not) or raw logs. A log without replay
     outputs is replayed on the fly; with --set a stored replay is recomputed. Several
     files make one recording with a tab per experiment. Choose one of --save, --spawn
-    or --serve. A log longer than 600 000 rows records its main signals at full rate
-    and the rest as step changes or min/max envelopes (the output says which);
-    --signals, --window and --all record more.
+    or --serve. Step series (set points, flags) are recorded at their changes (the same
+    staircase). A log longer than 600 000 rows records its main signals at full rate
+    and the rest as min/max envelopes (the output says which); --signals, --window and
+    --all record more.
     """
     chosen = [name for name, on in (("--save", save_path), ("--spawn", spawn),
                                      ("--serve", serve)) if on]
