@@ -110,9 +110,9 @@ def alternatives(path: Path, tmp: Path) -> dict[str, Any]:
     log = load(path)
     assert log.replay, "not a replayed file"
     full = dict(log.replay)
-    assert len(full) == 16, "replay FILE with --outputs all: every output is needed here"
     options: dict[str, Any] = {}
-    for name, outputs, indexes, level in OPTIONS:
+    for name, outputs, indexes, level in OPTIONS if len(full) == 16 else ():
+        # (every output is needed to rewrite the file each way: fswlog replay --outputs all)
         keep = full if outputs == "all" else {k: v for k, v in full.items()
                                               if k in MAIN_REPLAY_OUTPUTS}
         log.replay = keep
@@ -161,6 +161,8 @@ def main(argv: list[str] | None = None) -> int:
             "chunk_bytes", "index_bytes", "raw_bytes", "zstd1", "zstd-1", "zstd3", "zstd6",
             "lz4")) + "   " + "/".join(f"{t[f'zstd{lv}_cpu_s']:.2f}" for lv in LEVELS)
             + f"/{t['lz4_cpu_s']:.2f}")
+    if not alt["options"]:
+        print("(the layout options need a file replayed with --outputs all)")
     for name, o in alt["options"].items():
         print(f"{name:<62} file {o['bytes'] / n:6.1f} B/sample, written in "
               f"{o['write_cpu_s']:.2f} CPU s")
