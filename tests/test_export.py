@@ -230,7 +230,13 @@ def test_streamed_export_leaves_odd_files_to_the_whole_path(tmp_path):
     path = _mcaps(tmp_path)["replayed"]
     raw = path.read_bytes()
     cut = tmp_path / "cut.mcap"
-    cut.write_bytes(raw[: len(raw) // 2])
+    # cut inside the record after the first chunk: one complete chunk is left to salvage
+    from fswlog.mcap.records import MAGIC, iter_buffer_records
+
+    ends = [start + length for op, start, length in iter_buffer_records(raw[len(MAGIC):])
+            if op == 0x06]
+    assert ends, "the fixture has no chunk"
+    cut.write_bytes(raw[: len(MAGIC) + ends[0] + 5])
     assert export_mod.export_mcap(cut, tmp_path / "o.csv") is None
     assert not (tmp_path / "o.csv").exists()
     from fswlog.errors import FswlogWarning
