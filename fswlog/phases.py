@@ -44,6 +44,7 @@ from .sampling import (
     hysteresis,
     median_period,
     moving_median,
+    sorted_bin_medians,
 )
 
 #: Values of :attr:`Phases.method`, in the order they are tried.
@@ -545,17 +546,7 @@ def _bin_medians(b: np.ndarray, x: np.ndarray, nb: int) -> tuple[np.ndarray, np.
         lo, hi = (c[have] - 1) // 2, c[have] // 2
         return rows, 0.5 * (s[rows, lo] + s[rows, hi])
     ok = np.isfinite(x)
-    b, v = b[ok], x[ok]
-    if not v.size:
-        return np.empty(0, dtype=np.int64), np.empty(0)
-    order = np.lexsort((v, b))
-    vs = v[order]
-    counts = np.bincount(b, minlength=nb)
-    starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
-    have = counts > 0
-    lo = starts[have] + (counts[have] - 1) // 2
-    hi = starts[have] + counts[have] // 2
-    return np.flatnonzero(have), 0.5 * (vs[lo] + vs[hi])
+    return sorted_bin_medians(b[ok], x[ok], nb)
 
 
 __all__ = ["METHODS", "PHASE_SIGNALS", "Phases", "PhaseSettings", "PhaseBins", "PhaseBinner",

@@ -130,17 +130,25 @@ def binned_median(
         out[:-1] = np.median(x[:m].reshape(nb - 1, k), axis=1)
         out[-1] = np.median(x[m:])
         return t0 + resolution_s * np.arange(nb), out
-    b, v = b[ok], x[ok]
-    if v.size:
-        order = np.lexsort((v, b))
-        vs = v[order]
-        counts = np.bincount(b, minlength=nb)
-        starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
-        have = counts > 0
-        lo = starts[have] + (counts[have] - 1) // 2
-        hi = starts[have] + counts[have] // 2
-        out[have] = 0.5 * (vs[lo] + vs[hi])
+    rows, med = sorted_bin_medians(b[ok], x[ok], nb)
+    out[rows] = med
     return t0 + resolution_s * np.arange(nb), out
+
+
+def sorted_bin_medians(b: np.ndarray, v: np.ndarray, nb: int) -> tuple[np.ndarray, np.ndarray]:
+    """The bins ``0 ≤ b < nb`` that hold a sample of the finite values *v*, and each one's
+    median (the mean of the two middle samples for an even count), by one sort of
+    (bin, value). Returns (bin indices, medians)."""
+    if not v.size:
+        return np.empty(0, dtype=np.int64), np.empty(0)
+    order = np.lexsort((v, b))
+    vs = v[order]
+    counts = np.bincount(b, minlength=nb)
+    starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
+    have = counts > 0
+    lo = starts[have] + (counts[have] - 1) // 2
+    hi = starts[have] + counts[have] // 2
+    return np.flatnonzero(have), 0.5 * (vs[lo] + vs[hi])
 
 
 def moving_median(v: np.ndarray, width: int, *, chunk: int = 8192) -> np.ndarray:
@@ -197,6 +205,7 @@ __all__ = [
     "fill_nan",
     "hold_fill",
     "binned_median",
+    "sorted_bin_medians",
     "moving_median",
     "smooth_on_grid",
     "hysteresis",

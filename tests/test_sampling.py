@@ -71,3 +71,18 @@ def test_binned_and_moving_medians():
 def test_hysteresis_holds_between_the_thresholds():
     x = np.array([0.0, 0.6, 1.0, 0.6, np.nan, 0.2, 0.6])
     assert hysteresis(x, 0.9, 0.5).tolist() == [False, False, True, True, True, False, False]
+
+
+def test_sorted_bin_medians_is_each_bins_median():
+    from fswlog.sampling import sorted_bin_medians
+
+    rng = np.random.default_rng(7)
+    b = np.sort(rng.integers(0, 9, size=200))
+    b[b == 4] = 5  # bin 4 empty
+    v = rng.normal(size=b.size)
+    rows, med = sorted_bin_medians(b, v, 10)
+    assert rows.tolist() == sorted(set(b.tolist()))
+    for r, m in zip(rows, med, strict=True):
+        assert m == np.median(v[b == r])
+    rows, med = sorted_bin_medians(b[:0], v[:0], 10)
+    assert rows.size == 0 and med.size == 0
