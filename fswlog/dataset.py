@@ -803,6 +803,76 @@ def _expected_schema(topic: str) -> str | None:
     return None
 
 
+class StrictScan(mcap.ScanHooks):
+    """The common part of fswlog's streaming readers (a streamed export, a streamed
+    ``report rmspe``): channels, log-time order and ``time_s`` checked as
+    :func:`read_mcap` checks them, and the first reason the file is not a plain fswlog
+    file kept in :attr:`odd`, which also stops the scan (the caller then reads the file
+    whole, and that read reports the problem).
+
+    Attributes
+    ----------
+    odd
+        Why the file cannot be streamed, or None.
+    topics
+        The channels met, by topic.
+    """
+
+    def __init__(self) -> None:
+        self.odd: str | None = None
+        self.topics: dict[str, mcap.ChannelInfo] = {}
+        self.last_lt: dict[str, int] = {}
+        self.last_t: dict[str, float] = {}
+
+    def fail(self, why: str) -> None:
+        """Keep *why* (if it is the first reason) and stop the scan."""
+        if self.odd is None:
+            self.odd = why
+        self.stop()
+
+    def check_channel(self, info: mcap.ChannelInfo) -> bool:
+        """Register *info*; False (and :meth:`fail`) for a second channel on its topic, a
+        topic fswlog does not read, another schema or a non-protobuf encoding."""
+        topic = info.topic
+        if topic in self.topics:
+            self.fail(f"two channels on {topic}")
+            return False
+        self.topics[topic] = info
+        expected = _expected_schema(topic)
+        if expected is None or info.schema_name != expected:
+            self.fail(f"channel {topic} is not one fswlog reads")
+            return False
+        if info.message_encoding != "protobuf" or info.schema_encoding != "protobuf":
+            self.fail(f"channel {topic} is not protobuf")
+            return False
+        return True
+
+    def in_order(self, topic: str, lt: np.ndarray) -> bool:
+        """Log times *lt* [ns] of *topic* continue in order (:func:`read_mcap` sorts them;
+        a streamed reader needs them sorted)."""
+        if not lt.size:
+            return True
+        prev = self.last_lt.get(topic)
+        if (prev is not None and int(lt[0]) < prev) or np.any(lt[1:] < lt[:-1]):
+            self.fail(f"{topic} is not in log-time order")
+            return False
+        self.last_lt[topic] = int(lt[-1])
+        return True
+
+    def increasing(self, topic: str, t: np.ndarray) -> bool:
+        """``time_s`` *t* [s] of *topic* is finite and strictly increasing, also across
+        blocks."""
+        prev = self.last_t.get(topic)
+        ok = bool(np.all(np.isfinite(t)) and np.all(t[1:] > t[:-1])
+                  and (prev is None or not t.size or t[0] > prev))
+        if not ok:
+            self.fail(f"time_s of {topic} is not finite and strictly increasing")
+            return False
+        if t.size:
+            self.last_t[topic] = float(t[-1])
+        return True
+
+
 def _skipped_topics(skipped: list[str]) -> set[str]:
     return {s.split(" ", 1)[0] for s in skipped}
 

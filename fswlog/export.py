@@ -34,10 +34,10 @@ from .dataset import (
     FLAG_SIGNALS,
     PARAM_RECORDS,
     REPLAY_TOPIC,
+    StrictScan,
     WeldLog,
     _bad_fields,
     _column_names,
-    _expected_schema,
     check_not_input,
     flag_column,
     load,
@@ -198,38 +198,24 @@ BATCH_ROWS = 131072
 _ROW_TOPICS = (BASE_TOPIC, REPLAY_TOPIC, EXTRA_TOPIC, EXTRA_TEXT_TOPIC)
 
 
-class _Survey(ScanHooks):
+class _Survey(StrictScan):
     """Pass 1 of a streamed export: every channel checked as
     :func:`fswlog.dataset.read_mcap` reads it (``odd``: why the file is read whole
     instead), the multi-rate signals kept, the fields and the flags' values noted."""
 
     def __init__(self) -> None:
-        self.odd: str | None = None
-        self.topics: dict[str, ChannelInfo] = {}
+        super().__init__()
         self.meta: dict[str, dict[str, str]] = {}
         self.rows: dict[str, int] = {}
         self.fields: dict[str, tuple[str, ...]] = {}
-        self.last_lt: dict[str, int] = {}
-        self.last_t: dict[str, float] = {}
         self.sparse: dict[str, tuple[list[np.ndarray], list[np.ndarray]]] = {}
         self.not_flag: set[str] = set()  # flag fields with a finite value other than 0/1
         self.names: dict[str, list[str]] = {}
 
-    def fail(self, why: str) -> None:
-        if self.odd is None:
-            self.odd = why
-        self.stop()
-
     def channel(self, info: ChannelInfo) -> None:
+        if not self.check_channel(info):
+            return
         topic = info.topic
-        expected = _expected_schema(topic)
-        if topic in self.topics:
-            return self.fail(f"two channels on {topic}")
-        self.topics[topic] = info
-        if expected is None or info.schema_name != expected:
-            return self.fail(f"channel {topic} is not one fswlog reads")
-        if info.message_encoding != "protobuf" or info.schema_encoding != "protobuf":
-            return self.fail(f"channel {topic} is not protobuf")
         if topic in (EXTRA_TOPIC, EXTRA_TEXT_TOPIC):
             names = _column_names(info.metadata)
             if names is None or len(set(names)) != len(names):
@@ -243,29 +229,10 @@ class _Survey(ScanHooks):
     def metadata(self, name: str, values: dict[str, str]) -> None:
         self.meta[name] = values
 
-    def _order(self, topic: str, lt: np.ndarray) -> bool:
-        prev = self.last_lt.get(topic)
-        if lt.size and ((prev is not None and int(lt[0]) < prev) or np.any(lt[1:] < lt[:-1])):
-            self.fail(f"{topic} is not in log-time order")
-            return False
-        if lt.size:
-            self.last_lt[topic] = int(lt[-1])
-        return True
-
-    def _increasing(self, topic: str, t: np.ndarray) -> bool:
-        prev = self.last_t.get(topic)
-        if not (np.all(np.isfinite(t)) and np.all(t[1:] > t[:-1])
-                and (prev is None or not t.size or t[0] > prev)):
-            self.fail(f"time_s of {topic} is not finite and strictly increasing")
-            return False
-        if t.size:
-            self.last_t[topic] = float(t[-1])
-        return True
-
     def block(self, topic: str, columns: Block) -> None:
         if topic not in self.topics or _bad_fields(columns):
             return self.fail(f"a field of {topic} does not match its schema")
-        if not self._order(topic, columns["log_time_ns"]):
+        if not self.in_order(topic, columns["log_time_ns"]):
             return
         n = len(columns["log_time_ns"])
         self.rows[topic] = self.rows.get(topic, 0) + n
@@ -275,7 +242,7 @@ class _Survey(ScanHooks):
         if topic == BASE_TOPIC:
             if "time_s" not in columns:
                 return self.fail("/weld has no time_s")
-            if not self._increasing(topic, columns["time_s"]):
+            if not self.increasing(topic, columns["time_s"]):
                 return
         elif topic == EXTRA_TOPIC:
             vals = columns.get("values")
@@ -285,7 +252,7 @@ class _Survey(ScanHooks):
             name = topic[len(BASE_TOPIC) + 1:]
             if "time_s" not in columns or name not in columns:
                 return self.fail(f"{topic} lacks a field")
-            if not self._increasing(topic, columns["time_s"]):
+            if not self.increasing(topic, columns["time_s"]):
                 return
             ts, vs = self.sparse.setdefault(name, ([], []))
             ts.append(np.array(columns["time_s"], dtype=float))
@@ -299,7 +266,7 @@ class _Survey(ScanHooks):
                     self.not_flag.add(k)
 
     def text(self, topic: str, log_time_ns: int, values: list[str]) -> None:
-        if self._order(topic, np.array([log_time_ns], dtype=np.uint64)):
+        if self.in_order(topic, np.array([log_time_ns], dtype=np.uint64)):
             self.rows[topic] = self.rows.get(topic, 0) + 1
 
 

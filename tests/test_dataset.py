@@ -112,3 +112,16 @@ def test_read_raw_merges_added_files_at_native_times(tmp_path):
     raw, added = dataset.read_raw(main, add=[tc])
     with pytest.raises(Exception, match=r"axial_force_n is in both"):
         dataset.from_raw(raw, added=added)
+
+
+def test_strict_scan_keeps_the_first_reason_and_stops():
+    from fswlog.dataset import StrictScan
+
+    s = StrictScan()
+    assert s.in_order("/weld", np.array([1, 2, 3], dtype=np.uint64))
+    assert s.increasing("/weld", np.array([0.0, 0.001]))
+    assert s.odd is None and not s.stopped
+    assert not s.increasing("/weld", np.array([0.001, 0.002]))  # repeats the last time
+    assert s.stopped and s.odd == "time_s of /weld is not finite and strictly increasing"
+    assert not s.in_order("/weld", np.array([2], dtype=np.uint64))  # before the last one
+    assert s.odd.startswith("time_s")  # the first reason is kept

@@ -36,12 +36,12 @@ from ..dataset import (
     EXTRA_TEXT_TOPIC,
     EXTRA_TOPIC,
     REPLAY_TOPIC,
+    StrictScan,
     _bad_fields,
     _column_names,
-    _expected_schema,
 )
 from ..errors import FswlogError
-from ..mcap import ChannelInfo, ScanHooks, read_chunks
+from ..mcap import ChannelInfo, read_chunks
 from ..mcap.decode import Block
 from ..phases import PHASE_SIGNALS, PhaseBinner, PhaseBins
 from ..replay import PERIOD_ESTIMATE_ROWS
@@ -299,13 +299,11 @@ def _finite_max(v: np.ndarray | None) -> float:
     return float(v.max()) if v.size else -math.inf
 
 
-class _Survey(ScanHooks):
+class _Survey(StrictScan):
     def __init__(self, out: Survey) -> None:
+        super().__init__()
         self.out = out
-        self.topics: dict[str, ChannelInfo] = {}
         self.rows: dict[str, int] = {}
-        self.last_lt: dict[str, int] = {}
-        self.last_t: dict[str, float] = {}
         self.binner = PhaseBinner()
         self.bin_names: tuple[str, ...] | None = None
         self.steps = _StepHistogram()
@@ -319,21 +317,10 @@ class _Survey(ScanHooks):
         self.offset: int | None = None  # of the chunk being delivered (None: loose)
         self.chunk_of: dict[str, int | None] = {}
 
-    def fail(self, why: str) -> None:
-        if self.out.odd is None:
-            self.out.odd = why
-        self.stop()
-
     def channel(self, info: ChannelInfo) -> None:
+        if not self.check_channel(info):
+            return
         topic = info.topic
-        expected = _expected_schema(topic)
-        if topic in self.topics:
-            return self.fail(f"two channels on {topic}")
-        self.topics[topic] = info
-        if expected is None or info.schema_name != expected:
-            return self.fail(f"channel {topic} is not one fswlog reads")
-        if info.message_encoding != "protobuf" or info.schema_encoding != "protobuf":
-            return self.fail(f"channel {topic} is not protobuf")
         name = topic[len(BASE_TOPIC) + 1:]
         if topic.startswith(BASE_TOPIC + "/") and topic not in (EXTRA_TOPIC, EXTRA_TEXT_TOPIC):
             if name in _BASE_CLOCK_SIGNALS:
@@ -366,34 +353,12 @@ class _Survey(ScanHooks):
             self.chunk_of[topic] = self.offset
             self.out.chunks.setdefault(topic, []).append((self.offset, row))
 
-    def _in_order(self, topic: str, lt: np.ndarray) -> bool:
-        """Log times in file order (read_mcap sorts them; here they must be sorted)."""
-        if not lt.size:
-            return True
-        prev = self.last_lt.get(topic)
-        if (prev is not None and int(lt[0]) < prev) or np.any(lt[1:] < lt[:-1]):
-            self.fail(f"{topic} is not in log-time order")
-            return False
-        self.last_lt[topic] = int(lt[-1])
-        return True
-
-    def _increasing(self, topic: str, t: np.ndarray) -> bool:
-        prev = self.last_t.get(topic)
-        ok = bool(np.all(np.isfinite(t)) and np.all(t[1:] > t[:-1])
-                  and (prev is None or not t.size or t[0] > prev))
-        if not ok:
-            self.fail(f"time_s of {topic} is not finite and strictly increasing")
-            return False
-        if t.size:
-            self.last_t[topic] = float(t[-1])
-        return True
-
     def block(self, topic: str, columns: Block) -> None:
         if topic not in self.topics:
             return self.fail(f"messages on {topic} without a channel")
         if _bad_fields(columns):
             return self.fail(f"a field of {topic} does not match its schema")
-        if not self._in_order(topic, columns["log_time_ns"]):
+        if not self.in_order(topic, columns["log_time_ns"]):
             return
         n = len(columns["log_time_ns"])
         row = self.rows.get(topic, 0)
@@ -415,7 +380,7 @@ class _Survey(ScanHooks):
             if "time_s" not in columns or name not in columns:
                 return self.fail(f"{topic} lacks a field")
             t = columns["time_s"]
-            if not self._increasing(topic, t):
+            if not self.increasing(topic, t):
                 return
             self.sparse.add(name)
             if name == _TC:
@@ -428,7 +393,7 @@ class _Survey(ScanHooks):
             return self.fail("/weld has no time_s")
         t = columns["time_s"]
         prev = self.last_t.get(BASE_TOPIC)
-        if not self._increasing(BASE_TOPIC, t) or not t.size:
+        if not self.increasing(BASE_TOPIC, t) or not t.size:
             return
         self.out.signals.update(k for k in columns if k not in ("log_time_ns", "time_s"))
         if prev is None:
@@ -450,7 +415,7 @@ class _Survey(ScanHooks):
         self.join.weld_block(t, columns.get("spindle_speed_set_rpm"))
 
     def text(self, topic: str, log_time_ns: int, values: list[str]) -> None:
-        if not self._in_order(topic, np.array([log_time_ns], dtype=np.uint64)):
+        if not self.in_order(topic, np.array([log_time_ns], dtype=np.uint64)):
             return
         self.rows[topic] = self.rows.get(topic, 0) + 1
 
@@ -511,6 +476,7 @@ def survey(path: str) -> Survey:
     except (FswlogError, OSError) as err:
         out.odd = f"error: {err}"
         return out
+    out.odd = hooks.odd
     if caught:
         out.odd = out.odd or f"warning: {caught[0].message}"
         return out
