@@ -109,9 +109,8 @@ def _prepare_safe(src: str, *, out_dir: str, overrides: tuple[str, ...], force: 
         return _Weld(out, report=report_mod.report_file(out, REPORT_OPTIONS))
     try:
         log = _quiet_load(out)
-    except FswlogError as err:  # as the report would say it
-        return _Weld(out, report=report_mod.FileError(
-            out, str(err) if err.path else f"{out}: {err}"))
+    except FswlogError:  # the report reads it again and says what is wrong, its own way
+        return _Weld(out, report=report_mod.report_file(out, REPORT_OPTIONS))
     row = report_mod.report_file(out, REPORT_OPTIONS, log=log)
     return _Weld(out, report=row,
                  prepared=view_mod.prepare(log if log is not None else load(out)))
@@ -126,10 +125,8 @@ def warm_up() -> None:
     """Load in this process what every weld needs, so worker processes forked from it
     start with it instead of each loading it again (see
     :class:`fswlog.parallel.LocalWorkers`): the compiled replay kernel (from numba's
-    cache), the MCAP schema's protobuf descriptors, and pyarrow's numpy conversion of a
-    parsed column (which imports pandas on its first use)."""
+    cache) and the MCAP schema's protobuf descriptors."""
     import numpy as np
-    import pyarrow as pa
 
     from .engine import ReplayInputs
     from .engine import run as run_engine
@@ -139,7 +136,6 @@ def warm_up() -> None:
     z = np.zeros(2)
     run_engine(ReplayInputs(z, z, z), Experiment(), 1e-3)
     file_descriptor_set()
-    pa.chunked_array([pa.array([0.0])]).to_numpy()
 
 
 def run(folder: str, out_dir: str, *, overrides: tuple[str, ...] = (), force: bool = False,
