@@ -167,11 +167,17 @@ def _flag(replay: dict[str, np.ndarray], name: str) -> np.ndarray | None:
 def _held_rows(replay: dict[str, np.ndarray], n: int) -> np.ndarray | None:
     """Rows whose step used a held input or was skipped (None if the replay has neither
     flag)."""
-    flags = [f for f in (_flag(replay, k) for k in _REPLAY_FLAGS) if f is not None]
-    if not flags:
+    return _any_flag([_flag(replay, k) for k in _REPLAY_FLAGS], n)
+
+
+def _any_flag(flags: list[np.ndarray | None], n: int) -> np.ndarray | None:
+    """Where any of *flags* (boolean, at least *n* long; None: flag absent) is set, over
+    the first *n* samples; None if every flag is absent."""
+    present = [f for f in flags if f is not None]
+    if not present:
         return None
     out = np.zeros(n, dtype=bool)
-    for f in flags:
+    for f in present:
         out |= f[:n]
     return out
 
@@ -341,6 +347,17 @@ def _loop_gain(log: WeldLog, window: tuple[float, float]) -> LoopGain | None:
     return replay_loop_gain(exp, T_s, sens, _in(log.time_s, window), sat)
 
 
+def _left_out_notes(notes: list[str], *, flags: bool, n_before_log: int) -> None:
+    """Append what an RMSPE report says about samples it could not judge: no held-input
+    flags in the replay, thermocouple samples before the log's first row."""
+    if not flags:
+        notes.append("the replay has no input_held/step_skipped flags: no sample "
+                     "excluded for held inputs")
+    if n_before_log:
+        notes.append(f"{n_before_log} thermocouple sample(s) before the log's first "
+                     "row left out")
+
+
 def _file_rmspe(log: WeldLog, path: str, options: ReportOptions) -> FileReport:
     tc = thermocouple_samples(log)
     log, rinfo = ensure_replay(log, _policy(options, "off", (_T_HAT,)))
@@ -348,14 +365,9 @@ def _file_rmspe(log: WeldLog, path: str, options: ReportOptions) -> FileReport:
     rep = log.replay or {}
     T_hat = np.asarray(rep[_T_HAT], dtype=float)
     excl_rows = _held_rows(rep, log.n_rows)
-    if excl_rows is None:
-        b.notes.append("the replay has no input_held/step_skipped flags: no sample "
-                          "excluded for held inputs")
+    _left_out_notes(b.notes, flags=excl_rows is not None, n_before_log=tc.n_before_log)
     ill = _flag(rep, "soft_sensor_ill_conditioned")
     sat = _flag(rep, "observer_saturated")
-    if tc.n_before_log:
-        b.notes.append(f"{tc.n_before_log} thermocouple sample(s) before the log's first "
-                          "row left out")
     observer = _loop_gain(log, b.window)
     if observer is not None and observer.warning:
         b.notes.append(observer.warning)
@@ -423,18 +435,8 @@ def _rmspe_stream(path: str, options: ReportOptions) -> FileReport | None:
     b = _Base(id=_experiment_id_of(exp, path), phases=found, window=window,
               window_source=wsrc, info=desc, parameters=params_mod.flat(exp), notes=[],
               sample_period_s=period)
-    flags = [f for f in (at(k) for k in _REPLAY_FLAGS) if f is not None]
-    excl: np.ndarray | None = None
-    if flags:
-        excl = np.zeros(tc.rows.size, dtype=bool)
-        for f in flags:
-            excl |= f
-    else:
-        b.notes.append("the replay has no input_held/step_skipped flags: no sample "
-                       "excluded for held inputs")
-    if tc.n_before_log:
-        b.notes.append(f"{tc.n_before_log} thermocouple sample(s) before the log's first "
-                       "row left out")
+    excl = _any_flag([at(k) for k in _REPLAY_FLAGS], tc.rows.size)
+    _left_out_notes(b.notes, flags=excl is not None, n_before_log=tc.n_before_log)
     observer = None
     if "torque_sensitivity_nm_per_k" in s.replay_fields:
         T_s, _ = nominal_period(exp, s.first_times, path)
