@@ -166,40 +166,28 @@ def _window_rows(s: Series, idx: np.ndarray, window: tuple[float, float] | None)
     return np.union1d(idx, np.flatnonzero((s.time_s >= lo) & (s.time_s <= hi)))
 
 
-def reduce(series: Sequence[Series], n_rows: int,
-           detail: Detail = Detail()) -> tuple[tuple[Series, ...], tuple[str, ...]]:
-    """*series* as recorded under *detail*, and one note per kind of reduction of a long
-    log (empty for a short one: nothing drawn is left out, see :func:`steps_note`):
-    ``detail.everything`` keeps everything; a step series keeps its changes (every log);
-    a long log (> :data:`SHORT_ROWS` rows) also reduces the rest, see the module text."""
-    if detail.everything:
-        return tuple(series), ()
-    long = n_rows > SHORT_ROWS
-    out: list[Series] = []
-    steps: list[str] = []
-    envelopes: list[str] = []
-    for s in series:
-        if s.leaf in detail.signals:
-            out.append(s)
-            continue
-        if s.step:
-            idx = change_indices(s.values)
-        elif long and not _main(s) and len(s.values) > 2 * ENVELOPE_BINS:
-            idx = envelope_indices(s.values, ENVELOPE_BINS)
-        else:
-            out.append(s)
-            continue
-        idx = _window_rows(s, idx, detail.window)
-        if len(idx) == len(s.values):
-            out.append(s)
-            continue
-        (steps if s.step else envelopes).append(s.leaf)
-        out.append(_take(s, idx))
-    if not long:
-        return tuple(out), ()
+def series_kind(s: Series, n_rows: int, detail: Detail = Detail(),
+                n_values: int | None = None) -> str:
+    """How :func:`reduce` records *s* (of a log of *n_rows* rows; *n_values* samples,
+    default its own) under *detail*: ``full`` (every sample), ``step`` (its changes,
+    first and last) or ``envelope`` (:func:`envelope_indices`)."""
+    if detail.everything or s.leaf in detail.signals:
+        return "full"
+    if s.step:
+        return "step"
+    n = len(s.values) if n_values is None else n_values
+    if n_rows > SHORT_ROWS and not _main(s) and n > 2 * ENVELOPE_BINS:
+        return "envelope"
+    return "full"
+
+
+def reduction_notes(steps: Sequence[str], envelopes: Sequence[str],
+                    window: tuple[float, float] | None) -> tuple[str, ...]:
+    """The notes of a long log whose step series *steps* and enveloped series
+    *envelopes* (entity leaves) were shortened; empty if none was."""
     notes = []
-    where = (f" (every sample inside {detail.window[0]:g}–{detail.window[1]:g} s)"
-             if detail.window is not None else "")
+    where = (f" (every sample inside {window[0]:g}–{window[1]:g} s)"
+             if window is not None else "")
     if steps:
         notes.append(f"step series recorded at their changes only (drawn the same){where}: "
                      + ", ".join(steps))
@@ -210,7 +198,56 @@ def reduce(series: Sequence[Series], n_rows: int,
         notes.append(f"a log longer than {SHORT_ROWS} rows keeps every sample of the main "
                      "signals only; get the rest at full rate with --signals NAME[,NAME], "
                      "--window START:END or --all")
-    return tuple(out), tuple(notes)
+    return tuple(notes)
+
+
+def with_y_samples(s: Series, time_s: np.ndarray, values: np.ndarray) -> Series:
+    """*s* with the samples its view's y range is computed from (a long log: the min/max
+    envelope of the whole series, :func:`envelope_indices`)."""
+    return dataclasses.replace(s, y_time_s=time_s, y_values=values)
+
+
+def _y_of_envelope(s: Series) -> Series:
+    idx = envelope_indices(s.values, ENVELOPE_BINS)
+    return with_y_samples(s, s.time_s[idx], s.values[idx])
+
+
+def reduce_one(s: Series, n_rows: int, detail: Detail = Detail()) -> tuple[Series, bool]:
+    """*s* as recorded under *detail* in a log of *n_rows* rows (:func:`series_kind`; in
+    a long log with its envelope as y samples), and whether samples were left out."""
+    kind = series_kind(s, n_rows, detail)
+    ys = _y_of_envelope(s) if n_rows > SHORT_ROWS else s
+    if kind == "full":
+        return ys, False
+    idx = (change_indices(s.values) if kind == "step"
+           else envelope_indices(s.values, ENVELOPE_BINS))
+    idx = _window_rows(s, idx, detail.window)
+    if len(idx) == len(s.values):
+        return ys, False
+    return _take(ys, idx), True
+
+
+def reduce(series: Sequence[Series], n_rows: int,
+           detail: Detail = Detail()) -> tuple[tuple[Series, ...], tuple[str, ...]]:
+    """*series* as recorded under *detail*, and one note per kind of reduction of a long
+    log (empty for a short one: nothing drawn is left out, see :func:`steps_note`):
+    ``detail.everything`` keeps everything; a step series keeps its changes (every log);
+    a long log (> :data:`SHORT_ROWS` rows) also reduces the rest, see the module text.
+    In a long log every series also carries the min/max envelope of all its samples
+    (``Series.y_values``): the layout's y ranges are taken from it, as a streamed
+    recording (:mod:`fswlog.view.streamed`) takes them."""
+    out: list[Series] = []
+    steps: list[str] = []
+    envelopes: list[str] = []
+    for s in series:
+        kept, shortened = reduce_one(s, n_rows, detail)
+        if shortened:
+            (steps if s.step and series_kind(s, n_rows, detail) == "step"
+             else envelopes).append(s.leaf)
+        out.append(kept)
+    if n_rows <= SHORT_ROWS:
+        return tuple(out), ()
+    return tuple(out), reduction_notes(steps, envelopes, detail.window)
 
 
 def steps_note(series: Sequence[Series], kept: Sequence[Series]) -> str | None:

@@ -34,25 +34,42 @@ def info_markdown(log: WeldLog, root: str, *, source: ReplaySource, mode: str | 
     *source* and *mode* say where the replay outputs came from, *notes* what the
     preparation fell back to, *phases* the detected weld phases (None: not found).
     """
-    exp = log.experiment or params_mod.Experiment()
-    e = exp.experiment
     t = log.time_s
-    span = f"{t[0]:g}–{t[-1]:g} s" if log.n_rows else "empty"
+    return info_markdown_of(
+        log.path, log.experiment, root, n_rows=log.n_rows,
+        span_s=(float(t[0]), float(t[-1])) if log.n_rows else None,
+        sparse_counts={k: len(v[0]) for k, v in log.sparse.items()},
+        metadata=log.metadata, source=source, mode=mode, notes=notes, phases=phases,
+        variants=variants, overrides=overrides)
+
+
+def info_markdown_of(path: str | None, experiment: params_mod.Experiment | None, root: str,
+                     *, n_rows: int, span_s: tuple[float, float] | None,
+                     sparse_counts: dict[str, int], metadata: dict[str, dict[str, str]],
+                     source: ReplaySource, mode: str | None, notes: Sequence[str],
+                     phases: Phases | None, variants: Sequence[Variant],
+                     overrides: Sequence[str]) -> str:
+    """:func:`info_markdown` from what a streamed read keeps of a log: its *path*,
+    *experiment*, rows, first and last time (*span_s* [s]), the samples of each
+    multi-rate signal and the metadata records (parameter records left out)."""
+    exp = experiment or params_mod.Experiment()
+    e = exp.experiment
+    span = f"{span_s[0]:g}–{span_s[1]:g} s" if span_s is not None else "empty"
     rep = "none" if source == "none" else REPLAY_TEXT[source]
     if mode:
         rep += f", controller mode {mode}"
         if mode == "shadow":
             rep += " (shadow: what the controller would have commanded, not applied)"
     rows: list[tuple[str, object]] = [
-        ("file", os.path.basename(log.path) if log.path else "–"),
+        ("file", os.path.basename(path) if path else "–"),
         ("experiment", e.id or root),
         ("alloy", e.alloy), ("joint type", e.joint_type),
         ("welding speed [mm/min]", e.welding_speed_mm_min),
         ("axial force [N]", e.axial_force_n),
         ("sample period [s]", e.sample_period_s or "median step"),
-        ("rows", f"{log.n_rows} ({span})"),
-        ("multi-rate signals", ", ".join(f"{k} ({len(v[0])} samples)"
-                                         for k, v in log.sparse.items()) or "–"),
+        ("rows", f"{n_rows} ({span})"),
+        ("multi-rate signals", ", ".join(f"{k} ({n} samples)"
+                                         for k, n in sparse_counts.items()) or "–"),
         ("replay", rep),
         ("overrides", " ".join(f"--set {o}" for o in overrides) or "–"),
         ("compared", ", ".join(v.assignment for v in variants) or "–"),
@@ -65,7 +82,7 @@ def info_markdown(log: WeldLog, root: str, *, source: ReplaySource, mode: str | 
         lines += ["", "## Notes", "", str(e.notes)]
     if notes:
         lines += ["", "## View notes", ""] + [f"- {n}" for n in notes]
-    for name, record in sorted(log.metadata.items()):
+    for name, record in sorted(metadata.items()):
         if name.startswith("_") or not isinstance(record, dict) or not record:
             continue
         lines += ["", f"## {name}", "", "| key | value |", "|---|---|"]

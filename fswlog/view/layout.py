@@ -17,22 +17,31 @@ if TYPE_CHECKING:  # pragma: no cover
     import rerun.blueprint as rrb
 
 
+def _y_samples(s: Series) -> tuple[np.ndarray, np.ndarray]:
+    """(times [s], values) the y range of *s* is taken from: its own samples, or in a
+    long log its min/max envelope (``Series.y_values``)."""
+    if s.y_values is not None and s.y_time_s is not None:
+        return s.y_time_s, s.y_values
+    return s.time_s, s.values
+
+
 def _y_range(panel: Panel, series: Sequence[Series],
              window: tuple[float, float] | None) -> tuple[float, float] | None:
     """The y range of a view: flags 0–1; the error symmetric, 1.2 × its 99th percentile
     |T̂ − T| in the weld phase (at least ±5 K); other views the full range of the logged
     series and the 1st–99th percentiles of the replayed ones (an observer's start-up
-    transient does not squash the plot), 5 % margin, from zero for magnitudes near it."""
+    transient does not squash the plot), 5 % margin, from zero for magnitudes near it.
+    A long log's series give their min/max envelopes (:func:`_y_samples`)."""
     if panel.y == "flag":
         return (-0.05, 1.05)
     if panel.y == "error":
         parts = []
         for s in series:
-            m = np.isfinite(s.values)
-            if window is not None and np.any(m & (s.time_s >= window[0])
-                                             & (s.time_s <= window[1])):
-                m &= (s.time_s >= window[0]) & (s.time_s <= window[1])
-            parts.append(np.abs(s.values[m]))
+            t, v = _y_samples(s)
+            m = np.isfinite(v)
+            if window is not None and np.any(m & (t >= window[0]) & (t <= window[1])):
+                m &= (t >= window[0]) & (t <= window[1])
+            parts.append(np.abs(v[m]))
         a = np.concatenate(parts) if parts else np.array([])
         if not a.size:
             return None
@@ -42,7 +51,8 @@ def _y_range(panel: Panel, series: Sequence[Series],
     for s in series:
         if not s.visible:
             continue
-        v = s.values[np.isfinite(s.values)]
+        v = _y_samples(s)[1]
+        v = v[np.isfinite(v)]
         if not v.size:
             continue
         if s.replayed:

@@ -26,38 +26,14 @@ from ..arrays import runs
 from ..dataset import WeldLog, load
 from ..errors import FswlogError, FswlogWarning, warn
 from ..phases import Phases
-from ..signals import LOG_SIGNALS, REPLAY_SIGNALS, Signal
+from ..signals import LOG_SIGNALS, REPLAY_SIGNALS
+from . import streamed
 from .compare import CompareSpec, Variant, variants
 from .detail import DEFAULT_DETAIL, Detail, reduce, steps_note
 from .documents import info_markdown, parameters_markdown
-from .paths import TEMPERATURE_ERROR, TEMPERATURE_SET_PARAM, entity_leaf, experiment_root
-from .records import Event, PreparedLog, ReplaySource, Series
-from .styles import PANEL_BY_KEY, VARIANT_COLOURS, style_of
-
-
-def _rows_of(base_t: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """The base-clock row each sample time falls in (last row at or before it; -1 before
-    the first row)."""
-    return (np.searchsorted(base_t, t, side="right") - 1).astype(np.int64)
-
-
-def _series_of(signal: Signal, t: np.ndarray, rows: np.ndarray, values: np.ndarray,
-               variant: Variant | None = None, variant_index: int = 0, *,
-               replayed: bool = False, name: str | None = None) -> Series:
-    """*signal*'s samples as a :class:`Series` in its style (:func:`style_of`); a
-    *variant*'s series gets its suffix, its assignment in the legend and its colour.
-    *name* replaces the legend name."""
-    style = style_of(signal)
-    legend, colour = name or style.name, style.colour
-    if variant is not None:
-        legend = f"{legend} [{variant.assignment}]"
-        colour = VARIANT_COLOURS[variant_index % len(VARIANT_COLOURS)]
-    return Series(leaf=entity_leaf(signal, variant.suffix if variant else None),
-                  signal=signal.name, time_s=np.asarray(t, dtype=np.float64),
-                  rows=np.asarray(rows, dtype=np.int64),
-                  values=np.asarray(values, dtype=np.float64), panel=style.panel,
-                  name=legend, colour=colour, kind=style.kind, step=style.step,
-                  visible=style.visible, replayed=replayed)
+from .paths import TEMPERATURE_ERROR, TEMPERATURE_SET_PARAM, experiment_root
+from .records import Event, PreparedLog, ReplaySource, Series, phase_events, rows_of, series_of
+from .styles import PANEL_BY_KEY
 
 
 def _thermocouple(log: WeldLog) -> tuple[np.ndarray, np.ndarray] | None:
@@ -91,18 +67,18 @@ def _replay_series(log: WeldLog, replay: dict[str, np.ndarray], variant: Variant
             v = np.asarray(replay[s.name], dtype=np.float64)
             n = min(len(v), log.n_rows)
             t_n, rows_n = clock(n)
-            out.append(_series_of(s, t_n, rows_n, v[:n], variant, variant_index,
+            out.append(series_of(s, t_n, rows_n, v[:n], variant, variant_index,
                                   replayed=True))
     tc = _thermocouple(log)
     if tc is not None and "temperature_hat_replay_c" in replay:
         t, v = tc
-        r = _rows_of(log.time_s, t)
+        r = rows_of(log.time_s, t)
         keep = r >= 0
         t_hat = np.asarray(replay["temperature_hat_replay_c"], dtype=np.float64)
         r, t, v = r[keep], t[keep], v[keep]
         keep = r < len(t_hat)
         r, t, v = r[keep], t[keep], v[keep]
-        out.append(_series_of(TEMPERATURE_ERROR, t, r, t_hat[r] - v, variant, variant_index,
+        out.append(series_of(TEMPERATURE_ERROR, t, r, t_hat[r] - v, variant, variant_index,
                               replayed=True))
     return out
 
@@ -154,11 +130,6 @@ def _switches(flag: np.ndarray) -> list[tuple[int, bool]]:
     return out
 
 
-_PHASE_METHOD = {"welding_speed": "by welding speed", "tool_position": "by tool position",
-                 "force_speed": "by axial force and spindle speed",
-                 "experiment": "from the experiment file", "whole_log": "whole log"}
-
-
 def _events(log: WeldLog, phases: Phases | None, replay: dict[str, np.ndarray] | None,
             mode: str | None) -> list[Event]:
     """The phase boundaries and the controller's on/off switches (the logged flag, else
@@ -169,15 +140,7 @@ def _events(log: WeldLog, phases: Phases | None, replay: dict[str, np.ndarray] |
     def row_at(x: float) -> int:
         return max(0, min(log.n_rows - 1, int(np.searchsorted(t, x, side="left"))))
 
-    if phases is not None:
-        how = _PHASE_METHOD.get(phases.method, phases.method)
-        for name in ("plunge", "dwell", "weld", "retract"):
-            iv = getattr(phases, name)
-            if iv is None:
-                continue
-            suffix = f" ({how})" if name == "weld" else ""
-            ev.append(Event(float(iv[0]), row_at(iv[0]), f"{name} begins{suffix}", "PHASE"))
-            ev.append(Event(float(iv[1]), row_at(iv[1]), f"{name} ends", "PHASE"))
+    ev += phase_events(phases, row_at)
     flag: np.ndarray | None = None
     if log.has("controller_active"):
         flag, who = log.signal("controller_active")[0], "logged"
@@ -231,13 +194,13 @@ def prepare(log: WeldLog, *, overrides: Sequence[str] = (), compare: CompareSpec
     rows = np.arange(log.n_rows, dtype=np.int64)
     for s in LOG_SIGNALS[1:]:
         if s.name in log.signals:
-            series.append(_series_of(s, log.time_s, rows, log.signals[s.name]))
+            series.append(series_of(s, log.time_s, rows, log.signals[s.name]))
         elif s.name in log.sparse:
             t, v = log.sparse[s.name]
-            series.append(_series_of(s, t, _rows_of(log.time_s, np.asarray(t, float)), v))
+            series.append(series_of(s, t, rows_of(log.time_s, np.asarray(t, float)), v))
     if (replay and rmode in ("closed_loop", "shadow") and not log.has("temperature_set_c")
             and exp.controller.T_set_c is not None):
-        series.append(_series_of(TEMPERATURE_SET_PARAM, log.time_s, rows,
+        series.append(series_of(TEMPERATURE_SET_PARAM, log.time_s, rows,
                                  np.full(log.n_rows, float(exp.controller.T_set_c)),
                                  name="T_set ([controller] T_set_c)"))
     if replay:
@@ -271,7 +234,16 @@ def prepare_file(path: str | os.PathLike[str], *, meta: str | None = None,
                  mapping: str | None = None, detail: Detail = DEFAULT_DETAIL) -> PreparedLog:
     """Load *path* (MCAP or a raw log with the MAP file *mapping*, default its own:
     :func:`fswlog.dataset.load`) and :func:`prepare` it. A plain top-level function with
-    picklable arguments and result, for a process pool."""
+    picklable arguments and result, for a process pool.
+
+    A long MCAP log that can be read block by block (:func:`fswlog.view.streamed.plan`)
+    is not loaded here: the result then holds the plan only (``PreparedLog.plan``), and
+    :func:`fswlog.view.recording.log_prepared` reads and sends it, in memory that does
+    not grow with the log (the same recording)."""
+    sp = streamed.plan(path, meta=meta, overrides=tuple(overrides), compare=compare,
+                       mode=None if mode == "auto" else mode, engine=engine, detail=detail)
+    if sp is not None:
+        return streamed.planned(sp)
     log = load(path, meta=meta, mapping=mapping)
     return prepare(log, overrides=overrides, compare=compare, mode=mode, engine=engine,
                    detail=detail)

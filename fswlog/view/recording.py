@@ -11,10 +11,9 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Iterable, Sequence
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pyarrow as pa
 
 from ..dataset import WeldLog
 from ..errors import InputError
@@ -25,7 +24,10 @@ from .detail import DEFAULT_DETAIL, Detail
 from .layout import blueprint
 from .paths import APPLICATION_ID, SAMPLE_TIMELINE, TIME_TIMELINE
 from .preparation import prepare
-from .records import PreparedLog, Series
+from .records import PreparedLog
+from .send import SEND_ROWS as SEND_ROWS
+from .send import _Clocks
+from .send import send_series as _send_series
 
 if TYPE_CHECKING:  # pragma: no cover
     import rerun as rr
@@ -52,121 +54,15 @@ def recording_name(prepared: Sequence[PreparedLog]) -> str:
     return "fswlog view: " + ", ".join(p.title for p in prepared)
 
 
-#: Samples per ``send_columns`` call: a long series goes in slices, so the Arrow copies
-#: Rerun makes of one call stay small.
-SEND_ROWS = 1 << 18
-
-
-def _nanoseconds(time_s: np.ndarray) -> np.ndarray:
-    """``round(time_s · 1e9)`` as ``timedelta64[ns]``: the ``weld_time`` column."""
-    return np.round(time_s * 1e9).astype(np.int64).astype("timedelta64[ns]")
-
-
-class _Index:
-    """One ``send_columns`` index (the ``TimeColumnLike`` protocol of Rerun) over an Arrow
-    array made once: the slices of a series share it (zero-copy)."""
-
-    def __init__(self, timeline: str, times: pa.Array) -> None:
-        self.timeline, self.times = timeline, times
-
-    def timeline_name(self) -> str:
-        return self.timeline
-
-    def as_arrow_array(self) -> pa.Array:
-        return self.times
-
-
-class _Scalars:
-    """``rr.Scalars.columns(scalars=values)`` (one scalar per row, the same Arrow
-    ``list<double>`` column) without its per-call partition arrays: the offsets are one
-    shared ``0, 1, 2 …`` array and the values are not copied."""
-
-    def __init__(self, offsets: pa.Array, values: np.ndarray) -> None:
-        import rerun as rr
-
-        self.descriptor = rr.Scalars.descriptor_scalars()
-        self.column = pa.ListArray.from_arrays(offsets.slice(0, len(values) + 1),
-                                               pa.array(values, pa.float64()))
-
-    def component_descriptor(self) -> object:
-        return self.descriptor
-
-    def as_arrow_array(self) -> pa.Array:
-        return self.column
-
-
-def _scalars(offsets: pa.Array, values: np.ndarray) -> list[rr.ComponentColumn]:
-    """The ``columns`` argument of ``send_columns`` for *values* (duck-typed: Rerun calls
-    only ``component_descriptor`` and ``as_arrow_array``)."""
-    return cast("list[rr.ComponentColumn]", [_Scalars(offsets, values)])
-
-
-class _Clocks:
-    """The Arrow columns of each time and row array (``weld_time`` nanoseconds, ``sample``
-    rows), made once: the series of one clock share their arrays
-    (:mod:`~fswlog.view.preparation`), so every one of them reuses the columns."""
-
-    def __init__(self) -> None:
-        self._made: dict[tuple[str, int], tuple[np.ndarray, pa.Array]] = {}
-        self.offsets = pa.array(np.arange(SEND_ROWS + 1, dtype=np.int32))
-
-    def _column(self, kind: str, a: np.ndarray) -> pa.Array:
-        hit = self._made.get((kind, id(a)))
-        if hit is None or hit[0] is not a:  # (the array kept: its id stays unique)
-            col = (pa.array(_nanoseconds(a), pa.duration("ns")) if kind == "ns"
-                   else pa.array(a, pa.int64()))
-            hit = (a, col)
-            self._made[(kind, id(a))] = hit
-        return hit[1]
-
-    def ns(self, time_s: np.ndarray) -> pa.Array:
-        return self._column("ns", time_s)
-
-    def rows(self, rows: np.ndarray) -> pa.Array:
-        return self._column("rows", rows)
-
-
-def _send_series(rec: rr.RecordingStream, root: str, s: Series,
-                 clocks: _Clocks | None = None) -> None:
-    """Send *s* under */root* with ``send_columns``, in slices of :data:`SEND_ROWS`
-    samples (samples before the log's first row go on ``weld_time`` only), and its
-    style."""
-    import rerun as rr
-
-    path = f"/{root}/{s.leaf}"
-    if not len(s.values):
-        return
-    clocks = clocks or _Clocks()
-    inside = s.rows >= 0
-    if not inside.all():  # samples before the log's first row have no row: weld_time only
-        t, r, v = s.time_s[~inside], s.rows[~inside], s.values[~inside]
-        rec.send_columns(path, indexes=[_Index(TIME_TIMELINE, clocks.ns(t))],
-                         columns=_scalars(clocks.offsets, v))
-        t, r, v = s.time_s[inside], s.rows[inside], s.values[inside]
-    else:
-        t, r, v = s.time_s, s.rows, s.values
-    ns, rows = clocks.ns(t), clocks.rows(r)
-    for lo in range(0, len(v), SEND_ROWS):
-        n = min(SEND_ROWS, len(v) - lo)
-        rec.send_columns(path, indexes=[_Index(TIME_TIMELINE, ns.slice(lo, n)),
-                                        _Index(SAMPLE_TIMELINE, rows.slice(lo, n))],
-                         columns=_scalars(clocks.offsets, v[lo:lo + n]))
-    style: rr.SeriesPoints | rr.SeriesLines
-    if s.kind == "points":
-        style = rr.SeriesPoints(names=[s.name], colors=[s.colour], markers=["circle"],
-                                marker_sizes=[2.5], visible_series=[s.visible])
-    else:
-        style = rr.SeriesLines(
-            names=[s.name], colors=[s.colour], widths=[1.5], visible_series=[s.visible],
-            interpolation_mode="StepAfter" if s.step else "Linear")
-    rec.log(path, style, static=True)
-
-
-def log_prepared(rec: rr.RecordingStream, p: PreparedLog, bar: Task | None = None) -> None:
+def log_prepared(rec: rr.RecordingStream, p: PreparedLog,
+                 bar: Task | None = None) -> PreparedLog:
     """Send one prepared weld to *rec*: series, styles, events, documents; *bar* counts
-    the samples sent."""
+    the samples sent. Returns *p* as it was sent: a long MCAP log planned for streaming
+    (``p.plan``, :mod:`fswlog.view.streamed`) is read and sent here, block by block."""
     import rerun as rr
 
+    if p.plan is not None:
+        return p.plan.send(rec, p, bar)
     clocks = _Clocks()
     for s in p.series:
         _send_series(rec, p.root, s, clocks)
@@ -183,6 +79,7 @@ def log_prepared(rec: rr.RecordingStream, p: PreparedLog, bar: Task | None = Non
             static=True)
     rec.log(f"/{p.root}/parameters",
             rr.TextDocument(p.parameters_md, media_type=rr.MediaType.MARKDOWN), static=True)
+    return p
 
 
 def record(logs: Iterable[WeldLog | PreparedLog], *, compare: CompareSpec = None,
@@ -212,8 +109,7 @@ def record(logs: Iterable[WeldLog | PreparedLog], *, compare: CompareSpec = None
     rec.send_recording_name(recording_name(prepared))
     total = sum(len(s.values) for p in prepared for s in p.series)
     with progress_task("sending to Rerun", total, unit="sample") as bar:
-        for p in prepared:
-            log_prepared(rec, p, bar)
+        prepared = [log_prepared(rec, p, bar) for p in prepared]
     if send_blueprint:
         rec.send_blueprint(blueprint(prepared), make_active=True, make_default=True)
     return rec, prepared

@@ -108,7 +108,7 @@ class RrdStream:
         p = unique_root(p, self._roots)
         with progress_task(f"sending /{p.root} to Rerun", sum(len(s.values) for s in p.series),
                            unit="sample") as bar:
-            log_prepared(self._rec, p, bar)
+            p = log_prepared(self._rec, p, bar)  # a planned long log: as it was sent
         self._layouts.append(experiment_layout(p))  # now, not all at the end
         self.prepared.append(p)
         return p
