@@ -72,7 +72,12 @@ def test_long_log_main_full_steps_changes_rest_envelope(monkeypatch):
                   step=True)
     other = series("controller/sigma_hat", "l1_sigma_hat_rpm", np.cos(np.arange(n)))
     kept, notes = detail.reduce([main, flag, other], detail.SHORT_ROWS + 1)
-    assert kept[0] is main
+    assert kept[0].values is main.values and kept[0].time_s is main.time_s
+    # a long log's series carry their envelope for the y range: min and max are in it
+    assert len(kept[0].y_values) <= 22
+    assert kept[0].y_values.min() == main.values.min()
+    assert kept[0].y_values.max() == main.values.max()
+    assert kept[2].y_values.tolist() == kept[2].values.tolist()  # the envelope itself
     assert kept[1].rows.tolist() == [0, 500, 999]
     assert len(kept[2].values) <= 22
     text = " ".join(notes)
@@ -81,14 +86,16 @@ def test_long_log_main_full_steps_changes_rest_envelope(monkeypatch):
     # on request: named signals, a window, everything
     kept, _ = detail.reduce([other], detail.SHORT_ROWS + 1,
                             detail.Detail(signals=detail.parse_signals(["l1_sigma_hat_rpm"])))
-    assert kept[0] is other
+    assert kept[0].values is other.values
     kept, _ = detail.reduce([other], detail.SHORT_ROWS + 1, detail.Detail(window=(0.1, 0.2)))
     inside = (other.time_s >= 0.1) & (other.time_s <= 0.2)
     assert np.isin(other.rows[inside], kept[0].rows).all()
     assert len(kept[0].values) < n
     kept, notes = detail.reduce([flag, other], detail.SHORT_ROWS + 1,
                                 detail.Detail(everything=True))
-    assert kept[0] is flag and kept[1] is other and notes == ()
+    assert kept[0].values is flag.values and kept[1].values is other.values and notes == ()
+    kept, _ = detail.reduce([other], detail.SHORT_ROWS)  # short: as it is, no envelope
+    assert kept[0] is other and other.y_values is None
 
 
 def test_parse_signals_and_window():
