@@ -436,8 +436,8 @@ class _Run:
             self.replay = _Replay("stored", "stored", stored_mode)
         else:
             mode = sp.mode
-            if mode is None and stored_fields and not sp.overrides:
-                mode = stored_mode
+            if mode is None and stored_fields:
+                mode = stored_mode  # completing or recomputing it: in its stored mode
             source: ReplaySource = ("recomputed" if stored_fields and recompute
                                     else "replayed")
             try:

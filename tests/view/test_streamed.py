@@ -6,19 +6,22 @@ envelope bins meet at their edges; real Rerun, read back with ``RrdReader``."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
 from fswlog import view
+from fswlog.errors import FswlogWarning
 from fswlog.ingest import ingest
 from fswlog.replay import stream_replay
 from fswlog.view import detail, send, streamed
-from tests.view.helpers import scalars, same, static_components, views
+from tests.view.helpers import same, scalars, static_components, views
 
 N_ROWS = 30_011  # not a multiple of the block, the slice or the envelope bin
 
 
-def _write_csv(path, n: int) -> None:
+def _write_csv(path, n: int, *, set_point: bool = True) -> None:
     """A seeded weld at 1 kHz: plunge, dwell, weld (welding speed on), retract; a 10 Hz
     thermocouple with empty cells; the controller on in the weld."""
     rng = np.random.default_rng(14)
@@ -41,6 +44,8 @@ def _write_csv(path, n: int) -> None:
             "temperature_c": tc, "temperature_set_c": np.full(n, 500.0),
             "controller_active": (weld & (t >= 9.0)).astype(float),
             "welding_speed_mm_min": v, "tool_position_mm": np.round(np.cumsum(v) / 6e4, 3)}
+    if not set_point:
+        del cols["temperature_set_c"]
     with open(path, "w") as f:
         f.write(",".join(cols) + "\n")
         for i in range(n):
@@ -61,7 +66,10 @@ def long_files(tmp_path_factory):
     lean, full = d / "long.replay.mcap", d / "long_all.replay.mcap"
     assert stream_replay(str(mcap), str(lean)) is not None
     assert stream_replay(str(mcap), str(full), outputs="all") is not None
-    return {"dir": d, "mcap": mcap, "lean": lean, "full": full}
+    _write_csv(d / "noset.csv", N_ROWS, set_point=False)
+    noset = d / "noset.mcap"
+    ingest(str(d / "noset.csv"), str(noset), overrides=["experiment.id=noset"])
+    return {"dir": d, "mcap": mcap, "lean": lean, "full": full, "noset": noset}
 
 
 @pytest.fixture
@@ -106,6 +114,7 @@ CASES = {
         signals=view.parse_signals(["l1_sigma_hat_rpm,motion/welding_speed"]),
         window=(12.0, 14.5))}),
     "--all": ("lean", {"detail": view.Detail(everything=True)}),
+    "controller cannot run: the twin alone": ("noset", {}),
 }
 
 
@@ -113,7 +122,13 @@ CASES = {
 def test_the_streamed_recording_is_the_whole_file_one(case, long_files, small, tmp_path,
                                                       monkeypatch):
     which, kw = CASES[case]
-    (a, pa_), (b, pb) = _both(long_files[which], tmp_path, monkeypatch, **kw)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FswlogWarning)
+        (a, pa_), (b, pb) = _both(long_files[which], tmp_path, monkeypatch, **kw)
+    said = sorted({str(w.message) for w in caught})
+    if which == "noset":
+        assert any("controller not replayed, showing the twin only" in m for m in said)
+        assert pa_.replay_mode == "off"
     assert pa_.sent and not pb.sent  # one streamed, one read whole
     _same_recording(a, b)
     assert pa_.describe() == pb.describe()
