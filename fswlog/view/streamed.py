@@ -587,6 +587,9 @@ class _Run:
             sent += m
         self.send_t = [t[m:]] if len(t) > m else []
         self.send_rows -= m
+        # wait for Rerun to encode and write what was sent: its queue would otherwise
+        # grow with the log when the values come faster than it writes (--all)
+        self.rec.flush()
         if self.bar is not None:
             self.bar.update(sent)
 
