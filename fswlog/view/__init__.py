@@ -22,6 +22,9 @@ One module per concern:
 - :mod:`~fswlog.view.documents` — the ``info`` and ``parameters`` markdown documents;
 - :mod:`~fswlog.view.recording` — prepared logs into one ``rr.RecordingStream``
   (:func:`build_recording`, :func:`log_prepared`);
+- :mod:`~fswlog.view.send` — ``send_columns`` slices over Arrow columns made once, styles;
+- :mod:`~fswlog.view.streamed` — a long MCAP log read, re-replayed, reduced and sent
+  block by block (flat memory, the same recording);
 - :mod:`~fswlog.view.layout` — the default blueprint (:func:`blueprint`);
 - :mod:`~fswlog.view.sinks` — :func:`save` (``.rrd``, written as the files are prepared:
   :class:`RrdStream`), :func:`spawn`, :func:`serve`.
