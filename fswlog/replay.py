@@ -662,7 +662,9 @@ class _ReplayStream(ScanHooks):
         self.buf: list[dict[str, np.ndarray]] = []  # base rows waiting for a block
         self.rows = 0
         self.out: IO[bytes] | None = None  # the output file, if any
-        self.early_chunks: list[tuple[bytes, bytes]] = []  # met before the writer exists
+        # met before the writer exists: body, data, message counts
+        self.early_chunks: list[tuple[bytes, bytes, dict[int, int] | None]] = []
+        self.counts: dict[int, int] | None = None  # the next chunk's message counts
         self.early_attachments: list[Attachment] = []
         self.started: _Started | None = None
         self.writer: Writer | None = None
@@ -691,15 +693,21 @@ class _ReplayStream(ScanHooks):
         else:
             self.records[name] = values
 
+    want_counts = True  # the copied chunks' message counts come from the reader's threads
+
+    def chunk_counts(self, counts: dict[int, int]) -> None:
+        self.counts = counts
+
     def chunk(self, body: bytes | None, data: bytes) -> None:
+        counts, self.counts = self.counts, None
         if body is None:
             self.stop()  # a message outside chunks
         elif self.out is None:
             return
         elif self.writer is None:
-            self.early_chunks.append((body, data))
+            self.early_chunks.append((body, data, counts))
         else:
-            self.copy_chunk(self.writer, body, data)
+            self.copy_chunk(self.writer, body, data, counts)
 
     def attachment(self, record: Attachment) -> None:
         if self.out is None:
@@ -739,9 +747,10 @@ class _ReplayStream(ScanHooks):
 
     # --- replaying ----------------------------------------------------------------------
 
-    def copy_chunk(self, writer: Writer, body: bytes, data: bytes) -> None:
+    def copy_chunk(self, writer: Writer, body: bytes, data: bytes,
+                   counts: dict[int, int] | None = None) -> None:
         try:
-            writer.add_raw_chunk(body, data, skip_channels=self.old_replay_ids)
+            writer.add_raw_chunk(body, data, skip_channels=self.old_replay_ids, counts=counts)
         except ValueError:  # the older replay shares chunks with other channels
             self.stop()
 
@@ -798,8 +807,8 @@ class _ReplayStream(ScanHooks):
         if self.out is None:
             return
         w = self.start_output(self.out, exp, mode)
-        for body, data in self.early_chunks:
-            self.copy_chunk(w, body, data)
+        for body, data, counts in self.early_chunks:
+            self.copy_chunk(w, body, data, counts)
             if self.stopped:
                 return
         self.early_chunks.clear()

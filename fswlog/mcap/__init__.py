@@ -15,7 +15,8 @@ Modules: :mod:`~fswlog.mcap.wire` (protobuf wire format), :mod:`~fswlog.mcap.lay
 (message byte layouts), :mod:`~fswlog.mcap.records` (opcodes, the record walker),
 :mod:`~fswlog.mcap.chunks` (chunk header, decompression, message index),
 :mod:`~fswlog.mcap.decode` (messages to columns), :mod:`~fswlog.mcap.writer` and
-:mod:`~fswlog.mcap.reader`. Errors are :class:`fswlog.errors.McapError`.
+:mod:`~fswlog.mcap.reader`, :mod:`~fswlog.mcap.pipeline` (their threads: the on/off
+switch :func:`~fswlog.mcap.pipeline.set_threads`). Errors are :class:`fswlog.errors.McapError`.
 """
 
 from __future__ import annotations

@@ -23,7 +23,8 @@ from mcap.records import Attachment, Channel, Metadata, Schema
 
 from ..errors import McapError, warn
 from ..progress import task as progress_task
-from .chunks import chunk_data
+from . import pipeline
+from .chunks import chunk_data, message_counts
 from .decode import (
     FSWLOG_SCHEMAS,
     Block,
@@ -34,6 +35,7 @@ from .decode import (
     decode_chunk_records,
 )
 from .layout import MESSAGE_HEADER_SIZE
+from .pipeline import RunningCrc
 from .records import (
     MAGIC,
     SUMMARY_OPCODES,
@@ -78,6 +80,12 @@ class ScanHooks:
 
     stopped: bool = False
 
+    #: True: every chunk's per-channel message counts
+    #: (:func:`~fswlog.mcap.chunks.message_counts`) go to :meth:`chunk_counts` before
+    #: :meth:`chunk`, computed on the reader's worker threads (for
+    #: :meth:`fswlog.mcap.Writer.add_raw_chunk`, which then does not walk the chunk).
+    want_counts: bool = False
+
     def stop(self) -> None:
         """End the scan after the current call."""
         self.stopped = True
@@ -91,6 +99,10 @@ class ScanHooks:
     def chunk_record(self, offset: int) -> None:
         """The byte offset of the Chunk record whose :meth:`chunk` and blocks come next
         (for :func:`read_chunks`)."""
+
+    def chunk_counts(self, counts: dict[int, int]) -> None:
+        """Channel → Message records of the chunk whose :meth:`chunk` comes next (only
+        when :attr:`want_counts` is set; not for a Message record outside any chunk)."""
 
     def chunk(self, body: bytes | None, data: bytes) -> None:
         """A CRC-checked Chunk record (*body* after opcode and length; *data* its
@@ -234,18 +246,19 @@ def _with_file(path: str | os.PathLike[str], fn: Callable[[IO[bytes], str], T]) 
             raise
 
 
-_ChunkResult = tuple[int, list[Item] | None, bytes]
+_ChunkResult = tuple[int, list[Item] | None, bytes, dict[int, int] | None]
 
 
 def _chunk_job(body: bytes, where: str, file_size: int, decoders: dict[int, ChannelDecoder],
-               skipped: set[int]) -> _ChunkResult:
+               skipped: set[int], counts: bool) -> _ChunkResult:
     """Decompress and decode one chunk on a worker thread: (end time, items or None
-    when the chunk defines schemas or channels, data)."""
+    when the chunk defines schemas or channels, data, its message counts if *counts*)."""
     try:
         head, data = chunk_data(body, where, file_size)
     except (struct.error, UnicodeDecodeError, IndexError) as err:
         raise McapError(f"malformed chunk record: {err}", where=where) from err
-    return head.end_time_ns, decode_chunk_records(data, dict(decoders), skipped), data
+    items = decode_chunk_records(data, dict(decoders), skipped)
+    return head.end_time_ns, items, data, message_counts(data) if counts else None
 
 
 class _Scan:
@@ -267,7 +280,7 @@ class _Scan:
         self.skipped: set[int] = set()
         self.metadata: dict[str, dict[str, str]] = {}
         self.attachments: list[tuple[str, str, int]] = []
-        self.crc = 0
+        self.crc = RunningCrc(threaded=False)  # the data section's, so far
         self.in_summary = False
         self.saw_footer = False
         self.footer: Footer | None = None  # the Footer the file ends with, if any
@@ -278,7 +291,7 @@ class _Scan:
         self.nchunks = 0
         self.last_time: int | None = None
         self.loose = 0
-        self.workers = max(1, min(4, os.cpu_count() or 1))
+        self.workers = min(4, pipeline.threads())
         self.pool: ThreadPoolExecutor | None = None
         self.pending: deque[tuple[bytes, str, Future[_ChunkResult], int]] = deque()
         self.sync_mode = False  # a chunk defined channels: decode in order from then on
@@ -296,26 +309,40 @@ class _Scan:
         if self.hooks is None:
             self.counts = _summary_counts(self.f, self.size, self.footer)
         self.f.seek(8)
-        self.crc = zlib.crc32(head)
-        if self.workers > 1 and self.size > (4 << 20):
+        threaded = self.workers > 1 and self.size > pipeline.THREADED_MIN_FILE_BYTES
+        self.crc = RunningCrc(zlib.crc32(head), threaded=threaded)
+        if threaded:
             self.pool = ThreadPoolExecutor(self.workers, thread_name_prefix="fswlog-mcap-read")
+        walker = iter_records(self.f, self.size)
+        records = pipeline.ReadAhead(walker, lambda r: len(r.body)) if threaded else None
         try:
-            walker = iter_records(self.f, self.size)
             done = 0
             with progress_task(f"reading {os.path.basename(self.path)}", self.size) as bar:
-                for rec in walker:
-                    self.record(rec)
+                for rec in walker if records is None else records:
+                    try:
+                        self.record(rec)
+                    except McapError:
+                        self.drain()  # what a chunk before says comes first
+                        if self.stopped():
+                            return None
+                        raise
                     bar.update(rec.end - done)
                     done = rec.end
                     if self.stopped():
                         return None
                     if self.saw_footer:
                         end = rec.end
+                        self.drain()  # what a chunk before says comes first
+                        if self.stopped():
+                            return None
                         self.closing_magic(end)
                         break
                 else:
                     end = walker.pos
                     if self.footer is not None:
+                        self.drain()  # what a chunk before says comes first
+                        if self.stopped():
+                            return None
                         raise McapError(
                             "the records do not walk to the footer: "
                             + ("a record length runs past the end of the file" if walker.cut
@@ -328,6 +355,9 @@ class _Scan:
             if self.stopped():
                 return None
         finally:
+            if records is not None:
+                records.close()
+            self.crc.close()
             if self.pool is not None:
                 for _b, _w, fut, _o in self.pending:
                     fut.cancel()
@@ -335,10 +365,12 @@ class _Scan:
         return self.contents(end)
 
     def record(self, rec: RawRecord) -> None:
-        crc_before = self.crc
         op, body, where = rec.opcode, rec.body, rec.where
+        crc_before = 0
         if not self.in_summary:
-            self.crc = zlib.crc32(rec.body, zlib.crc32(rec.header, self.crc))
+            if op == Opcode.DATA_END:
+                crc_before = self.crc.value()
+            self.crc.update(rec.header, rec.body)
         elif op != Opcode.FOOTER:
             self.summary_crc = zlib.crc32(rec.body, zlib.crc32(rec.header, self.summary_crc))
         self.records += 1
@@ -407,6 +439,7 @@ class _Scan:
 
     def closing_magic(self, pos: int) -> None:
         """After the footer: the closing magic, or what is left of it."""
+        self.f.seek(pos)  # the read-ahead may have read on
         tail = self.f.read(8)
         if tail == MAGIC and pos + 8 != self.size:
             raise McapError(f"{self.size - pos - 8} byte(s) after the closing magic bytes: "
@@ -460,15 +493,20 @@ class _Scan:
             self.apply_chunk(body, data, head.end_time_ns, offset=offset)
         else:
             self.pending.append((body, where, self.pool.submit(
-                _chunk_job, body, where, self.size, self.decoders, self.skipped), offset))
+                _chunk_job, body, where, self.size, self.decoders, self.skipped,
+                self.hooks is not None and self.hooks.want_counts), offset))
             while len(self.pending) > 2 * self.workers and not self.stopped():
                 self.finish_one()
 
     def apply_chunk(self, body: bytes, data: bytes, end_time: int,
-                    items: list[Item] | None = None, *, offset: int) -> None:
-        """Deliver one decompressed chunk (decoding it here unless *items* are given)."""
+                    items: list[Item] | None = None, *, offset: int,
+                    counts: dict[int, int] | None = None) -> None:
+        """Deliver one decompressed chunk (decoding it here unless *items* are given;
+        counting its messages here unless *counts* are given and the hooks want them)."""
         if self.hooks is not None:
             self.hooks.chunk_record(offset)
+            if self.hooks.want_counts:
+                self.hooks.chunk_counts(message_counts(data) if counts is None else counts)
             self.hooks.chunk(body, data)
             if self.stopped():
                 return
@@ -482,13 +520,13 @@ class _Scan:
 
     def finish_one(self) -> None:
         body, _where, fut, offset = self.pending.popleft()
-        t1, items, data = fut.result()
+        t1, items, data, counts = fut.result()
         if items is not None:
-            self.apply_chunk(body, data, t1, items, offset=offset)
+            self.apply_chunk(body, data, t1, items, offset=offset, counts=counts)
             return
         # schemas or channels inside: decode in order from here on
         self.sync_mode = True
-        self.apply_chunk(body, data, t1, offset=offset)
+        self.apply_chunk(body, data, t1, offset=offset, counts=counts)
         rest = list(self.pending)
         self.pending.clear()
         for _b, _w, fu, _o in rest:

@@ -11,11 +11,10 @@ and walks its records): ``message_indexes=False`` leaves them out (16 B per mess
 
 from __future__ import annotations
 
-import os
 import struct
 import zlib
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import IO
@@ -39,8 +38,10 @@ from mcap.records import (
     SummaryOffset,
 )
 
+from . import pipeline
 from .chunks import ChunkHeader, message_counts, message_index
 from .layout import MESSAGE_HEADER_SIZE, Layout
+from .pipeline import RunningCrc
 from .records import MAGIC, Opcode
 
 
@@ -73,7 +74,9 @@ class Writer:
         zstd compression level (1: fast; the data are mostly noisy mantissas, so higher
         levels cost time for little size).
     threads
-        Worker threads for CRC and compression (default: one per core).
+        Worker threads for CRC and compression (default:
+        :func:`fswlog.mcap.pipeline.threads`, one per core unless switched off; 1: none,
+        everything on the calling thread). The bytes written do not depend on it.
     library
         Written into the MCAP header.
     message_indexes
@@ -92,12 +95,13 @@ class Writer:
             raise ValueError(f"unsupported compression {compression!r}")
         self._level = int(level)
         self._message_indexes = bool(message_indexes)
-        self._threads = max(1, int(threads if threads is not None else (os.cpu_count() or 1)))
+        self._threads = max(1, int(threads if threads is not None else pipeline.threads()))
         self._pool: ThreadPoolExecutor | None = None
         if self._threads > 1:
             self._pool = ThreadPoolExecutor(self._threads, thread_name_prefix="fswlog-mcap")
         self._pending: deque[tuple[_ChunkJob, Future[tuple[int, bytes]]]] = deque()
-        self._crc = 0
+        # the data section's CRC, on its own thread when the writer has threads
+        self._crc = RunningCrc(threaded=self._threads > 1)
         self._pos = 0
         self._schemas: list[Schema] = []
         self._channels: list[Channel] = []
@@ -122,7 +126,7 @@ class Writer:
 
     def _emit(self, data: bytes | memoryview) -> None:
         self._f.write(data)
-        self._crc = zlib.crc32(data, self._crc)
+        self._crc.update(data)
         self._pos += len(data)
 
     def schema_ids(self) -> list[int]:
@@ -185,14 +189,17 @@ class Writer:
         # filled chunk by chunk so each chunk's fields are set while it is in the cache:
         # first the constant bytes (opcode, length, channel, field keys), then the values
         rec = np.empty(n, dtype=layout.dtype)
-        template = self._template(channel_id, layout, rows_per_chunk)
-        raw = rec.view(np.uint8).reshape(-1).data
+        # the constant bytes are copied as bytes: a structured-dtype assignment copies
+        # field by field (≈ 30× slower) for the same bytes (the dtype has no padding)
+        template = self._template(channel_id, layout, rows_per_chunk).view(np.uint8)
+        rec_bytes = rec.view(np.uint8)
+        raw = rec_bytes.data
         size = layout.dtype.itemsize
         seq0 = self._seq[channel_id]
         for start in range(0, n, rows_per_chunk):
             stop = min(n, start + rows_per_chunk)
             part = rec[start:stop]
-            part[...] = template[: stop - start]
+            rec_bytes[start * size: stop * size] = template[: (stop - start) * size]
             part["seq"] = np.arange(seq0 + start, seq0 + stop, dtype="<u4")
             part["lt"] = lt[start:stop]
             part["pt"] = lt[start:stop]
@@ -307,11 +314,17 @@ class Writer:
         self._emit(struct.pack("<BQ", Opcode.MESSAGE_INDEX, len(body)) + body)
 
     def add_raw_chunk(self, body: bytes, data: bytes,
-                      skip_channels: frozenset[int] | set[int] = frozenset()) -> int:
+                      skip_channels: frozenset[int] | set[int] = frozenset(),
+                      counts: Mapping[int, int] | None = None) -> int:
         """Copy one Chunk record verbatim (*body*: the record after opcode and length;
         *data*: its decompressed records) and write fresh message indexes for it (unless
         the writer writes none: then its messages are only counted); returns the number
         of messages copied.
+
+        *counts* are the chunk's :func:`~fswlog.mcap.chunks.message_counts` if the
+        caller has them (the reader computes them on its worker threads,
+        :attr:`~fswlog.mcap.ScanHooks.want_counts`); a writer without message indexes
+        then does not walk *data* again.
 
         A chunk holding only messages of *skip_channels* is left out (0); one that
         mixes them with others raises ValueError (it cannot be copied as it is).
@@ -319,15 +332,18 @@ class Writer:
         head = ChunkHeader.parse(body)
         t0, t1 = head.start_time_ns, head.end_time_ns
         index = message_index(data) if self._message_indexes else None
-        counts = ({ch: len(lts) for ch, (lts, _o) in index.items()} if index is not None
-                  else message_counts(data))
+        if index is not None:
+            counts = {ch: len(lts) for ch, (lts, _o) in index.items()}
+        elif counts is None:
+            counts = message_counts(data)
         if skip_channels and counts.keys() & skip_channels:
             if counts.keys() <= skip_channels:
                 return 0
             raise ValueError("chunk mixes skipped and kept channels")
         self._flush()
         chunk_start = self._pos
-        self._emit(struct.pack("<BQ", Opcode.CHUNK, len(body)) + body)
+        self._emit(struct.pack("<BQ", Opcode.CHUNK, len(body)))
+        self._emit(body)  # not joined to its header: a copy of the chunk saved
         chunk_len = self._pos - chunk_start
         offsets = {}
         idx_start = self._pos
@@ -390,8 +406,9 @@ class Writer:
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
+        self._crc.close()
         b = self._builder
-        DataEnd(data_section_crc=self._crc).write(b)
+        DataEnd(data_section_crc=self._crc.value()).write(b)
         self._f.write(b.end())
         self._pos += 13
         summary_start = self._pos

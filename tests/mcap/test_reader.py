@@ -17,7 +17,8 @@ from hypothesis import strategies as st
 
 from fswlog import schema
 from fswlog.errors import FswlogError, FswlogWarning, McapError
-from fswlog.mcap import McapContents, ScanHooks, Writer, read, scan
+from fswlog.mcap.chunks import message_counts
+from fswlog.mcap import McapContents, ScanHooks, Writer, pipeline, read, scan
 from tests.helpers import rerun_check
 from tests.mcap.samples import (
     FDS,
@@ -29,6 +30,23 @@ from tests.mcap.samples import (
     read_quiet,
     write_sample,
 )
+
+
+
+@pytest.fixture(scope="module", autouse=True, params=["serial", "threaded"])
+def mcap_threads(request):
+    """Every test runs on the calling thread and again with the thread pipeline on for
+    any file size (read-ahead, decompression on workers, CRC lane): the same values,
+    the same errors at the same places."""
+    with pytest.MonkeyPatch.context() as mp:
+        if request.param == "threaded":
+            mp.setattr(pipeline, "THREADED_MIN_FILE_BYTES", 0)
+            pipeline.set_threads(2)
+        else:
+            pipeline.set_threads(1)
+        yield request.param
+        pipeline.set_threads(None)
+
 
 # --- bad inputs ---------------------------------------------------------------------------
 
@@ -366,3 +384,34 @@ def test_scan_stops_when_the_hooks_say_so(tmp_path, good):
         warnings.simplefilter("error", FswlogWarning)
         assert scan(p, rec) is None
     assert len(rec.blocks) == 2 and rec.events[-1] == "block /weld"
+
+
+class Counter(ScanHooks):
+    """Keeps the message counts handed over before each chunk."""
+
+    want_counts = True
+
+    def __init__(self) -> None:
+        self.counts: list[dict[int, int]] = []
+        self.chunks = 0
+
+    def chunk_counts(self, counts):
+        assert len(self.counts) == self.chunks  # before its chunk
+        self.counts.append(counts)
+
+    def chunk(self, body, data):
+        self.chunks += 1
+        if body is not None:
+            assert self.counts[-1] == message_counts(data)
+
+
+def test_scan_hands_over_message_counts_when_asked(tmp_path, good):
+    raw, _ = good
+    p = put(tmp_path, raw)
+    hooks = Counter()
+    assert scan(p, hooks) is not None
+    assert hooks.chunks == 10 and len(hooks.counts) == 10
+    assert sum(sum(c.values()) for c in hooks.counts) == 40
+    plain = Recorder()  # without want_counts nothing is counted
+    scan(p, plain)
+    assert plain.events.count("chunk") == 10
