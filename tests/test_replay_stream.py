@@ -6,9 +6,10 @@ import warnings
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
 
 from fswlog import dataset, mcap, replay, simulate
-from fswlog.errors import InputError, VerificationError
+from fswlog.errors import InputError, McapError, VerificationError
 from fswlog.ingest import ingest
 from fswlog.outputs import atomic_output
 from fswlog.signals import MAIN_REPLAY_OUTPUTS
@@ -197,3 +198,45 @@ def test_streaming_and_in_memory_replay_write_the_same_ids_and_attachments(
     again = tmp_path / "again"
     again.mkdir()
     assert _both_ways(tmp_path / "s.mcap", again) == (streamed, streamed)
+
+
+@pytest.fixture
+def threads_on_small_files(monkeypatch):
+    """The mcap thread pipeline on for any file size (it starts at 4 MiB otherwise)."""
+    monkeypatch.setattr(mcap.pipeline, "THREADED_MIN_FILE_BYTES", 0)
+    yield
+    mcap.pipeline.set_threads(None)
+
+
+def test_stream_bytes_do_not_depend_on_the_threads(tmp_path, closed_loop_mcap,
+                                                   threads_on_small_files):
+    outs = []
+    for n in (1, 2, 3):
+        mcap.pipeline.set_threads(n)
+        out = tmp_path / f"t{n}.mcap"
+        res = replay.stream_replay(str(closed_loop_mcap), str(out), block_rows=997)
+        assert res is not None and res.streamed
+        outs.append(out.read_bytes())
+    assert outs[1] == outs[0] and outs[2] == outs[0]
+
+
+def test_threaded_stream_names_the_bad_chunk_and_leaves_nothing(tmp_path, closed_loop_mcap,
+                                                                threads_on_small_files):
+    raw = bytearray(closed_loop_mcap.read_bytes())
+    assert mcap.read(closed_loop_mcap).chunks >= 3
+    with open(closed_loop_mcap, "rb") as f:
+        ci = make_reader(f).get_summary().chunk_indexes[1]  # a chunk with others after it
+    raw[ci.chunk_start_offset + ci.chunk_length - ci.compressed_size // 2] ^= 0x5A
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(raw))
+    errors = []
+    for n in (1, 2):
+        mcap.pipeline.set_threads(n)
+        out = tmp_path / f"o{n}.mcap"
+        with pytest.raises(McapError) as info:
+            replay.stream_replay(str(bad), str(out))
+        errors.append(str(info.value))
+        assert not out.exists()
+    assert errors[0] == errors[1]
+    assert f"record at byte {ci.chunk_start_offset}: " in errors[0]
+    assert [p.name for p in tmp_path.iterdir()] == ["bad.mcap"]

@@ -17,8 +17,8 @@ from hypothesis import strategies as st
 
 from fswlog import schema
 from fswlog.errors import FswlogError, FswlogWarning, McapError
-from fswlog.mcap.chunks import message_counts
 from fswlog.mcap import McapContents, ScanHooks, Writer, pipeline, read, scan
+from fswlog.mcap.chunks import message_counts
 from tests.helpers import rerun_check
 from tests.mcap.samples import (
     FDS,
@@ -30,7 +30,6 @@ from tests.mcap.samples import (
     read_quiet,
     write_sample,
 )
-
 
 
 @pytest.fixture(scope="module", autouse=True, params=["serial", "threaded"])
