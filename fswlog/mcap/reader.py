@@ -2,9 +2,12 @@
 block through named hooks (:func:`scan`).
 
 The records are walked linearly (:func:`~fswlog.mcap.records.iter_records`) with chunk
-and data-section CRC validation; chunks are decompressed and decoded on worker threads
-and applied in file order. A file that ends early keeps every complete chunk and says
-what was lost.
+and data-section CRC validation; on a file of more than a few MiB (and unless
+:func:`fswlog.mcap.pipeline.set_threads` turned the threads off) the next records are
+read ahead on a thread, chunks are decompressed, CRC-checked and decoded on worker
+threads and the data-section CRC runs on its own thread, everything applied in file
+order: the values and the errors are those of the serial walk. A file that ends early
+keeps every complete chunk and says what was lost.
 """
 
 from __future__ import annotations
