@@ -4,10 +4,11 @@ Every chunk holds one run of messages of one channel, all of one byte layout
 (:mod:`fswlog.mcap.layout`), so a chunk is encoded from numpy arrays in one step. Chunks
 are zstd-compressed with their CRC on worker threads and emitted in order, the
 data-section CRC on a thread of its own (:mod:`fswlog.mcap.pipeline`; the bytes are
-deterministic and do not depend on the number of threads); chunk indexes, statistics, metadata and attachment indexes and summary
-offsets are written, so generic MCAP tools read the file normally. The per-chunk message
-indexes are optional in the MCAP specification (a reader finds a chunk by its chunk index
-and walks its records): ``message_indexes=False`` leaves them out (16 B per message).
+deterministic and do not depend on the number of threads); chunk indexes, statistics,
+metadata and attachment indexes and summary offsets are written, so generic MCAP tools
+read the file normally. The per-chunk message indexes are optional in the MCAP
+specification (a reader finds a chunk by its chunk index and walks its records):
+``message_indexes=False`` leaves them out (16 B per message).
 """
 
 from __future__ import annotations
