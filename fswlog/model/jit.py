@@ -12,11 +12,25 @@ The loop itself is compiled with ``cache=True``. numba keys a cache to the file 
 loop only, so the name the loop is compiled under carries a digest of the sources of
 :mod:`fswlog.model`, :mod:`fswlog.signals` and the loop's own module: editing any
 equation compiles afresh instead of loading a stale cache.
+
+Start-up (docs/architecture.md, "Start-up cost"). numba loads its whole implementation
+registry before the first call of any dispatcher, cached or not. One module of it,
+``numba.np.arraymath``, checks at import whether a BLAS is available by importing
+``scipy.linalg.cython_blas``, which imports all of :mod:`scipy.linalg` (about 0.4 s, half
+the first call of a cached kernel). The model's loops use no linear algebra, so
+:func:`numba_module` imports that registry module once with :mod:`scipy.linalg` hidden
+(a ``None`` entry in :data:`sys.modules`, Python's documented way to make an import fail),
+unless something imported scipy.linalg already. numba then records "no BLAS", which only
+changes how it would compile ``np.dot``/``np.vdot`` of float vectors (its own loop instead
+of BLAS); its ``np.linalg`` functions import scipy themselves when compiled. scipy.linalg
+imports normally afterwards (``calibrate``).
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import importlib
 import sys
 import types
 from collections.abc import Callable
@@ -28,6 +42,40 @@ F = TypeVar("F", bound=Callable[..., Any])
 _MARK = "__fswlog_scalar__"
 _inline: dict[Callable[..., Any], Any] = {}
 _loops: dict[Callable[..., Any], Any] = {}
+_numba: Any = None
+
+#: The module that imports scipy.linalg for numba's BLAS check (see the module docstring).
+_BLAS_CHECK_MODULE = "numba.np.arraymath"
+_HIDDEN = "scipy.linalg"
+
+
+@contextlib.contextmanager
+def _hidden(module: str) -> Any:
+    """Within the block, ``import module`` (and its submodules) raises
+    ModuleNotFoundError, unless *module* is imported already."""
+    if module in sys.modules:
+        yield
+        return
+    sys.modules[module] = None  # type: ignore[assignment]  # the import system's "absent"
+    try:
+        yield
+    finally:
+        if module in sys.modules and sys.modules[module] is None:
+            del sys.modules[module]
+
+
+def numba_module() -> Any:
+    """numba, imported on first use with the registry module that checks for BLAS loaded
+    while :mod:`scipy.linalg` is hidden (module docstring)."""
+    global _numba
+    if _numba is None:
+        import numba
+
+        if _BLAS_CHECK_MODULE not in sys.modules:
+            with _hidden(_HIDDEN):
+                importlib.import_module(_BLAS_CHECK_MODULE)
+        _numba = numba
+    return _numba
 
 
 def scalar(func: F) -> F:
@@ -57,8 +105,7 @@ def _clone(func: Callable[..., Any], ns: dict[str, Any], qualname: str) -> types
 
 def _inlined(func: Callable[..., Any]) -> Any:
     if func not in _inline:
-        import numba
-
+        numba = numba_module()
         # registered before its namespace is built, so recursive lookups terminate
         _inline[func] = None
         ns: dict[str, Any] = {}
@@ -94,8 +141,7 @@ def compiled(loop: Callable[..., Any]) -> Any:
     The numba dispatcher (created once per process).
     """
     if loop not in _loops:
-        import numba
-
+        numba = numba_module()
         digest = source_digest(loop.__module__)
         clone = _clone(loop, _namespace(loop), f"{loop.__qualname__}_{digest}")
         _loops[loop] = numba.njit(cache=True, nogil=True)(clone)
@@ -107,4 +153,4 @@ def dispatchers() -> dict[str, Any]:
     return {f"{loop.__module__}.{loop.__qualname__}": d for loop, d in _loops.items()}
 
 
-__all__ = ["scalar", "compiled", "source_digest", "dispatchers"]
+__all__ = ["scalar", "compiled", "source_digest", "dispatchers", "numba_module"]
