@@ -20,9 +20,14 @@ import os
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
-from tqdm import tqdm
+from .lazy import deferred
+
+if TYPE_CHECKING:
+    import tqdm as _tqdm
+else:  # imported when the first bar is drawn (fswlog.lazy)
+    _tqdm = deferred("tqdm")
 
 _enabled = False
 
@@ -49,7 +54,7 @@ class Task:
 
     __slots__ = ("_bar",)
 
-    def __init__(self, bar: tqdm | None) -> None:
+    def __init__(self, bar: _tqdm.tqdm | None) -> None:
         self._bar = bar
 
     def update(self, n: float) -> None:
@@ -65,7 +70,7 @@ def task(desc: str, total: float | None, unit: str = "B") -> Iterator[Task]:
     if not shown():
         yield Task(None)
         return
-    bar = tqdm(total=total, desc=desc, unit=unit, unit_scale=unit == "B",
+    bar = _tqdm.tqdm(total=total, desc=desc, unit=unit, unit_scale=unit == "B",
                unit_divisor=1024 if unit == "B" else 1000, leave=False, file=sys.stderr,
                dynamic_ncols=True, mininterval=0.2, delay=DELAY_S)
     try:
@@ -81,7 +86,7 @@ class FileBar:
     def __init__(self, label: str = "", stream: TextIO | None = None) -> None:
         self.label = label
         self.stream = sys.stderr if stream is None else stream
-        self._bar: tqdm | None = None
+        self._bar: _tqdm.tqdm | None = None
 
     def __call__(self, done: int, total: int, path: str) -> None:
         if total <= 1:
@@ -91,7 +96,7 @@ class FileBar:
             print(f"[{done}/{total}] {name} …", file=self.stream, flush=True)
             return
         if self._bar is None:
-            self._bar = tqdm(total=total, desc=self.label or None, unit="file",
+            self._bar = _tqdm.tqdm(total=total, desc=self.label or None, unit="file",
                              file=self.stream, dynamic_ncols=True)
         self._bar.set_postfix_str(name[:40], refresh=False)
         self._bar.update(done - self._bar.n)

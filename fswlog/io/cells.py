@@ -9,9 +9,18 @@ back bit-identical.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import pyarrow as pa
-import pyarrow.compute as pc
+
+from ..lazy import deferred
+
+if TYPE_CHECKING:
+    import pyarrow as pa
+    import pyarrow.compute as pc
+else:  # imported on first use (fswlog.lazy)
+    pa = deferred("pyarrow")
+    pc = deferred("pyarrow.compute")
 
 #: Longest cell text quoted in an error message [characters].
 CELL_TEXT_LIMIT = 60

@@ -28,14 +28,12 @@ import gc
 import sys
 import warnings
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
 from ..errors import InputError
+from ..lazy import deferred
 from .cells import BadCell, cell_text, extra_column, strings_to_float, to_numpy
 from .checks import check_time
 from .mapping import Mapping
@@ -49,6 +47,15 @@ from .timestamps import (
     parse_text_clock,
     timestamp_clock,
 )
+
+if TYPE_CHECKING:
+    import pyarrow as pa
+    import pyarrow.compute as pc
+    import pyarrow.parquet as pq
+else:  # imported on first use (fswlog.lazy)
+    pa = deferred("pyarrow")
+    pc = deferred("pyarrow.compute")
+    pq = deferred("pyarrow.parquet")
 
 
 def _row(i: int) -> str:

@@ -34,13 +34,12 @@ import re
 import zlib
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.compute as pc
-import pyarrow.csv as pacsv
 
 from ..errors import InputError, warn
+from ..lazy import deferred
 from ..limits import decompression_limit
 from ..progress import task as progress_task
 from ..signals import LOG_BY_NAME, TWIN_REQUIRED
@@ -50,6 +49,15 @@ from .mapping import DELIMITERS, Mapping
 from .resolve import Resolution, resolve_columns
 from .table import RawTable, assemble
 from .timestamps import looks_like_datetime, parse_text_clock
+
+if TYPE_CHECKING:
+    import pyarrow as pa
+    import pyarrow.compute as pc
+    import pyarrow.csv as pacsv
+else:  # imported on first use (fswlog.lazy)
+    pa = deferred("pyarrow")
+    pc = deferred("pyarrow.compute")
+    pacsv = deferred("pyarrow.csv")
 
 #: Longest comment or header line accepted [bytes].
 MAX_HEADER_LINE_BYTES = 1 << 20

@@ -38,15 +38,12 @@ import warnings
 import zlib
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.compute as pc
-import pyarrow.csv as pacsv
-import pyarrow.ipc
 
 from ..errors import InputError, warn
+from ..lazy import deferred
 from ..limits import decompression_limit
 from ..progress import task as progress_task
 from ..signals import MAGNITUDE_SIGNALS, TWIN_REQUIRED
@@ -67,6 +64,17 @@ from .delimited import (
 )
 from .mapping import Mapping
 from .resolve import Resolution, resolve_columns
+
+if TYPE_CHECKING:
+    import pyarrow as pa
+    import pyarrow.compute as pc
+    import pyarrow.csv as pacsv
+    import pyarrow.ipc as pa_ipc
+else:  # imported on first use (fswlog.lazy)
+    pa = deferred("pyarrow")
+    pc = deferred("pyarrow.compute")
+    pacsv = deferred("pyarrow.csv")
+    pa_ipc = deferred("pyarrow.ipc")
 
 #: Smallest file (on disk) read by streaming; a smaller one is read whole [bytes].
 STREAM_MIN_BYTES = 8 << 20
@@ -268,7 +276,7 @@ class CsvPlan:
             with spill:
                 try:
                     spill.seek(0)
-                    yield from pa.ipc.open_stream(spill)
+                    yield from pa_ipc.open_stream(spill)
                 except (pa.ArrowInvalid, OSError) as err:
                     raise InputError(f"cannot read the parsed copy of pass 1 back ({err})",
                                      path=self.path) from None
@@ -513,7 +521,7 @@ class _Spill:
         self._writer: Any = None
         if spill is not None:
             try:
-                self._writer = pa.ipc.new_stream(spill, schema)
+                self._writer = pa_ipc.new_stream(spill, schema)
             except OSError:
                 self._drop()
 

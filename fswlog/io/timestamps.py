@@ -19,12 +19,19 @@ import datetime as dt
 import re
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.compute as pc
 
 from ..errors import InputError
+from ..lazy import deferred
+
+if TYPE_CHECKING:
+    import pyarrow as pa
+    import pyarrow.compute as pc
+else:  # imported on first use (fswlog.lazy)
+    pa = deferred("pyarrow")
+    pc = deferred("pyarrow.compute")
 
 #: Row index -> place in the file (``"line 12"``), as the readers name rows.
 Locate = Callable[[int], str]

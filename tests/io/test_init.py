@@ -64,14 +64,14 @@ def test_bad_delimiter_argument(tmp_path):
 
 def test_io_imports_no_other_part_of_fswlog_and_has_no_cycle():
     """fswlog.io depends on the data model only (errors, signals, units, params, arrays,
-    limits; and the leaf progress-bar module), and its modules import each other without
-    a cycle (function-level imports included)."""
+    limits; and the leaf progress-bar and deferred-import modules), and its modules
+    import each other without a cycle (function-level imports included)."""
     import ast
 
     from tests.helpers import REPO
 
     allowed = {"fswlog.errors", "fswlog.signals", "fswlog.units", "fswlog.params",
-               "fswlog.arrays", "fswlog.limits", "fswlog.progress"}
+               "fswlog.arrays", "fswlog.limits", "fswlog.progress", "fswlog.lazy"}
     graph: dict[str, set[str]] = {}
     for path in sorted((REPO / "fswlog" / "io").glob("*.py")):
         name = "fswlog.io" + ("" if path.stem == "__init__" else f".{path.stem}")
