@@ -17,13 +17,9 @@ import os
 import warnings
 from collections import deque
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.compute as pc
-import pyarrow.csv as pcsv
-import pyarrow.parquet as pq
 
 from . import mcap
 from . import params as params_mod
@@ -45,13 +41,26 @@ from .dataset import (
     zero_order_hold,
 )
 from .errors import FswlogError, InputError, McapError
+from .io.cells import from_numpy
 from .io.suffixes import is_mcap
 from .io.timestamps import looks_like_datetime
+from .lazy import deferred
 from .mcap import ChannelInfo, ScanHooks
 from .mcap.decode import Block
 from .outputs import atomic_output
 from .signals import LOG_BY_NAME, LOG_SIGNALS, REPLAY_BY_NAME, REPLAY_SIGNALS
 from .version import __version__
+
+if TYPE_CHECKING:
+    import pyarrow as pa
+    import pyarrow.compute as pc
+    import pyarrow.csv as pcsv
+    import pyarrow.parquet as pq
+else:  # imported on first use (fswlog.lazy): pq for Parquet, pcsv for CSV only
+    pa = deferred("pyarrow")
+    pc = deferred("pyarrow.compute")
+    pcsv = deferred("pyarrow.csv")
+    pq = deferred("pyarrow.parquet")
 
 #: Schema-metadata keys of an exported Parquet file (values are JSON).
 METADATA_KEYS = ("fswlog.version", "fswlog.units", "fswlog.parameters", "fswlog.provenance")
@@ -126,10 +135,9 @@ def table(log: WeldLog, *, hold: bool = True) -> tuple[pa.Table, dict[str, int]]
             flag = flag_column(v) if name in FLAG_SIGNALS else None
             if flag is not None:
                 ints, missing = flag
-                arr = pa.array(ints, mask=missing if mask is None else missing | mask,
-                               type=pa.int8())
+                arr = from_numpy(ints, pa.int8(), missing if mask is None else missing | mask)
             else:
-                arr = pa.array(v, mask=mask, type=pa.float64())
+                arr = from_numpy(v, pa.float64(), mask)
         unit = column_unit(name)
         fields.append(pa.field(name, arr.type,
                                metadata=None if unit is None else {"unit": unit}))
@@ -438,10 +446,9 @@ def export_mcap(path: str | os.PathLike[str], output: str | os.PathLike[str], *,
             if fld.type == pa.int8():
                 miss = ~np.isfinite(v)
                 ints = np.where(miss, 0, v).astype(np.int8)
-                arrays.append(pa.array(ints, mask=miss if mask is None else miss | mask,
-                                       type=pa.int8()))
+                arrays.append(from_numpy(ints, pa.int8(), miss if mask is None else miss | mask))
             else:
-                arrays.append(pa.array(v, mask=mask, type=pa.float64()))
+                arrays.append(from_numpy(v, pa.float64(), mask))
         return pa.RecordBatch.from_arrays(arrays, schema=schema)
 
     with atomic_output(p, force=force) as f:

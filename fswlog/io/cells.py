@@ -55,6 +55,31 @@ def to_numpy(arr: pa.Array | pa.ChunkedArray) -> np.ndarray:
     return arr.to_numpy(zero_copy_only=False)
 
 
+#: numpy dtype of the Arrow types :func:`from_numpy` builds from buffers.
+_BUFFER_DTYPES = {"double": np.float64, "int8": np.int8, "int32": np.int32, "int64": np.int64}
+
+
+def from_numpy(values: np.ndarray, type: pa.DataType,
+               mask: np.ndarray | None = None) -> pa.Array:
+    """*values* as an Arrow array of *type*, null where *mask* is True — the same array
+    as ``pa.array(values, mask=mask, type=type)``, built from its buffers because
+    ``pa.array`` of a numpy array imports pandas (to ask whether it is a Series: about
+    0.5 s at start-up). float64, int8, int32 and int64 whose numpy dtype matches are
+    built from buffers (NaN stays a value, as in ``pa.array``); anything else goes
+    through ``pa.array``."""
+    dtype = _BUFFER_DTYPES.get(str(type))
+    if dtype is None or values.ndim != 1 or values.dtype != dtype or (
+            mask is not None and (mask.dtype != np.bool_ or mask.shape != values.shape)):
+        return pa.array(values, mask=mask, type=type)
+    data = pa.py_buffer(np.ascontiguousarray(values))
+    n = len(values)
+    nulls = 0 if mask is None else int(np.count_nonzero(mask))
+    if mask is None or nulls == 0:
+        return pa.Array.from_buffers(type, n, [None, data], null_count=0)
+    bitmap = pa.py_buffer(np.packbits(~mask, bitorder="little"))
+    return pa.Array.from_buffers(type, n, [bitmap, data], null_count=nulls)
+
+
 def valid_mask(arr: pa.Array) -> np.ndarray:
     """True where *arr* holds a value (not null), as bools, without pandas."""
     return _bits(arr.buffers()[0], arr.offset, len(arr))
