@@ -15,8 +15,11 @@ bytes (the outputs of every command, and ``report``'s and ``info``'s stdout); a
 difference is reported, never hidden. ``--fswlog`` with one installation only measures
 it alone.
 
-The numba cache of each installation is warmed by one untimed ``replay`` first, so the
-figures are those of a cached kernel (the normal case). Time on a shared machine varies
+Each command runs once untimed first, so the figures are those of a cached numba kernel
+and of cached module bytecode (the normal case of an installation; a
+``PYTHONDONTWRITEBYTECODE`` in the environment is unset for the children unless
+``--no-bytecode`` is given: with it every process compiles fswlog's own modules from
+source, about 0.5 s of an editable install's start-up). Time on a shared machine varies
 from minute to minute; the pairs and medians are what make A and B comparable.
 """
 
@@ -57,13 +60,14 @@ class Runner:
     """Runs one fresh process under GNU ``time``: (wall s, CPU s, peak RSS bytes, stdout).
     CPU time (user + system) varies less than wall time on a shared machine."""
 
-    def __init__(self, folder: Path) -> None:
+    def __init__(self, folder: Path, env: dict[str, str]) -> None:
         self.stats = folder / "time.txt"
+        self.env = env
 
     def run(self, exe: str, args: list[str]) -> tuple[float, float, int, bytes]:
         t = time.perf_counter()
         proc = subprocess.run([TIME, "-o", str(self.stats), "-f", "%U %S %M", exe, *args],
-                              capture_output=True)
+                              capture_output=True, env=self.env)
         wall = time.perf_counter() - t
         if proc.returncode:
             raise SystemExit(f"{exe} {' '.join(args)} failed ({proc.returncode}): "
@@ -86,6 +90,10 @@ def main() -> int:
     ap.add_argument("--commands", default=",".join(COMMANDS))
     ap.add_argument("--data", help="folder for the generated log (default: a temporary one)")
     ap.add_argument("--out", help="JSON file for the figures")
+    ap.add_argument("--no-bytecode", action="store_true",
+                    help="keep PYTHONDONTWRITEBYTECODE if it is set (default: unset it for the "
+                         "children, so Python caches compiled modules as in an installation "
+                         "and the untimed first runs write them)")
     ns = ap.parse_args()
     variants = {"A": ns.a, "B": ns.b} if ns.fswlog is None else {"B": ns.fswlog}
     if any(v is None for v in variants.values()):
@@ -106,14 +114,19 @@ def main() -> int:
     folders = {k: tmp / f"out_{k}" for k in variants}
     for d in folders.values():
         d.mkdir(exist_ok=True)
-    runner = Runner(tmp)
+    env = dict(os.environ)
+    bytecode = not (ns.no_bytecode and env.get("PYTHONDONTWRITEBYTECODE"))
+    if bytecode:
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+    runner = Runner(tmp, env)
 
     def args_of(cmd: str, v: str) -> list[str]:
         return [a.format(src=src, toml=toml, d=folders[v]) for a in COMMANDS[cmd][0]]
 
-    # untimed: each installation's outputs exist and its numba cache is warm
+    # untimed: each installation's outputs exist, its numba cache is warm and (unless
+    # --no-bytecode) every module it imports has its compiled bytecode cached
     for v, exe in variants.items():
-        for cmd in ("ingest", "replay"):
+        for cmd in ("ingest", "replay", *commands):
             runner.run(exe, args_of(cmd, v))
 
     times: dict[str, dict[str, list[float]]] = {c: {v: [] for v in variants} for c in commands}
@@ -135,11 +148,12 @@ def main() -> int:
         print(f"rep {rep + 1}/{ns.reps} done", file=sys.stderr)
 
     doc: dict[str, object] = {"rows": ns.rows, "reps": ns.reps, "variants": variants,
+                              "bytecode_cache": bytecode,
                               "machine": os.uname().machine,
                               "cpus": os.cpu_count(), "date": time.strftime("%Y-%m-%d %H:%M"),
                               "commands": {}}
     print(f"{ns.rows} rows, {ns.reps} fresh processes per command and installation "
-          "(medians)")
+          f"(medians), bytecode cache {'on' if bytecode else 'off'}")
     head = f"{'command':8s}" + "".join(f"  {v + ' wall':>7s}" for v in variants)
     head += "".join(f"  {v + ' CPU':>7s}" for v in variants)
     head += "".join(f"  {v + ' MiB':>6s}" for v in variants)
