@@ -7,7 +7,8 @@ Run twice with the same (fresh) ``NUMBA_CACHE_DIR``: the first process compiles 
 saves, the second should load everything from the cache (``cache_misses`` empty, no
 "[cache] data saved" line from ``NUMBA_DEBUG_CACHE``). Only the public API is used
 (:func:`fswlog.engine.run`); the dispatcher statistics are read afterwards from the
-kernel module's numba dispatchers.
+kernel module's numba dispatchers. ``scipy_linalg_imported`` says whether loading the
+kernel imported scipy.linalg (it should not: docs/architecture.md, "Start-up cost").
 """
 
 from __future__ import annotations
@@ -69,6 +70,8 @@ def main() -> int:
         "dispatchers": dispatchers,
         "cache_hits": sum(d["cache_hits"] for d in dispatchers.values()),
         "cache_misses": sum(d["cache_misses"] for d in dispatchers.values()),
+        # numba's BLAS check would import all of scipy.linalg (fswlog.model.jit hides it)
+        "scipy_linalg_imported": "scipy.linalg" in sys.modules,
     }
     with open(out_path, "w", encoding="utf-8") as f:
         json.dump(doc, f)

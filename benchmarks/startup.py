@@ -90,6 +90,10 @@ def main() -> int:
     ap.add_argument("--commands", default=",".join(COMMANDS))
     ap.add_argument("--data", help="folder for the generated log (default: a temporary one)")
     ap.add_argument("--out", help="JSON file for the figures")
+    ap.add_argument("--pandas", action="store_true",
+                    help="also time pandas.read_csv of the log in each round (the issue's "
+                         "comparator, in-process parse timed inside a fresh process) and "
+                         "print ingest + replay + report against it")
     ap.add_argument("--no-bytecode", action="store_true",
                     help="keep PYTHONDONTWRITEBYTECODE if it is set (default: unset it for the "
                          "children, so Python caches compiled modules as in an installation "
@@ -134,6 +138,7 @@ def main() -> int:
     rss: dict[str, dict[str, list[int]]] = {c: {v: [] for v in variants} for c in commands}
     digests: dict[str, dict[str, set[str]]] = {c: {v: set() for v in variants} for c in commands}
     order = list(variants)
+    parse: list[float] = []
     for rep in range(ns.reps):
         for cmd in commands:
             for v in (order if rep % 2 == 0 else order[::-1]):
@@ -145,6 +150,12 @@ def main() -> int:
                 parts += [(folders[v] / f).read_bytes() for f in COMMANDS[cmd][1]]
                 text = b"".join(parts).replace(str(folders[v]).encode(), b"<d>")
                 digests[cmd][v].add(_digest(text))
+        if ns.pandas:
+            code = ("import sys, time, pandas; t = time.perf_counter(); "
+                    "pandas.read_csv(sys.argv[1]); print(time.perf_counter() - t)")
+            proc = subprocess.run([sys.executable, "-c", code, str(src)], capture_output=True,
+                                  check=True, env=env)
+            parse.append(float(proc.stdout))
         print(f"rep {rep + 1}/{ns.reps} done", file=sys.stderr)
 
     doc: dict[str, object] = {"rows": ns.rows, "reps": ns.reps, "variants": variants,
@@ -179,6 +190,19 @@ def main() -> int:
                      f"  {mcpu['A'] - mcpu['B']:9.3f}  {'yes' if same else 'NO'}")
         doc["commands"][cmd] = entry  # type: ignore[index]
         print(line)
+    flow = [c for c in ("ingest", "replay", "report") if c in commands]
+    if ns.pandas and flow:
+        pd_s = statistics.median(parse)
+        doc["pandas_read_csv_s"] = parse
+        doc["end_to_end"] = {}
+        for v in variants:
+            # per round: the sum of the three commands, then the median over rounds
+            sums = [sum(times[c][v][i] for c in flow) for i in range(ns.reps)]
+            e2e = statistics.median(sums)
+            doc["end_to_end"][v] = {"sums_s": sums, "median_s": e2e,  # type: ignore[index]
+                                    "ratio_to_pandas": e2e / pd_s}
+            print(f"{v}: {' + '.join(flow)} = {e2e:.2f} s wall = {e2e / pd_s:.2f}x "
+                  f"pandas.read_csv ({pd_s:.2f} s, median of {len(parse)})")
     if ns.out:
         Path(ns.out).write_text(json.dumps(doc, indent=1), encoding="utf-8")
     if not ns.data:
