@@ -32,6 +32,7 @@ import contextlib
 import hashlib
 import importlib
 import sys
+import threading
 import types
 from collections.abc import Callable
 from pathlib import Path
@@ -43,6 +44,7 @@ _MARK = "__fswlog_scalar__"
 _inline: dict[Callable[..., Any], Any] = {}
 _loops: dict[Callable[..., Any], Any] = {}
 _numba: Any = None
+_numba_lock = threading.Lock()
 
 #: The module that imports scipy.linalg for numba's BLAS check (see the module docstring).
 _BLAS_CHECK_MODULE = "numba.np.arraymath"
@@ -69,12 +71,14 @@ def numba_module() -> Any:
     while :mod:`scipy.linalg` is hidden (module docstring)."""
     global _numba
     if _numba is None:
-        import numba
+        with _numba_lock:  # two threads' first compiled calls: one loads, one waits
+            if _numba is None:
+                import numba
 
-        if _BLAS_CHECK_MODULE not in sys.modules:
-            with _hidden(_HIDDEN):
-                importlib.import_module(_BLAS_CHECK_MODULE)
-        _numba = numba
+                if _BLAS_CHECK_MODULE not in sys.modules:
+                    with _hidden(_HIDDEN):
+                        importlib.import_module(_BLAS_CHECK_MODULE)
+                _numba = numba
     return _numba
 
 
