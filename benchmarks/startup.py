@@ -152,7 +152,7 @@ def main() -> int:
                 digests[cmd][v].add(_digest(text))
         if ns.pandas:
             code = ("import sys, time, pandas; t = time.perf_counter(); "
-                    "pandas.read_csv(sys.argv[1]); print(time.perf_counter() - t)")
+                    "pandas.read_csv(sys.argv[1], comment='#'); print(time.perf_counter() - t)")
             proc = subprocess.run([sys.executable, "-c", code, str(src)], capture_output=True,
                                   check=True, env=env)
             parse.append(float(proc.stdout))
