@@ -20,7 +20,9 @@ when a cluster is first used.
 from __future__ import annotations
 
 import os
+import queue
 import threading
+import time
 import uuid
 from collections.abc import Callable, Iterator, Sequence
 from types import TracebackType
@@ -35,6 +37,13 @@ R = TypeVar("R")
 SCHEDULER_ENV = "FSWLOG_SCHEDULER"
 #: Seconds to wait for the scheduler to answer before giving up.
 CONNECT_TIMEOUT_S = 10.0
+#: Seconds the cluster may have no worker while items are unfinished before they are
+#: reported (a nanny that cannot restart its worker leaves the items waiting forever).
+NO_WORKER_TIMEOUT_S = 60.0
+#: Seconds between two looks at the unfinished items (and at the workers).
+POLL_S = 1.0
+#: Seconds to wait for the client to close.
+CLOSE_TIMEOUT_S = 30.0
 
 _cwd_lock = threading.Lock()
 
@@ -58,6 +67,10 @@ def run_in(cwd: str, fn: Callable[[T], R], item: T) -> R:
             os.chdir(before)
 
 
+def _more(lost: list[int]) -> str:
+    return f" (and {len(lost) - 1} more item(s))" if len(lost) > 1 else ""
+
+
 def _describe(item: object) -> str:
     text = os.fspath(item) if isinstance(item, (str, os.PathLike)) else str(item)
     return text if len(text) <= 200 else text[:197] + "..."
@@ -74,13 +87,15 @@ class DaskWorkers:
         :data:`CONNECT_TIMEOUT_S`.
     """
 
-    def __init__(self, address: str, *, timeout_s: float = CONNECT_TIMEOUT_S) -> None:
+    def __init__(self, address: str, *, timeout_s: float = CONNECT_TIMEOUT_S,
+                 no_worker_timeout_s: float = NO_WORKER_TIMEOUT_S) -> None:
         try:
             from distributed import Client
         except ImportError:
             raise ParameterError("--scheduler needs Dask distributed: pip install "
                                  "'fswlog[dask]'") from None
         self.address = address
+        self.no_worker_timeout_s = no_worker_timeout_s
         try:
             self.client: Any = Client(address, timeout=f"{timeout_s}s",
                                       set_as_default=False)
@@ -94,7 +109,11 @@ class DaskWorkers:
 
     def completed(self, fn: Callable[[T], R],
                   items: Sequence[T]) -> Iterator[tuple[int, R]]:
-        from distributed import as_completed
+        """Submit every item and yield ``(index, result)`` as they finish.
+
+        Every wait is bounded: the unfinished items are looked at every :data:`POLL_S`;
+        if the cluster has had no worker for :attr:`no_worker_timeout_s` while items
+        are unfinished, they are reported (:class:`WorkerLost`) instead of waited for."""
         from distributed.scheduler import KilledWorker
 
         if not items:
@@ -106,25 +125,48 @@ class DaskWorkers:
                    for i, item in enumerate(items)]
         index = {f.key: i for i, f in enumerate(futures)}
         lost: list[int] = []
+        pending = set(futures)
+        finished: queue.Queue[Any] = queue.Queue()
+        for fut in futures:  # called in the client's thread as each one finishes
+            fut.add_done_callback(finished.put)
+        no_worker_since: float | None = None
         try:
-            with self.client.as_current():
-                finished = as_completed(futures)
-            for fut in finished:
-                i = index[fut.key]
+            while pending:
                 try:
-                    yield i, fut.result()
-                except KilledWorker:
-                    lost.append(i)
+                    fut = finished.get(timeout=POLL_S)
+                except queue.Empty:
+                    fut = None
+                if fut is not None:
+                    no_worker_since = None
+                    if fut not in pending:
+                        continue
+                    pending.discard(fut)
+                    i = index[fut.key]
+                    try:
+                        yield i, fut.result()
+                    except KilledWorker:
+                        lost.append(i)
+                    continue
+                if self.n_workers() > 0:
+                    no_worker_since = None
+                elif no_worker_since is None:
+                    no_worker_since = time.monotonic()
+                elif time.monotonic() - no_worker_since > self.no_worker_timeout_s:
+                    lost += [index[f.key] for f in pending]
+                    raise WorkerLost(
+                        f"no Dask worker left for {self.no_worker_timeout_s:.0f} s: the "
+                        "workers died on every attempt at this item or were lost"
+                        + _more(lost) + "; nothing of it was written",
+                        path=_describe(items[min(lost)]))
         finally:
             self.client.cancel(futures)
         if lost:
-            first = items[min(lost)]
-            more = f" (and {len(lost) - 1} more item(s))" if len(lost) > 1 else ""
-            raise WorkerLost(f"a Dask worker died on every attempt at this item{more}; "
-                             "nothing of it was written", path=_describe(first))
+            raise WorkerLost("a Dask worker died on every attempt at this item"
+                             + _more(lost) + "; nothing of it was written",
+                             path=_describe(items[min(lost)]))
 
     def close(self) -> None:
-        self.client.close()
+        self.client.close(timeout=CLOSE_TIMEOUT_S)
 
     def __enter__(self) -> DaskWorkers:
         return self
@@ -134,4 +176,5 @@ class DaskWorkers:
         self.close()
 
 
-__all__ = ["SCHEDULER_ENV", "CONNECT_TIMEOUT_S", "WorkerLost", "DaskWorkers", "run_in"]
+__all__ = ["SCHEDULER_ENV", "CONNECT_TIMEOUT_S", "NO_WORKER_TIMEOUT_S", "WorkerLost", "DaskWorkers",
+           "run_in"]

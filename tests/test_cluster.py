@@ -113,6 +113,16 @@ def test_an_item_that_kills_every_worker_is_reported(tmp_path):
         map_files(_always_die, [7], w)
 
 
+def test_a_cluster_without_workers_reports_the_items_instead_of_waiting_forever():
+    # what a nanny that cannot restart its dead worker leaves: items no worker will run
+    with distributed.LocalCluster(processes=True, n_workers=0, dashboard_address=":0",
+                                  host="127.0.0.1") as c, \
+            DaskWorkers(c.scheduler_address, no_worker_timeout_s=2) as w, \
+            pytest.raises(WorkerLost, match="no Dask worker left for 2 s") as err:
+        map_files(abs, [-1, -2], w)
+    assert "(and 1 more item(s))" in str(err.value) and "-1" in str(err.value)
+
+
 def test_no_scheduler_there_is_one_parameter_error():
     with pytest.raises(ParameterError, match="cannot reach the Dask scheduler"):
         DaskWorkers(f"tcp://127.0.0.1:{_free_port()}", timeout_s=2)
