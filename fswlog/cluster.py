@@ -29,6 +29,7 @@ from types import TracebackType
 from typing import Any, TypeVar
 
 from .errors import FswlogError, ParameterError
+from .mcap import pipeline
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -55,7 +56,9 @@ class WorkerLost(FswlogError):
 def run_in(cwd: str, fn: Callable[[T], R], item: T) -> R:
     """``fn(item)`` with relative paths resolved against *cwd* (the client's working
     directory) if that folder exists here; otherwise where the worker runs. One item at
-    a time per worker process changes its working directory (the lock)."""
+    a time per worker process changes its working directory (the lock). The mcap layer's
+    threads are off on a worker (one single-threaded worker process per core)."""
+    pipeline.set_threads(1)
     if not os.path.isdir(cwd) or os.path.realpath(cwd) == os.path.realpath(os.getcwd()):
         return fn(item)
     with _cwd_lock:

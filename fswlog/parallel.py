@@ -31,6 +31,7 @@ from types import TracebackType
 from typing import Protocol, TypeVar
 
 from .cluster import DaskWorkers
+from .mcap import pipeline
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -84,6 +85,15 @@ def _fork_context() -> mp.context.BaseContext | None:
     return mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
 
 
+def _worker_start(warm: Callable[[], None] | None) -> None:
+    """A worker process's initializer: the mcap layer's threads off (each worker already
+    has a core of its own; threads would only compete with the other workers), then
+    *warm* if the workers were not forked from a warmed parent."""
+    pipeline.set_threads(1)
+    if warm is not None:
+        warm()
+
+
 class LocalWorkers:
     """A process pool of *n* workers on this machine, started on the first call with more
     than one item and reused by every later :func:`map_files` call until :meth:`close`
@@ -106,8 +116,8 @@ class LocalWorkers:
             if ctx is not None and self._warm is not None:
                 self._warm()
             self._pool = ProcessPoolExecutor(
-                max_workers=self.n, mp_context=ctx,
-                initializer=self._warm if ctx is None else None)
+                max_workers=self.n, mp_context=ctx, initializer=_worker_start,
+                initargs=(self._warm if ctx is None else None,))
         return self._pool
 
     def completed(self, fn: Callable[[T], R],

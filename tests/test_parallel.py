@@ -8,6 +8,7 @@ import os
 import pytest
 
 from fswlog import report, simulate
+from fswlog.mcap import pipeline
 from fswlog.parallel import (
     LocalWorkers,
     SerialWorkers,
@@ -98,8 +99,10 @@ def test_local_workers_start_once_and_are_reused_across_calls():
     with LocalWorkers(2) as w:
         first = set(map_files(_pid, list(range(6)), w))
         second = set(map_files(_pid, list(range(6)), w))
-    assert os.getpid() not in first
-    assert second <= first and len(first) <= 2  # the same processes, no second start
+    assert os.getpid() not in first | second
+    # the same (at most two) processes in both calls, no second start; which of them takes
+    # part in a call depends on the machine's load
+    assert len(first | second) <= 2
 
 
 def test_a_single_item_runs_here_without_a_pool():
@@ -125,6 +128,20 @@ def test_warm_runs_once_in_the_parent_and_the_forked_workers_inherit_it():
         seen = map_files(_warmed_here, [1, 2, 3], w)
     assert _WARMED == [os.getpid()]
     assert all(s == [os.getpid()] for s in seen)
+
+
+def _mcap_threads(_x: object) -> int:
+    return pipeline.threads()
+
+
+def test_worker_processes_run_the_mcap_layer_without_threads():
+    pipeline.set_threads(3)  # what a forked worker would inherit without its initializer
+    try:
+        with LocalWorkers(2) as w:
+            seen = map_files(_mcap_threads, [1, 2, 3], w)
+    finally:
+        pipeline.set_threads(None)
+    assert seen == [1, 1, 1]
 
 
 def _slow_first(x: int) -> int:
