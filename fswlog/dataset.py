@@ -711,7 +711,7 @@ def read_mcap(path: str | os.PathLike[str], *,
             log.signals[s.name] = base[s.name]
     for topic, cols in c.columns.items():
         info = by_topic.get(topic)
-        expected = _expected_schema(topic)
+        expected = expected_schema(topic)
         if topic == BASE_TOPIC or expected is None or info is None:
             continue
         if info.schema_name != expected:
@@ -720,7 +720,7 @@ def read_mcap(path: str | os.PathLike[str], *,
         if not topic.startswith(BASE_TOPIC + "/") or topic in (EXTRA_TOPIC, EXTRA_TEXT_TOPIC):
             continue
         name = topic[len(BASE_TOPIC) + 1:]
-        bad = _bad_fields(cols)
+        bad = bad_fields(cols)
         if "time_s" not in cols or name not in cols or bad:
             why = (f"field {bad[0]} does not match the schema" if bad else
                    f"no {'time_s' if 'time_s' not in cols else name} field")
@@ -758,7 +758,7 @@ def read_mcap(path: str | os.PathLike[str], *,
                 log.extra_text[name] = [r[i] if i < len(r) else "" for r in rows]
     if REPLAY_TOPIC in c.columns and REPLAY_TOPIC not in _skipped_topics(skipped):
         rep = c.columns[REPLAY_TOPIC]
-        bad = _bad_fields(rep)
+        bad = bad_fields(rep)
         if bad:
             skipped.append(f"{REPLAY_TOPIC} (field {bad[0]} does not match the schema)")
         else:
@@ -775,7 +775,7 @@ def read_mcap(path: str | os.PathLike[str], *,
                 f"encoding" if info is not None else "no channel record")
         skipped.append(f"{topic} ({kind}, {count} message{'s' if count != 1 else ''})")
     for topic in c.columns:
-        if topic not in by_topic or _expected_schema(topic) is not None:
+        if topic not in by_topic or expected_schema(topic) is not None:
             continue
         skipped.append(f"{topic} (schema {by_topic[topic].schema_name}: not a topic fswlog "
                        "reads)")
@@ -789,7 +789,7 @@ def read_mcap(path: str | os.PathLike[str], *,
 _WELD_SCHEMA = "fswlog.WeldSample"
 
 
-def _expected_schema(topic: str) -> str | None:
+def expected_schema(topic: str) -> str | None:
     """The schema a topic fswlog reads must have, or None for a topic it does not read."""
     if topic == EXTRA_TOPIC:
         return "fswlog.ExtraSample"
@@ -838,7 +838,7 @@ class StrictScan(mcap.ScanHooks):
             self.fail(f"two channels on {topic}")
             return False
         self.topics[topic] = info
-        expected = _expected_schema(topic)
+        expected = expected_schema(topic)
         if expected is None or info.schema_name != expected:
             self.fail(f"channel {topic} is not one fswlog reads")
             return False
@@ -891,7 +891,7 @@ def _no_base_channel(info: mcap.ChannelInfo | None, c: mcap.McapContents) -> str
     return f"channel {BASE_TOPIC} holds no message"
 
 
-def _bad_fields(cols: dict[str, np.ndarray]) -> list[str]:
+def bad_fields(cols: dict[str, np.ndarray]) -> list[str]:
     """Fields of one decoded channel that are not one double per message (a payload that
     does not match its schema, e.g. a packed field where a double belongs)."""
     return [k for k, v in cols.items()
@@ -899,7 +899,7 @@ def _bad_fields(cols: dict[str, np.ndarray]) -> list[str]:
 
 
 def _check_fields(path: str, topic: str, cols: dict[str, np.ndarray]) -> None:
-    bad = _bad_fields(cols)
+    bad = bad_fields(cols)
     if bad:
         v = cols[bad[0]]
         per = v.shape[1] if v.ndim == 2 else "not 1"

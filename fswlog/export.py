@@ -32,8 +32,8 @@ from .dataset import (
     REPLAY_TOPIC,
     StrictScan,
     WeldLog,
-    _bad_fields,
     _column_names,
+    bad_fields,
     check_not_input,
     flag_column,
     load,
@@ -238,7 +238,7 @@ class _Survey(StrictScan):
         self.meta[name] = values
 
     def block(self, topic: str, columns: Block) -> None:
-        if topic not in self.topics or _bad_fields(columns):
+        if topic not in self.topics or bad_fields(columns):
             return self.fail(f"a field of {topic} does not match its schema")
         if not self.in_order(topic, columns["log_time_ns"]):
             return

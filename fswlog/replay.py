@@ -255,7 +255,7 @@ def nominal_period(exp: params_mod.Experiment | None, time_s: np.ndarray,
     return ts, source
 
 
-class _ClockCheck:
+class ClockCheck:
     """Uniformity of the timestamps, block by block (the worst step is kept)."""
 
     def __init__(self, ts: float, source: str, path: str | None) -> None:
@@ -303,7 +303,7 @@ def check_timebase(log: WeldLog, *, resample: bool = False) -> tuple[WeldLog, Ti
     tb = Timebase(sample_period_s=ts, source=source)
     if log.n_rows < 2:
         return log, tb
-    clock = _ClockCheck(ts, source, log.path)
+    clock = ClockCheck(ts, source, log.path)
     clock.feed(log.time_s)
     _dev, tb.worst_step_s, _row, tb.worst_step_at_s = clock.worst  # type: ignore[misc]
     if clock.ok():
@@ -368,10 +368,12 @@ def controller_mode(log: WeldLog, exp: params_mod.Experiment) -> str:
     """``closed_loop`` (the log holds controller_active or the experiment enables the
     controller), ``shadow`` (open-loop log whose experiment has a controller set point)
     or ``off``."""
-    return _mode_for({s for s in (*log.signals, *log.sparse)}, exp)
+    return mode_for({s for s in (*log.signals, *log.sparse)}, exp)
 
 
-def _mode_for(signals: set[str], exp: params_mod.Experiment) -> str:
+def mode_for(signals: set[str], exp: params_mod.Experiment) -> str:
+    """The replay mode a log calls for: ``closed_loop`` (a controller-active signal or an
+    enabled controller), ``shadow`` (a set point without the loop) or ``off``."""
     if "controller_active" in signals or exp.controller.enabled:
         return "closed_loop"
     if exp.controller.T_set_c is not None or "temperature_set_c" in signals:
@@ -471,7 +473,7 @@ class _Verifier:
         return VerifyResult(self.tolerance, dict(self.checks), self.path)
 
 
-class _Session:
+class BlockReplay:
     """Replays blocks of consecutive base-clock rows, carrying the engine state, the
     controller schedule offset and the verify / online-T̂ comparisons across blocks."""
 
@@ -580,7 +582,7 @@ def replay_log(log: WeldLog, *, engine: str = "compiled", resample: bool = False
     used = set(TWIN_REQUIRED) | ({"spindle_speed_set_rpm", "controller_active",
                                   "temperature_set_c"} if mode != "off" else set())
     zoh_held = {k: v for k, v in zoh_all.items() if k in used}
-    sess = _Session(exp, tb.sample_period_s, mode, engine, set(cols), log.path)
+    sess = BlockReplay(exp, tb.sample_period_s, mode, engine, set(cols), log.path)
     log.replay = sess.block(cols)
     lg = sess.stability()
     rep = ReplayReport(mode=mode, timebase=tb, engine=engine, n_steps=log.n_rows,
@@ -633,8 +635,8 @@ class _Started:
     exp: params_mod.Experiment
     mode: str
     timebase: Timebase
-    clock: _ClockCheck
-    session: _Session
+    clock: ClockCheck
+    session: BlockReplay
 
 
 class _ReplayStream(ScanHooks):
@@ -796,14 +798,14 @@ class _ReplayStream(ScanHooks):
             return
         exp = self.experiment()
         present = {k for k in first if k not in ("log_time_ns",)}
-        mode = self.mode or _mode_for(present, exp)
+        mode = self.mode or mode_for(present, exp)
         ts, source = nominal_period(exp, first["time_s"], self.in_path)
         verifier = (_Verifier(verify_pairs(present, mode != "off"), self.tolerance,
                               self.in_path) if self.do_verify else None)
-        session = _Session(exp, ts, mode, self.engine, present, self.in_path,
+        session = BlockReplay(exp, ts, mode, self.engine, present, self.in_path,
                            verifier=verifier)
         self.started = _Started(exp, mode, Timebase(sample_period_s=ts, source=source),
-                                _ClockCheck(ts, source, self.in_path), session)
+                                ClockCheck(ts, source, self.in_path), session)
         if self.out is None:
             return
         w = self.start_output(self.out, exp, mode)
@@ -1037,6 +1039,9 @@ __all__ = [
     "controller_mode",
     "replay_log",
     "stream_replay",
+    "BlockReplay",
+    "ClockCheck",
+    "mode_for",
     "replay_file",
     "replay_files",
     "compare",

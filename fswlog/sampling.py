@@ -195,7 +195,42 @@ def hysteresis(x: np.ndarray, high: float, low: float) -> np.ndarray:
     return state == 1
 
 
+class StepHistogram:
+    """The time steps of a log as distinct values and counts: their median (as
+    ``np.median(np.diff(t))``) in memory that grows with the distinct steps only."""
+
+    def __init__(self) -> None:
+        self.parts: list[tuple[np.ndarray, np.ndarray]] = []
+        self.n = 0
+
+    def add(self, d: np.ndarray) -> None:
+        if not d.size:
+            return
+        v, c = np.unique(d, return_counts=True)
+        self.parts.append((v, c))
+        self.n += int(d.size)
+        if len(self.parts) > 64:
+            self.parts = [self._merged()]
+
+    def _merged(self) -> tuple[np.ndarray, np.ndarray]:
+        v = np.concatenate([p[0] for p in self.parts])
+        c = np.concatenate([p[1] for p in self.parts])
+        u, inv = np.unique(v, return_inverse=True)
+        return u, np.bincount(inv, weights=c, minlength=u.size).astype(np.int64)
+
+    def median(self) -> float:
+        """The median step [s] (NaN without a step)."""
+        if not self.n:
+            return math.nan
+        v, c = self._merged()
+        cum = np.cumsum(c)
+        lo = v[int(np.searchsorted(cum, (self.n - 1) // 2, side="right"))]
+        hi = v[int(np.searchsorted(cum, self.n // 2, side="right"))]
+        return float(np.median(np.array([lo, hi])))
+
+
 __all__ = [
+    "StepHistogram",
     "Window",
     "check_time",
     "as_float",

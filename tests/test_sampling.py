@@ -10,6 +10,7 @@ import pytest
 
 from fswlog.errors import InputError, ParameterError
 from fswlog.sampling import (
+    StepHistogram,
     as_float,
     as_mask,
     binned_median,
@@ -86,3 +87,14 @@ def test_sorted_bin_medians_is_each_bins_median():
         assert m == np.median(v[b == r])
     rows, med = sorted_bin_medians(b[:0], v[:0], 10)
     assert rows.size == 0 and med.size == 0
+
+
+@pytest.mark.parametrize("steps", [[0.001] * 7, [0.001, 0.002] * 5 + [0.003],
+                                   [0.5, 0.1, 0.1, 0.3]])
+def test_step_histogram_median(steps):
+    h = StepHistogram()
+    d = np.asarray(steps)
+    for part in np.array_split(d, 3):
+        h.add(part)
+    assert h.median() == float(np.median(d))
+    assert math.isnan(StepHistogram().median())

@@ -37,14 +37,15 @@ from ..dataset import (
     EXTRA_TOPIC,
     REPLAY_TOPIC,
     StrictScan,
-    _bad_fields,
     _column_names,
+    bad_fields,
 )
 from ..errors import FswlogError
 from ..mcap import ChannelInfo, read_chunks
 from ..mcap.decode import Block
 from ..phases import PHASE_SIGNALS, PhaseBinner, PhaseBins
 from ..replay import PERIOD_ESTIMATE_ROWS
+from ..sampling import StepHistogram
 
 #: The replay outputs ``report rmspe`` reads (T̂, the flags, the loop-gain input).
 T_HAT = "temperature_hat_replay_c"
@@ -60,40 +61,6 @@ _TC = "temperature_c"
 #: Joined rows kept for thermocouple samples that arrive after their rows' chunks
 #: (a later sample's rows are read again).
 BUFFER_ROWS = 65536
-
-
-class _StepHistogram:
-    """The time steps of a log as distinct values and counts: their median (as
-    ``np.median(np.diff(t))``) in memory that grows with the distinct steps only."""
-
-    def __init__(self) -> None:
-        self.parts: list[tuple[np.ndarray, np.ndarray]] = []
-        self.n = 0
-
-    def add(self, d: np.ndarray) -> None:
-        if not d.size:
-            return
-        v, c = np.unique(d, return_counts=True)
-        self.parts.append((v, c))
-        self.n += int(d.size)
-        if len(self.parts) > 64:
-            self.parts = [self._merged()]
-
-    def _merged(self) -> tuple[np.ndarray, np.ndarray]:
-        v = np.concatenate([p[0] for p in self.parts])
-        c = np.concatenate([p[1] for p in self.parts])
-        u, inv = np.unique(v, return_inverse=True)
-        return u, np.bincount(inv, weights=c, minlength=u.size).astype(np.int64)
-
-    def median(self) -> float:
-        """The median step [s] (NaN without a step)."""
-        if not self.n:
-            return math.nan
-        v, c = self._merged()
-        cum = np.cumsum(c)
-        lo = v[int(np.searchsorted(cum, (self.n - 1) // 2, side="right"))]
-        hi = v[int(np.searchsorted(cum, self.n // 2, side="right"))]
-        return float(np.median(np.array([lo, hi])))
 
 
 @dataclass
@@ -306,7 +273,7 @@ class _Survey(StrictScan):
         self.rows: dict[str, int] = {}
         self.binner = PhaseBinner()
         self.bin_names: tuple[str, ...] | None = None
-        self.steps = _StepHistogram()
+        self.steps = StepHistogram()
         self.first: list[np.ndarray] = []
         self.n_first = 0
         self.tc_t: list[np.ndarray] = []
@@ -356,7 +323,7 @@ class _Survey(StrictScan):
     def block(self, topic: str, columns: Block) -> None:
         if topic not in self.topics:
             return self.fail(f"messages on {topic} without a channel")
-        if _bad_fields(columns):
+        if bad_fields(columns):
             return self.fail(f"a field of {topic} does not match its schema")
         if not self.in_order(topic, columns["log_time_ns"]):
             return

@@ -26,7 +26,7 @@ from .paths import APPLICATION_ID, SAMPLE_TIMELINE, TIME_TIMELINE
 from .preparation import prepare
 from .records import PreparedLog
 from .send import SEND_ROWS as SEND_ROWS
-from .send import _Clocks
+from .send import Clocks
 from .send import send_series as _send_series
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -63,7 +63,7 @@ def log_prepared(rec: rr.RecordingStream, p: PreparedLog,
 
     if p.plan is not None:
         return p.plan.send(rec, p, bar)
-    clocks = _Clocks()
+    clocks = Clocks()
     for s in p.series:
         _send_series(rec, p.root, s, clocks)
         if bar is not None:

@@ -1,6 +1,6 @@
 """Sending series to a Rerun stream: ``send_columns`` on the ``weld_time`` and ``sample``
 timelines in slices of :data:`SEND_ROWS` samples, over Arrow columns made once per clock
-(:class:`_Clocks`), and each series' static style. Used by
+(:class:`Clocks`), and each series' static style. Used by
 :mod:`~fswlog.view.recording` (a prepared log) and :mod:`~fswlog.view.streamed` (a long
 log sent block by block)."""
 
@@ -67,7 +67,7 @@ def _scalars(offsets: pa.Array, values: np.ndarray) -> list[rr.ComponentColumn]:
     return cast("list[rr.ComponentColumn]", [_Scalars(offsets, values)])
 
 
-class _Clocks:
+class Clocks:
     """The Arrow columns of each time and row array (``weld_time`` nanoseconds, ``sample``
     rows), made once: the series of one clock share their arrays
     (:mod:`~fswlog.view.preparation`), so every one of them reuses the columns."""
@@ -93,7 +93,7 @@ class _Clocks:
 
 
 def send_series(rec: rr.RecordingStream, root: str, s: Series,
-                 clocks: _Clocks | None = None) -> None:
+                 clocks: Clocks | None = None) -> None:
     """Send *s* under */root* with ``send_columns``, in slices of :data:`SEND_ROWS`
     samples (samples before the log's first row go on ``weld_time`` only), and its
     style."""
@@ -101,7 +101,7 @@ def send_series(rec: rr.RecordingStream, root: str, s: Series,
     path = f"/{root}/{s.leaf}"
     if not len(s.values):
         return
-    clocks = clocks or _Clocks()
+    clocks = clocks or Clocks()
     inside = s.rows >= 0
     if not inside.all():  # samples before the log's first row have no row: weld_time only
         t, r, v = s.time_s[~inside], s.rows[~inside], s.values[~inside]

@@ -8,7 +8,7 @@ and plain enough to stream; :func:`stream_into` then reads it with
 
 - replays it, if it needs a replay here (no stored replay, a lean one — ``fswlog
   replay``'s default ``--outputs main`` — overrides or a mode), in blocks with the
-  replay kernel's state carried (:class:`fswlog.replay._Session`, the blockwise replay of
+  replay kernel's state carried (:class:`fswlog.replay.BlockReplay`, the blockwise replay of
   ``fswlog replay``: the same values to the bit as the in-memory replay), else takes
   the stored ``/replay`` rows as they come;
 - sends every series recorded at full rate in slices of
@@ -51,8 +51,8 @@ from ..dataset import (
     REPLAY_TOPIC,
     StrictScan,
     WeldLog,
-    _bad_fields,
-    _expected_schema,
+    bad_fields,
+    expected_schema,
 )
 from ..errors import FswlogError, FswlogWarning, InputError, warn
 from ..io.suffixes import is_mcap
@@ -62,13 +62,13 @@ from ..replay import (
     PERIOD_ESTIMATE_ROWS,
     STREAM_BLOCK_ROWS,
     TWIN_REQUIRED,
-    _ClockCheck,
-    _mode_for,
-    _Session,
+    BlockReplay,
+    ClockCheck,
     full_outputs,
+    mode_for,
     nominal_period,
 )
-from ..report.stream import _StepHistogram
+from ..sampling import StepHistogram
 from ..signals import LOG_BY_NAME, LOG_SIGNALS, REPLAY_SIGNALS, Signal
 from . import detail as detail_mod
 from . import send as send_mod
@@ -83,7 +83,7 @@ from .detail import (
 from .documents import info_markdown_of, parameters_markdown
 from .paths import TEMPERATURE_ERROR, TEMPERATURE_SET_PARAM, experiment_root
 from .records import Event, PreparedLog, ReplaySource, Series, phase_events, rows_of, series_of
-from .send import _Clocks, arrow_times, send_columns, send_series, send_style
+from .send import Clocks, arrow_times, send_columns, send_series, send_style
 
 if TYPE_CHECKING:  # pragma: no cover
     import rerun as rr
@@ -187,7 +187,7 @@ def plan(path: str | os.PathLike[str], *, meta: str | None = None,
         return None
     channels, counts, records = found
     for topic, (_cid, schema, senc, menc, _meta) in channels.items():
-        if _expected_schema(topic) != schema or senc != "protobuf" or menc != "protobuf":
+        if expected_schema(topic) != schema or senc != "protobuf" or menc != "protobuf":
             return None
         name = topic[len(BASE_TOPIC) + 1:]
         if topic.startswith(BASE_TOPIC + "/") and name in _HELD:
@@ -325,8 +325,8 @@ class _Replay:
     source: ReplaySource
     mode: str | None
     notes: tuple[str, ...] = ()
-    session: _Session | None = None
-    clock: _ClockCheck | None = None
+    session: BlockReplay | None = None
+    clock: ClockCheck | None = None
 
 
 class _Run:
@@ -355,7 +355,7 @@ class _Run:
         self.specs: list[tuple[str, _Base]] = []  # (key in the final order, series)
         self.t_hat: np.ndarray | None = None  # T̂ on every row (T̂ − T of a multi-rate T)
         self.binner = PhaseBinner()
-        self.steps = _StepHistogram()
+        self.steps = StepHistogram()
         self.switch_on = False
         self.switches: list[tuple[int, float, bool]] = []
         self.switch_who = ""
@@ -441,7 +441,7 @@ class _Run:
             source: ReplaySource = ("recomputed" if stored_fields and recompute
                                     else "replayed")
             try:
-                self.replay = self._session(first, mode or _mode_for(present, exp),
+                self.replay = self._session(first, mode or mode_for(present, exp),
                                             present, source)
             except InputError as err:
                 if sp.mode is not None:
@@ -472,8 +472,8 @@ class _Run:
                  source: ReplaySource) -> _Replay:
         sp = self.sp
         ts, how = nominal_period(sp.experiment, first["time_s"], sp.path)
-        session = _Session(sp.experiment, ts, mode, sp.engine, present, sp.path)
-        return _Replay("replay", source, mode, (), session, _ClockCheck(ts, how, sp.path))
+        session = BlockReplay(sp.experiment, ts, mode, sp.engine, present, sp.path)
+        return _Replay("replay", source, mode, (), session, ClockCheck(ts, how, sp.path))
 
     def make_specs(self, first: dict[str, np.ndarray], out: dict[str, np.ndarray]) -> None:
         """The base-clock series, in the order of the whole-file preparation."""
@@ -603,7 +603,7 @@ class _Run:
                              f"{n}", path=sp.path)
         if self.send_rows:
             self.flush(self.send_rows)
-        clocks = _Clocks()
+        clocks = Clocks()
         by_key = {key: b for key, b in self.specs}
         series: list[Series] = []
         steps: list[str] = []
@@ -759,7 +759,7 @@ class _ViewScan(StrictScan):
     def block(self, topic: str, columns: dict[str, np.ndarray]) -> None:
         if topic not in self.topics:
             return self.fail(f"messages on {topic} without a channel")
-        if _bad_fields(columns):
+        if bad_fields(columns):
             return self.fail(f"a field of {topic} does not match its schema")
         if not self.in_order(topic, columns["log_time_ns"]):
             return None

@@ -5,7 +5,6 @@ and every file that is not the plain case is read whole."""
 from __future__ import annotations
 
 import json
-import math
 import os
 
 import numpy as np
@@ -15,7 +14,6 @@ from fswlog import mcap, report
 from fswlog.dataset import load, read_mcap
 from fswlog.errors import McapError
 from fswlog.report import compute, stream
-from fswlog.report.stream import _StepHistogram
 from fswlog.sampling import binned_median
 from tests.report.builders import hand_log, write
 
@@ -185,17 +183,6 @@ def test_phases_from_bins_equal_detect_phases():
     assert bins is not None
     assert detect_phases_binned(bins) == detect_phases(t, welding_speed_mm_min=v,
                                                         axial_force_n=f)
-
-
-@pytest.mark.parametrize("steps", [[0.001] * 7, [0.001, 0.002] * 5 + [0.003],
-                                   [0.5, 0.1, 0.1, 0.3]])
-def test_step_histogram_median(steps):
-    h = _StepHistogram()
-    d = np.asarray(steps)
-    for part in np.array_split(d, 3):
-        h.add(part)
-    assert h.median() == float(np.median(d))
-    assert math.isnan(_StepHistogram().median())
 
 
 def test_read_chunks_gives_the_blocks_of_a_scan(replayed):
