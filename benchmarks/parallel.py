@@ -268,6 +268,10 @@ def write_section(path: Path, section: str) -> None:
 
 
 def main() -> None:
+    # the commands run as a user's install runs them: with their bytecode cached (an
+    # environment that sets PYTHONDONTWRITEBYTECODE recompiles fswlog's modules in every
+    # process, 0.5-0.8 s here, which no user pays)
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--folder", type=Path, default=REPO / "sample_logs")
     ap.add_argument("--pairs", type=int, default=3)

@@ -1333,6 +1333,10 @@ def splice_scale(results: dict[str, Any], out: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    # the commands run as a user's install runs them: with their bytecode cached (an
+    # environment that sets PYTHONDONTWRITEBYTECODE recompiles fswlog's modules in every
+    # process, 0.5-0.8 s here, which no user pays)
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="100 k and 1 M samples only")
