@@ -136,16 +136,22 @@ def envelope_indices(values: np.ndarray, bins: int = ENVELOPE_BINS) -> np.ndarra
     width = -(-n // bins) if n else 1
     if width <= 1:
         return np.arange(n)
-    pad = -n % width
+    picked = np.concatenate((bin_extreme_indices(v, width), [0, n - 1]))
+    return np.unique(picked[picked < n])
+
+
+def bin_extreme_indices(v: np.ndarray, width: int) -> np.ndarray:
+    """Per bin of *width* consecutive samples of *v* (the last one may be short), the
+    index of its smallest and of its largest finite value (a bin of NaN only: its first
+    sample); the bins' minima first, then their maxima, unsorted."""
+    pad = -len(v) % width
     grid = np.concatenate((v, np.full(pad, np.nan))).reshape(-1, width)
     finite = np.isfinite(grid)
     any_finite = finite.any(axis=1)
     lo = np.where(finite, grid, np.inf).argmin(axis=1)
     hi = np.where(finite, grid, -np.inf).argmax(axis=1)
     base = np.arange(grid.shape[0]) * width
-    picked = np.concatenate((base + np.where(any_finite, lo, 0),
-                             base + np.where(any_finite, hi, 0), [0, n - 1]))
-    return np.unique(picked[picked < n])
+    return np.concatenate((base + np.where(any_finite, lo, 0), base + np.where(any_finite, hi, 0)))
 
 
 def _main(s: Series) -> bool:

@@ -13,8 +13,6 @@ import dataclasses
 from collections.abc import Iterable, Sequence
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from ..dataset import WeldLog
 from ..errors import InputError
 from ..progress import Task
@@ -22,11 +20,11 @@ from ..progress import task as progress_task
 from .compare import CompareSpec
 from .detail import DEFAULT_DETAIL, Detail
 from .layout import blueprint
-from .paths import APPLICATION_ID, SAMPLE_TIMELINE, TIME_TIMELINE
+from .paths import APPLICATION_ID
 from .preparation import prepare
 from .records import PreparedLog
 from .send import SEND_ROWS as SEND_ROWS
-from .send import Clocks
+from .send import Clocks, send_documents
 from .send import send_series as _send_series
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -59,7 +57,6 @@ def log_prepared(rec: rr.RecordingStream, p: PreparedLog,
     """Send one prepared weld to *rec*: series, styles, events, documents; *bar* counts
     the samples sent. Returns *p* as it was sent: a long MCAP log planned for streaming
     (``p.plan``, :mod:`fswlog.view.streamed`) is read and sent here, block by block."""
-    import rerun as rr
 
     if p.plan is not None:
         return p.plan.send(rec, p, bar)
@@ -68,17 +65,7 @@ def log_prepared(rec: rr.RecordingStream, p: PreparedLog,
         _send_series(rec, p.root, s, clocks)
         if bar is not None:
             bar.update(len(s.values))
-    if p.events:
-        ns = np.round(np.array([e.time_s for e in p.events]) * 1e9).astype(np.int64)
-        rec.send_columns(f"/{p.root}/events", indexes=[
-            rr.TimeColumn(TIME_TIMELINE, duration=ns.astype("timedelta64[ns]")),
-            rr.TimeColumn(SAMPLE_TIMELINE, sequence=[e.row for e in p.events])],
-            columns=rr.TextLog.columns(text=[e.text for e in p.events],
-                                       level=[e.level for e in p.events]))
-    rec.log(f"/{p.root}/info", rr.TextDocument(p.info_md, media_type=rr.MediaType.MARKDOWN),
-            static=True)
-    rec.log(f"/{p.root}/parameters",
-            rr.TextDocument(p.parameters_md, media_type=rr.MediaType.MARKDOWN), static=True)
+    send_documents(rec, p)
     return p
 
 

@@ -12,7 +12,7 @@ import numpy as np
 import pyarrow as pa
 
 from .paths import SAMPLE_TIMELINE, TIME_TIMELINE
-from .records import Series
+from .records import PreparedLog, Series
 
 if TYPE_CHECKING:  # pragma: no cover
     import rerun as rr
@@ -146,3 +146,21 @@ def send_columns(rec: rr.RecordingStream, path: str, ns: pa.Array, rows: pa.Arra
 def arrow_times(time_s: np.ndarray, rows: np.ndarray) -> tuple[pa.Array, pa.Array]:
     """The ``weld_time`` (``round(time_s · 1e9)`` ns) and ``sample`` Arrow columns."""
     return pa.array(_nanoseconds(time_s), pa.duration("ns")), pa.array(rows, pa.int64())
+
+
+def send_documents(rec: rr.RecordingStream, p: PreparedLog) -> None:
+    """The experiment's ``events`` (a text log on both timelines) and its static ``info``
+    and ``parameters`` markdown documents."""
+    import rerun as rr
+
+    if p.events:
+        ns = np.round(np.array([e.time_s for e in p.events]) * 1e9).astype(np.int64)
+        rec.send_columns(f"/{p.root}/events", indexes=[
+            rr.TimeColumn(TIME_TIMELINE, duration=ns.astype("timedelta64[ns]")),
+            rr.TimeColumn(SAMPLE_TIMELINE, sequence=[e.row for e in p.events])],
+            columns=rr.TextLog.columns(text=[e.text for e in p.events],
+                                       level=[e.level for e in p.events]))
+    rec.log(f"/{p.root}/info", rr.TextDocument(p.info_md, media_type=rr.MediaType.MARKDOWN),
+            static=True)
+    rec.log(f"/{p.root}/parameters",
+            rr.TextDocument(p.parameters_md, media_type=rr.MediaType.MARKDOWN), static=True)

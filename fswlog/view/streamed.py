@@ -227,16 +227,8 @@ def _envelope_picks(v: np.ndarray, width: int, g0: int, n: int) -> np.ndarray:
     samples ``g0 … g0 + len(v)`` (*g0* a multiple of *width*; *v* whole bins unless it
     ends the series): the global indices picked there."""
     m = len(v)
-    pad = -m % width
-    grid = np.concatenate((v, np.full(pad, np.nan))).reshape(-1, width)
-    finite = np.isfinite(grid)
-    any_finite = finite.any(axis=1)
-    lo = np.where(finite, grid, np.inf).argmin(axis=1)
-    hi = np.where(finite, grid, -np.inf).argmax(axis=1)
-    base = np.arange(grid.shape[0]) * width
     ends = ([0] if g0 == 0 else []) + ([m - 1] if g0 + m == n else [])
-    picked = np.concatenate((base + np.where(any_finite, lo, 0),
-                             base + np.where(any_finite, hi, 0),
+    picked = np.concatenate((detail_mod.bin_extreme_indices(v, width),
                              np.array(ends, dtype=np.int64)))
     return np.unique(picked[picked < m]) + g0
 
@@ -717,24 +709,7 @@ class _Run:
         return ev
 
     def send_events(self, p: PreparedLog) -> None:
-        import rerun as rr
-
-        from .paths import SAMPLE_TIMELINE, TIME_TIMELINE
-
-        rec = self.rec
-        if p.events:
-            ns = np.round(np.array([e.time_s for e in p.events]) * 1e9).astype(np.int64)
-            rec.send_columns(f"/{p.root}/events", indexes=[
-                rr.TimeColumn(TIME_TIMELINE, duration=ns.astype("timedelta64[ns]")),
-                rr.TimeColumn(SAMPLE_TIMELINE, sequence=[e.row for e in p.events])],
-                columns=rr.TextLog.columns(text=[e.text for e in p.events],
-                                           level=[e.level for e in p.events]))
-        rec.log(f"/{p.root}/info", rr.TextDocument(p.info_md,
-                                                    media_type=rr.MediaType.MARKDOWN),
-                static=True)
-        rec.log(f"/{p.root}/parameters",
-                rr.TextDocument(p.parameters_md, media_type=rr.MediaType.MARKDOWN),
-                static=True)
+        send_mod.send_documents(self.rec, p)
 
 
 class _ViewScan(StrictScan):
